@@ -17,7 +17,10 @@ set(TABLETOP_CATKIN_DEPS
   pcl_ros pcl_conversions pcl_msgs sensor_msgs geometry_msgs visualization_msgs std_msgs std_srvs
   message_generation message_runtime message_filters
   tf2 tf2_ros tf2_eigen tf2_sensor_msgs diagnostic_updater rosbag)
-find_package(catkin REQUIRED COMPONENTS ${TABLETOP_CATKIN_DEPS})
+# message_runtime is run-only (package.xml exec_depend): catkin refuses it find_package()-ed.
+set(TABLETOP_BUILD_DEPS ${TABLETOP_CATKIN_DEPS})
+list(REMOVE_ITEM TABLETOP_BUILD_DEPS message_runtime)
+find_package(catkin REQUIRED COMPONENTS ${TABLETOP_BUILD_DEPS})
 find_package(PCL REQUIRED COMPONENTS common io kdtree search features filters sample_consensus segmentation surface)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED)
@@ -25,10 +28,13 @@ find_package(Eigen3 REQUIRED)
 # ---- messages and dynamic_reconfigure (owned by the nodelet suite) ----
 include(cmake/interfaces.cmake OPTIONAL)
 
+# message_generation is a build-only dependency: catkin_package() refuses it as a run dependency.
+set(TABLETOP_RUN_DEPS ${TABLETOP_CATKIN_DEPS})
+list(REMOVE_ITEM TABLETOP_RUN_DEPS message_generation)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES tabletop_core
-  CATKIN_DEPENDS ${TABLETOP_CATKIN_DEPS}
+  CATKIN_DEPENDS ${TABLETOP_RUN_DEPS}
 )
 
 # ---- core: ROS-free, links PCL and yaml-cpp only ----
