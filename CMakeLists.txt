@@ -48,6 +48,7 @@ add_library(tabletop_core
   src/core/table_hull.cpp
   src/core/prism.cpp
   src/core/clusters.cpp
+  src/core/refine.cpp
   src/core/objects.cpp
   src/core/pipeline.cpp
 )

@@ -1,1 +1,155 @@
-// placeholder: implemented by the core
+#include <tabletop_segmentation/stages.h>
+
+#include "grid.h"
+#include "point_access.h"
+
+#include <pcl/common/eigen.h>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/search/kdtree.h>
+
+#include <limits>
+
+namespace tabletop
+{
+namespace
+{
+
+template <typename PointNT>
+void setNaNNormal(PointNT& q)
+{
+  q.normal_x = q.normal_y = q.normal_z = std::numeric_limits<float>::quiet_NaN();
+  q.curvature = std::numeric_limits<float>::quiet_NaN();
+}
+
+/// Normal of the points summed in (sum, sum of outer products) relative to `ref`, flipped towards `view`.
+template <typename PointNT>
+void normalFromMoments(const Eigen::Vector3d& sum, const Eigen::Matrix3d& outer, int count, const Eigen::Vector3f& ref,
+                       const Eigen::Vector3f& view, PointNT& q)
+{
+  if (count < 3)
+  {
+    setNaNNormal(q);
+    return;
+  }
+  const Eigen::Vector3d mean = sum / count;
+  Eigen::Matrix3f cov = (outer / count - mean * mean.transpose()).cast<float>();
+  float eigen_value;
+  Eigen::Vector3f n;
+  pcl::eigen33(cov, eigen_value, n);
+  const float trace = cov.trace();
+  if (!std::isfinite(n[0]) || trace <= 0.f)
+  {
+    setNaNNormal(q);
+    return;
+  }
+  if (n.dot(view - ref) < 0.f)
+    n = -n;
+  q.normal_x = n[0];
+  q.normal_y = n[1];
+  q.normal_z = n[2];
+  q.curvature = std::max(0.f, eigen_value) / trace;
+}
+
+template <typename PointT, typename PointNT>
+void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface, const NormalParams& params,
+                 pcl::PointCloud<PointNT>& out)
+{
+  thread_local detail::CellBuckets buckets;
+  buckets.build(surface.size(), params.radius,
+                [&](std::size_t i) { return Eigen::Vector3f(surface[i].x, surface[i].y, surface[i].z); });
+  const float r2 = static_cast<float>(params.radius * params.radius);
+  const Eigen::Vector3f view = input.sensor_origin_.template head<3>();
+  for (std::size_t i = 0; i < input.size(); ++i)
+  {
+    PointNT& q = out[i];
+    const Eigen::Vector3f p(input[i].x, input[i].y, input[i].z);
+    if (!p.allFinite())
+    {
+      setNaNNormal(q);
+      continue;
+    }
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+    int count = 0;
+    buckets.forNeighbourCells(p, [&](int j) {
+      const Eigen::Vector3f d(surface[j].x - p.x(), surface[j].y - p.y(), surface[j].z - p.z());
+      if (d.squaredNorm() > r2)
+        return;
+      const Eigen::Vector3d dd = d.cast<double>();
+      sum += dd;
+      outer += dd * dd.transpose();
+      ++count;
+    });
+    normalFromMoments(sum, outer, count, p, view, q);
+  }
+}
+
+template <typename PointT, typename PointNT>
+void pclNormals(const typename pcl::PointCloud<PointT>::ConstPtr& input,
+                const typename pcl::PointCloud<PointT>::ConstPtr& surface, const NormalParams& params,
+                pcl::PointCloud<PointNT>& out)
+{
+  pcl::NormalEstimationOMP<PointT, PointNT> ne(params.num_threads);
+  ne.setInputCloud(input);
+  if (surface != input)
+    ne.setSearchSurface(surface);
+  typename pcl::search::KdTree<PointT>::Ptr tree(new pcl::search::KdTree<PointT>(false));
+  ne.setSearchMethod(tree);
+  if (params.method == "knn")
+    ne.setKSearch(params.k);
+  else
+    ne.setRadiusSearch(params.radius);
+  const Eigen::Vector4f& o = input->sensor_origin_;
+  ne.setViewPoint(o[0], o[1], o[2]);
+  pcl::PointCloud<PointNT> normals;
+  ne.compute(normals);  // writes only normal_x/y/z and curvature of the output type
+  for (std::size_t i = 0; i < out.size() && i < normals.size(); ++i)
+  {
+    out[i].normal_x = normals[i].normal_x;
+    out[i].normal_y = normals[i].normal_y;
+    out[i].normal_z = normals[i].normal_z;
+    out[i].curvature = normals[i].curvature;
+  }
+}
+
+}  // namespace
+
+template <typename PointT>
+void estimateNormals(const pcl::PointCloud<PointT>& input, const NormalParams& params,
+                     pcl::PointCloud<typename WithNormal<PointT>::type>& out, const pcl::PointCloud<PointT>* surface)
+{
+  using PointNT = typename WithNormal<PointT>::type;
+  validate(params);
+  out.clear();
+  out.header = input.header;
+  out.sensor_origin_ = input.sensor_origin_;
+  out.sensor_orientation_ = input.sensor_orientation_;
+  out.resize(input.size());
+  out.width = input.width;
+  out.height = input.height;
+  out.is_dense = false;
+  for (std::size_t i = 0; i < input.size(); ++i)
+    detail::copyPayload(input[i], out[i]);
+  if (input.empty())
+    return;
+  const pcl::PointCloud<PointT>& surf = (surface && params.use_full_resolution_surface) ? *surface : input;
+  if (params.method == "grid")
+  {
+    gridNormals(input, surf, params, out);
+    return;
+  }
+  // kd-tree methods: PCL wants shared pointers; wrap without copying or owning.
+  typename pcl::PointCloud<PointT>::ConstPtr in_ptr(&input, [](const pcl::PointCloud<PointT>*) {});
+  typename pcl::PointCloud<PointT>::ConstPtr surf_ptr(&surf, [](const pcl::PointCloud<PointT>*) {});
+  if (&surf == &input)
+    surf_ptr = in_ptr;
+  pclNormals<PointT, PointNT>(in_ptr, surf_ptr, params, out);
+}
+
+#define TABLETOP_INSTANTIATE(T)                                                                  \
+  template void estimateNormals<T>(const pcl::PointCloud<T>&, const NormalParams&,             \
+                                   pcl::PointCloud<typename WithNormal<T>::type>&, const pcl::PointCloud<T>*);
+TABLETOP_FOR_INPUT_TYPES(TABLETOP_INSTANTIATE)
+#undef TABLETOP_INSTANTIATE
+
+}  // namespace tabletop

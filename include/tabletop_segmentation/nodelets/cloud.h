@@ -1,0 +1,195 @@
+/**
+ * \file cloud.h
+ * \brief CloudMessage: the point cloud type the nodelets exchange. Inside one nodelet manager it
+ * travels as a `boost::shared_ptr<const CloudMessage>` that holds a
+ * `boost::shared_ptr<const pcl::PointCloud<T>>` (zero copy: the next stage receives the very same
+ * objects); over the wire it serializes to, and deserializes from, a standard sensor_msgs/PointCloud2.
+ *
+ * Why not pcl::PointCloud<T> itself: (1) the point type is chosen at runtime (from the input's
+ * fields or ~point_type), and one subscriber must accept any of the six types; (2) pcl::PCLHeader
+ * keeps stamps in microseconds, so the exact ROS header (nanoseconds) travels alongside the cloud
+ * and is what goes on the wire; (3) a malformed PointCloud2 must reach the stage (which publishes an
+ * empty result and says why) instead of vanishing inside roscpp's deserializer.
+ */
+#pragma once
+
+#include <tabletop_segmentation/point_types.h>
+
+#include <boost/make_shared.hpp>
+#include <boost/shared_ptr.hpp>
+#include <pcl/point_cloud.h>
+#include <ros/message_traits.h>
+#include <ros/serialization.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/Header.h>
+
+#include <mutex>
+#include <string>
+#include <variant>
+
+namespace tabletop
+{
+
+template <typename PointT>
+using CloudConstPtr = boost::shared_ptr<const pcl::PointCloud<PointT>>;
+
+/// \brief Any of the six supported clouds (or none).
+using AnyCloud = std::variant<std::monostate, CloudConstPtr<pcl::PointXYZ>, CloudConstPtr<pcl::PointXYZRGB>,
+                              CloudConstPtr<pcl::PointXYZI>, CloudConstPtr<pcl::PointNormal>,
+                              CloudConstPtr<pcl::PointXYZRGBNormal>, CloudConstPtr<pcl::PointXYZINormal>>;
+
+/// \brief What a stage asks for when it converts a serialized cloud: "auto" takes the layout from
+/// the fields (normals kept when present), otherwise the given layout (without normals).
+struct LayoutRequest
+{
+  bool automatic = true;
+  PointLayout layout = PointLayout::XYZ;
+};
+
+/// \brief Parses "auto" | "xyz" | "xyzrgb" | "xyzi"; false for anything else.
+bool parseLayoutRequest(const std::string& text, LayoutRequest& out);
+
+/// \brief The message the nodelets exchange (see the file comment).
+struct CloudMessage
+{
+  CloudMessage() = default;
+  CloudMessage(const CloudMessage& other) : header(other.header), cloud(other.cloud), raw(other.raw), error(other.error) {}
+  CloudMessage& operator=(const CloudMessage& other)
+  {
+    header = other.header;
+    cloud = other.cloud;
+    raw = other.raw;
+    error = other.error;
+    std::lock_guard<std::mutex> lock(wire_mutex_);
+    wire_.reset();
+    return *this;
+  }
+
+  std_msgs::Header header;  ///< the exact ROS header of the frame (stamp to the nanosecond)
+  AnyCloud cloud;           ///< the typed cloud, when it was produced in this process
+  boost::shared_ptr<const sensor_msgs::PointCloud2> raw;  ///< set when it arrived serialized (unvalidated)
+  std::string error;        ///< set when the bytes could not even be read as a PointCloud2
+
+  /// \brief The cloud as a PointCloud2 with `header`; converted once, on first use (serialization only).
+  const sensor_msgs::PointCloud2& wire() const;
+
+  /// \brief Address of the pcl::PointCloud held (0 if none): for the zero-copy test.
+  uint64_t cloudAddress() const;
+
+  /// \brief Number of points of the typed or raw cloud (width * height).
+  std::size_t size() const;
+
+private:
+  mutable std::mutex wire_mutex_;
+  mutable boost::shared_ptr<sensor_msgs::PointCloud2> wire_;
+};
+
+using CloudMessagePtr = boost::shared_ptr<CloudMessage>;
+using CloudMessageConstPtr = boost::shared_ptr<const CloudMessage>;
+
+/// \brief Wraps a typed cloud (no copy) with the exact ROS header.
+template <typename PointT>
+CloudMessagePtr makeCloudMessage(const std_msgs::Header& header, const CloudConstPtr<PointT>& cloud)
+{
+  auto m = boost::make_shared<CloudMessage>();
+  m->header = header;
+  m->cloud = cloud;
+  return m;
+}
+
+/// \brief Checks a PointCloud2 for consistency: point_step covers every field, row_step >= width *
+/// point_step, data holds row_step * height bytes, x/y/z exist as FLOAT32. Returns "" when valid,
+/// else the reason.
+std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg);
+
+/// \brief Gives the typed cloud of a message: the held one (no copy), or the raw PointCloud2
+/// validated and converted per `request` (auto: by its fields, normals kept when present).
+/// Returns "" on success, else why it failed (out is then monostate).
+std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, AnyCloud& out);
+
+/// \brief "xyz", "xyzrgb", "xyzi", "xyz+normal", ... for messages, "none" for monostate.
+std::string describe(const AnyCloud& cloud);
+
+/// \brief Number of points of the held cloud (0 for monostate).
+std::size_t cloudSize(const AnyCloud& cloud);
+
+}  // namespace tabletop
+
+namespace ros
+{
+namespace message_traits
+{
+template <>
+struct MD5Sum<tabletop::CloudMessage>
+{
+  static const char* value() { return MD5Sum<sensor_msgs::PointCloud2>::value(); }
+  static const char* value(const tabletop::CloudMessage&) { return value(); }
+};
+template <>
+struct DataType<tabletop::CloudMessage>
+{
+  static const char* value() { return DataType<sensor_msgs::PointCloud2>::value(); }
+  static const char* value(const tabletop::CloudMessage&) { return value(); }
+};
+template <>
+struct Definition<tabletop::CloudMessage>
+{
+  static const char* value() { return Definition<sensor_msgs::PointCloud2>::value(); }
+  static const char* value(const tabletop::CloudMessage&) { return value(); }
+};
+template <>
+struct HasHeader<tabletop::CloudMessage> : TrueType
+{
+};
+}  // namespace message_traits
+
+namespace serialization
+{
+/// Serializes as sensor_msgs/PointCloud2. Reading never throws: bytes that are not a PointCloud2 set
+/// msg.error, so the stage still sees the frame (and answers it with an empty result).
+template <>
+struct Serializer<tabletop::CloudMessage>
+{
+  template <typename Stream>
+  inline static void write(Stream& stream, const tabletop::CloudMessage& m)
+  {
+    stream.next(m.wire());
+  }
+
+  template <typename Stream>
+  inline static void read(Stream& stream, tabletop::CloudMessage& m)
+  {
+    auto raw = boost::make_shared<sensor_msgs::PointCloud2>();
+    try
+    {
+      stream.next(raw->header);
+    }
+    catch (const std::exception& e)
+    {
+      m.error = std::string("unreadable PointCloud2 header: ") + e.what();
+      return;
+    }
+    m.header = raw->header;
+    try
+    {
+      stream.next(raw->height);
+      stream.next(raw->width);
+      stream.next(raw->fields);
+      stream.next(raw->is_bigendian);
+      stream.next(raw->point_step);
+      stream.next(raw->row_step);
+      stream.next(raw->data);
+      stream.next(raw->is_dense);
+    }
+    catch (const std::exception& e)
+    {
+      m.error = std::string("truncated PointCloud2: ") + e.what();
+      return;
+    }
+    m.raw = raw;
+  }
+
+  inline static uint32_t serializedLength(const tabletop::CloudMessage& m) { return serializationLength(m.wire()); }
+};
+}  // namespace serialization
+}  // namespace ros

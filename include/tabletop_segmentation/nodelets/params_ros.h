@@ -1,0 +1,227 @@
+/**
+ * \file params_ros.h
+ * \brief The core's Params structs as ROS parameters and dynamic_reconfigure configs, generically
+ * through their visit(): no field-by-field copies anywhere.
+ */
+#pragma once
+
+#include <tabletop_segmentation/params.h>
+
+#include <boost/thread/recursive_mutex.hpp>
+#include <dynamic_reconfigure/Config.h>
+#include <dynamic_reconfigure/server.h>
+#include <ros/ros.h>
+
+#include <memory>
+#include <sstream>
+#include <string>
+#include <type_traits>
+
+namespace tabletop
+{
+
+/// \brief Checks every field of p against its ParamInfo range (numbers) or choices (strings).
+/// Throws InvalidParameter naming `prefix + name`, the value and the allowed range.
+template <class P>
+void checkRanges(P p, const std::string& prefix)
+{
+  p.visit([&](auto& field, const ParamInfo& info) {
+    using T = std::decay_t<decltype(field)>;
+    std::ostringstream why;
+    if constexpr (std::is_same_v<T, std::string>)
+    {
+      if (info.choices)
+      {
+        const std::string choices = std::string("|") + info.choices + "|";
+        if (choices.find("|" + field + "|") == std::string::npos)
+        {
+          why << prefix << info.name << " = '" << field << "' is not one of " << info.choices;
+          throw InvalidParameter(why.str());
+        }
+      }
+    }
+    else if constexpr (!std::is_same_v<T, bool>)
+    {
+      if (!(static_cast<double>(field) >= info.min && static_cast<double>(field) <= info.max))
+      {
+        why << prefix << info.name << " = " << field << " is outside [" << info.min << ", " << info.max << "]"
+            << (info.unit && *info.unit ? std::string(" ") + info.unit : std::string());
+        throw InvalidParameter(why.str());
+      }
+    }
+  });
+}
+
+/// \brief Reads every field of p that is set in nh's namespace (others keep their value).
+/// Throws InvalidParameter naming the fully resolved parameter when its type is wrong.
+template <class P>
+void readParams(const ros::NodeHandle& nh, P& p)
+{
+  p.visit([&](auto& field, const ParamInfo& info) {
+    using T = std::decay_t<decltype(field)>;
+    if (!nh.hasParam(info.name))
+      return;
+    T value{};
+    if (!nh.getParam(info.name, value))
+    {
+      const char* kind = std::is_same_v<T, bool> ? "bool" : std::is_same_v<T, int> ? "int"
+                                                    : std::is_same_v<T, double> ? "double" : "string";
+      throw InvalidParameter(nh.resolveName(info.name) + " has the wrong type, expected " + kind);
+    }
+    field = value;
+  });
+}
+
+/// \brief Copies the fields of p named in a dynamic_reconfigure::Config (doubles, ints, bools, strs).
+template <class P>
+void fromConfigMessage(const dynamic_reconfigure::Config& msg, P& p)
+{
+  p.visit([&](auto& field, const ParamInfo& info) {
+    using T = std::decay_t<decltype(field)>;
+    if constexpr (std::is_same_v<T, bool>)
+    {
+      for (const auto& b : msg.bools)
+        if (b.name == info.name)
+          field = b.value;
+    }
+    else if constexpr (std::is_same_v<T, int>)
+    {
+      for (const auto& i : msg.ints)
+        if (i.name == info.name)
+          field = i.value;
+    }
+    else if constexpr (std::is_same_v<T, double>)
+    {
+      for (const auto& d : msg.doubles)
+        if (d.name == info.name)
+          field = d.value;
+    }
+    else
+    {
+      for (const auto& s : msg.strs)
+        if (s.name == info.name)
+          field = s.value;
+    }
+  });
+}
+
+/// \brief Writes every field of p into a dynamic_reconfigure::Config.
+template <class P>
+void toConfigMessage(P p, dynamic_reconfigure::Config& msg)
+{
+  p.visit([&](auto& field, const ParamInfo& info) {
+    using T = std::decay_t<decltype(field)>;
+    if constexpr (std::is_same_v<T, bool>)
+    {
+      dynamic_reconfigure::BoolParameter b;
+      b.name = info.name;
+      b.value = field;
+      msg.bools.push_back(b);
+    }
+    else if constexpr (std::is_same_v<T, int>)
+    {
+      dynamic_reconfigure::IntParameter i;
+      i.name = info.name;
+      i.value = field;
+      msg.ints.push_back(i);
+    }
+    else if constexpr (std::is_same_v<T, double>)
+    {
+      dynamic_reconfigure::DoubleParameter d;
+      d.name = info.name;
+      d.value = field;
+      msg.doubles.push_back(d);
+    }
+    else
+    {
+      dynamic_reconfigure::StrParameter s;
+      s.name = info.name;
+      s.value = field;
+      msg.strs.push_back(s);
+    }
+  });
+}
+
+/// \brief One stage's parameters in a nodelet: read from a namespace at start-up (invalid: throws,
+/// naming the parameter), then live in a dynamic_reconfigure server that shares the nodelet's
+/// mutex. The callback validates a candidate and either adopts it or refuses it with a clear
+/// error, keeping (and re-publishing) the previous valid configuration.
+template <class P, class ConfigT>
+class ReconfigurableParams
+{
+public:
+  /// \param stage name used in messages ("voxel_grid", ...)
+  /// \param mutex the nodelet's mutex, shared with the server
+  ReconfigurableParams(std::string stage, boost::recursive_mutex& mutex) : stage_(std::move(stage)), mutex_(mutex) {}
+
+  /// \brief Reads and validates the parameters in nh's namespace, then starts the server there.
+  /// Throws InvalidParameter (message names the parameter) before anything is started.
+  void init(const ros::NodeHandle& nh)
+  {
+    P p;
+    readParams(nh, p);
+    checkRanges(p, nh.getNamespace() + "/");
+    validate(p);
+    {
+      boost::recursive_mutex::scoped_lock lock(mutex_);
+      params_ = p;
+    }
+    server_ = std::make_unique<dynamic_reconfigure::Server<ConfigT>>(mutex_, nh);
+    server_->setCallback([this](ConfigT& c, uint32_t level) { onReconfigure(c, level); });
+  }
+
+  /// \brief A copy of the parameters in force (taken under the lock).
+  P get() const
+  {
+    boost::recursive_mutex::scoped_lock lock(mutex_);
+    return params_;
+  }
+
+  /// \brief Number of reconfigure requests refused so far.
+  int refused() const
+  {
+    boost::recursive_mutex::scoped_lock lock(mutex_);
+    return refused_;
+  }
+
+private:
+  void onReconfigure(ConfigT& config, uint32_t /*level*/)
+  {
+    // The server holds mutex_ while it calls us.
+    dynamic_reconfigure::Config msg;
+    config.__toMessage__(msg);
+    P candidate = params_;
+    fromConfigMessage(msg, candidate);
+    try
+    {
+      checkRanges(candidate, stage_ + ".");
+      validate(candidate);
+      params_ = candidate;
+      accepted_ = config;
+      have_accepted_ = true;
+    }
+    catch (const InvalidParameter& e)
+    {
+      ++refused_;
+      ROS_ERROR("%s: reconfigure refused: %s; the previous configuration stays in force", stage_.c_str(), e.what());
+      if (have_accepted_)
+        config = accepted_;
+      else
+      {
+        dynamic_reconfigure::Config previous;
+        toConfigMessage(params_, previous);
+        config.__fromMessage__(previous);
+      }
+    }
+  }
+
+  std::string stage_;
+  boost::recursive_mutex& mutex_;
+  P params_;
+  ConfigT accepted_;
+  bool have_accepted_ = false;
+  int refused_ = 0;
+  std::unique_ptr<dynamic_reconfigure::Server<ConfigT>> server_;
+};
+
+}  // namespace tabletop

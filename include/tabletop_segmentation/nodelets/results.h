@@ -1,0 +1,67 @@
+/**
+ * \file results.h
+ * \brief Core results <-> ROS messages, and the final outputs that the clusters stage and the
+ * composite nodelet both publish (one implementation for both).
+ */
+#pragma once
+
+#include <tabletop_segmentation/ObjectArray.h>
+#include <tabletop_segmentation/Table.h>
+#include <tabletop_segmentation/nodelets/cloud.h>
+#include <tabletop_segmentation/stages.h>
+
+#include <ros/ros.h>
+#include <std_msgs/Header.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <string>
+#include <vector>
+
+namespace tabletop
+{
+
+/// \brief Table message from the plane (and, when valid, the hull). inlier_count = plane.inliers.size().
+tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, const TablePlane& plane,
+                                            const TableHull& hull);
+
+/// \brief Plane and hull back from a Table message (plane.inliers stays empty).
+void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane, TableHull& hull);
+
+/// \brief Object message; indices as given (into the cloud the labels refer to).
+tabletop_segmentation::Object toObjectMessage(const std_msgs::Header& header, const ObjectInfo& object);
+
+/// \brief The final outputs: ~objects, ~biggest, ~labels, ~centroids, ~biggest_centroid, ~markers.
+struct FinalOutputs
+{
+  ros::Publisher objects;           ///< tabletop_segmentation/ObjectArray
+  ros::Publisher biggest;           ///< CloudMessage: points of the largest object
+  ros::Publisher labels;            ///< sensor_msgs/PointCloud2: the points with a uint32 "label" field
+  ros::Publisher centroids;         ///< geometry_msgs/PoseArray: centroid + box orientation per object
+  ros::Publisher biggest_centroid;  ///< geometry_msgs/PointStamped (NaN when there is no object)
+  ros::Publisher markers;           ///< visualization_msgs/MarkerArray: boxes, labels, table outline
+
+  /// \brief Publishes all six for one frame. `points` is the cloud that `labels` (one per point,
+  /// 0 = none) and the objects' indices refer to; it may be null (then: empty clouds). Always
+  /// publishes, also when there is no table or no object.
+  template <typename PointT>
+  void publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points, const std::vector<uint32_t>& labels,
+               const std::vector<ObjectInfo>& objects, const TablePlane& plane, const TableHull& hull,
+               const std::string& status) const;
+
+  /// \brief Empty result for a frame whose input was unusable.
+  void publishEmpty(const std_msgs::Header& header, const std::string& status) const;
+
+private:
+  void publishCommon(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects, const TablePlane& plane,
+                     const TableHull& hull, const std::string& status) const;
+};
+
+/// \brief The PointCloud2 of `points` with a uint32 "label" field appended (labels.size() must be
+/// points' size, else labels are 0).
+sensor_msgs::PointCloud2Ptr makeLabelCloud(const CloudMessage& points, const std::vector<uint32_t>& labels);
+
+/// \brief RViz markers for the objects (box + text) and the table outline; starts with DELETEALL.
+visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects,
+                                            const TableHull& hull);
+
+}  // namespace tabletop

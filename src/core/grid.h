@@ -1,0 +1,200 @@
+/**
+ * \file grid.h
+ * \brief Internal: a spatial hash over integer grid cells (open addressing, linear probing).
+ *
+ * Keys are full 32-bit cell coordinates stored in the table, so no extent / cell size
+ * combination can overflow or alias: a coordinate whose cell index does not fit in 32 bits is
+ * rejected by cellOf() instead.
+ */
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace tabletop
+{
+namespace detail
+{
+
+/// \brief Integer coordinates of one grid cell.
+struct Cell
+{
+  int32_t x = 0, y = 0, z = 0;
+  bool operator==(const Cell& o) const { return x == o.x && y == o.y && z == o.z; }
+};
+
+/// \brief Cell of a point for cell edges 1/inv; false for NaN/inf or out of the 32-bit range.
+inline bool cellOf(float px, float py, float pz, const Eigen::Vector3d& inv, Cell& c)
+{
+  const double fx = std::floor(px * inv[0]);
+  const double fy = std::floor(py * inv[1]);
+  const double fz = std::floor(pz * inv[2]);
+  constexpr double lim = 2147483000.0;
+  if (!(std::fabs(fx) < lim && std::fabs(fy) < lim && std::fabs(fz) < lim))  // also false for NaN
+    return false;
+  c.x = static_cast<int32_t>(fx);
+  c.y = static_cast<int32_t>(fy);
+  c.z = static_cast<int32_t>(fz);
+  return true;
+}
+
+/// \brief Map from cell to a non-negative int (e.g. a voxel index); -1 means absent.
+class CellMap
+{
+public:
+  /// Empties the map and sizes it for about `expected` cells.
+  void reset(std::size_t expected)
+  {
+    std::size_t cap = 64;
+    while (cap < expected * 2)
+      cap <<= 1;
+    slots_.assign(cap, Slot{});
+    mask_ = cap - 1;
+    size_ = 0;
+  }
+
+  std::size_t size() const { return size_; }
+
+  /// Value stored for c, or -1.
+  int32_t find(const Cell& c) const
+  {
+    std::size_t i = hash(c) & mask_;
+    while (true)
+    {
+      const Slot& s = slots_[i];
+      if (s.value < 0)
+        return -1;
+      if (s.cell == c)
+        return s.value;
+      i = (i + 1) & mask_;
+    }
+  }
+
+  /// Value stored for c; if absent, stores `value` and returns it. `inserted` tells which.
+  int32_t findOrInsert(const Cell& c, int32_t value, bool& inserted)
+  {
+    if ((size_ + 1) * 2 > slots_.size())
+      grow();
+    std::size_t i = hash(c) & mask_;
+    while (true)
+    {
+      Slot& s = slots_[i];
+      if (s.value < 0)
+      {
+        s.cell = c;
+        s.value = value;
+        ++size_;
+        inserted = true;
+        return value;
+      }
+      if (s.cell == c)
+      {
+        inserted = false;
+        return s.value;
+      }
+      i = (i + 1) & mask_;
+    }
+  }
+
+private:
+  struct Slot
+  {
+    Cell cell;
+    int32_t value = -1;
+  };
+
+  static std::size_t hash(const Cell& c)
+  {
+    uint64_t h = static_cast<uint32_t>(c.x) * 0x9E3779B97F4A7C15ull;
+    h ^= static_cast<uint32_t>(c.y) * 0xC2B2AE3D27D4EB4Full + (h >> 29);
+    h ^= static_cast<uint32_t>(c.z) * 0x165667B19E3779F9ull + (h >> 32);
+    h ^= h >> 31;
+    return static_cast<std::size_t>(h);
+  }
+
+  void grow()
+  {
+    std::vector<Slot> old;
+    old.swap(slots_);
+    slots_.assign(old.empty() ? 64 : old.size() * 2, Slot{});
+    mask_ = slots_.size() - 1;
+    size_ = 0;
+    bool ins;
+    for (const Slot& s : old)
+      if (s.value >= 0)
+        findOrInsert(s.cell, s.value, ins);
+  }
+
+  std::vector<Slot> slots_;
+  std::size_t mask_ = 0;
+  std::size_t size_ = 0;
+};
+
+/// \brief Points bucketed by cell (compressed rows): the points of cell k are
+/// order[start[k] .. start[k+1]). Build once, then query the 27 cells around a point.
+class CellBuckets
+{
+public:
+  /// Buckets the points given by `index_of(i)` for i in [0, n) with cell edge `edge`; a point
+  /// whose position(i) is not finite is skipped. position(i) returns Eigen::Vector3f.
+  template <class PositionFn>
+  void build(std::size_t n, double edge, PositionFn&& position)
+  {
+    inv_ = Eigen::Vector3d::Constant(1.0 / edge);
+    map_.reset(n / 4 + 16);
+    cell_of_point_.assign(n, -1);
+    counts_.clear();
+    for (std::size_t i = 0; i < n; ++i)
+    {
+      const Eigen::Vector3f p = position(i);
+      Cell c;
+      if (!cellOf(p.x(), p.y(), p.z(), inv_, c))
+        continue;
+      bool inserted;
+      const int32_t k = map_.findOrInsert(c, static_cast<int32_t>(counts_.size()), inserted);
+      if (inserted)
+        counts_.push_back(0);
+      ++counts_[k];
+      cell_of_point_[i] = k;
+    }
+    start_.assign(counts_.size() + 1, 0);
+    for (std::size_t k = 0; k < counts_.size(); ++k)
+      start_[k + 1] = start_[k] + counts_[k];
+    order_.assign(start_.back(), 0);
+    std::vector<int32_t> fill(start_.begin(), start_.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+      if (cell_of_point_[i] >= 0)
+        order_[fill[cell_of_point_[i]]++] = static_cast<int32_t>(i);
+  }
+
+  /// Calls f(j) for every bucketed point j in the 3x3x3 cells around p.
+  template <class F>
+  void forNeighbourCells(const Eigen::Vector3f& p, F&& f) const
+  {
+    Cell c;
+    if (!cellOf(p.x(), p.y(), p.z(), inv_, c))
+      return;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+        {
+          const int32_t k = map_.find(Cell{c.x + dx, c.y + dy, c.z + dz});
+          if (k < 0)
+            continue;
+          for (int32_t m = start_[k]; m < start_[k + 1]; ++m)
+            f(order_[m]);
+        }
+  }
+
+private:
+  Eigen::Vector3d inv_ = Eigen::Vector3d::Ones();
+  CellMap map_;
+  std::vector<int32_t> cell_of_point_, counts_, start_, order_;
+};
+
+}  // namespace detail
+}  // namespace tabletop
