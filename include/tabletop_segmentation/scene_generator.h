@@ -51,7 +51,7 @@ struct WorldSpec
   bool allow_stacked = true;     ///< some boxes may stand on other boxes
   bool allow_touching = true;    ///< some pairs of objects may be in contact side by side
   double stacked_probability = 0.3;   ///< 0..1, chance that an object is tried as stacked (when a support exists)
-  double touching_probability = 0.35; ///< 0..1, chance that an object is tried as touching another one
+  double touching_probability = 0.25; ///< 0..1, chance that an object is tried as touching another one
   double clearance = 0.03;       ///< meters, smallest gap between objects that do not touch (0.005 .. 0.2)
 };
 
