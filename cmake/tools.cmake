@@ -4,6 +4,25 @@
 add_library(tabletop_metrics src/tools/metrics.cpp)
 target_include_directories(tabletop_metrics PUBLIC include)
 
+# PCD/PLY loading and label writing, the dataset evaluation loop (ROS-free).
+add_library(tabletop_tools
+  src/tools/cloud_io.cpp
+  src/tools/eval.cpp
+)
+target_link_libraries(tabletop_tools PUBLIC tabletop_core tabletop_metrics ${PCL_LIBRARIES})
+
+add_executable(tabletop_segment src/tools/segment_main.cpp)
+target_link_libraries(tabletop_segment PRIVATE tabletop_tools)
+
+add_executable(tabletop_eval src/tools/eval_main.cpp)
+target_link_libraries(tabletop_eval PRIVATE tabletop_tools)
+
+# Put the tools where rosrun finds them.
+set_target_properties(tabletop_segment tabletop_eval PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+install(TARGETS tabletop_segment tabletop_eval
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_metrics test/test_metrics.cpp)
   if(TARGET test_metrics)

@@ -1,0 +1,363 @@
+// tabletop_segment: runs the tabletop pipeline on .pcd / .ply files and writes per-point labels.
+#include <tabletop_segmentation/cloud_io.h>
+#include <tabletop_segmentation/eval.h>
+#include <tabletop_segmentation/params.h>
+#include <tabletop_segmentation/pipeline.h>
+
+#include <Eigen/Geometry>
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace
+{
+
+namespace fs = std::filesystem;
+
+const char* const kTool = "tabletop_segment";
+
+void usage(std::ostream& os)
+{
+  os << "usage: " << kTool
+     << " --input SCENE.pcd|.ply [--input ...] [--output LABELS.pcd] [--config FILE.yaml]\n"
+        "       [--objects OBJECTS.json] [--quiet]\n"
+        "  Finds the table and the objects on it. Inputs may also be given without --input, and may be\n"
+        "  directories (their .pcd and .ply files). With one input file, --output and --objects are files;\n"
+        "  with several inputs or a directory they are directories (created if missing) that receive\n"
+        "  <name>_labels.pcd and <name>_objects.json per input.\n"
+        "  The label PCD has fields x y z label (uint32: 0 = not an object, 1..N = objects) and the\n"
+        "  input's width, height and point order. Without --output nothing is written.\n"
+        "  Exit: 0 ok, 1 an input could not be processed (nothing written for it), 2 usage or config error.\n";
+}
+
+struct Options
+{
+  std::vector<std::string> inputs;
+  std::string output, config, objects;
+  bool quiet = false;
+};
+
+/// Formats a number for JSON (null for NaN / inf).
+std::string num(double v, int precision = 6)
+{
+  if (!std::isfinite(v))
+    return "null";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*g", precision, v);
+  return buf;
+}
+
+std::string vec3(const Eigen::Vector3f& v, int precision = 6)
+{
+  return "[" + num(v.x(), precision) + ", " + num(v.y(), precision) + ", " + num(v.z(), precision) + "]";
+}
+
+std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects)
+{
+  std::ostringstream os;
+  os << "[";
+  for (std::size_t i = 0; i < objects.size(); ++i)
+  {
+    const auto& o = objects[i];
+    const Eigen::Vector3f pos = o.box_pose.translation();
+    const Eigen::Quaternionf q(o.box_pose.rotation());
+    os << (i ? ",\n " : "\n ") << "{\"label\": " << o.label << ", \"point_count\": " << o.point_count
+       << ", \"centroid\": " << vec3(o.centroid) << ",\n  \"box\": {\"position\": " << vec3(pos)
+       << ", \"orientation\": [" << num(q.x()) << ", " << num(q.y()) << ", " << num(q.z()) << ", " << num(q.w())
+       << "], \"dimensions\": " << vec3(o.box_dimensions) << "},\n  \"aabb_table_frame\": {\"min\": "
+       << vec3(o.aabb_min) << ", \"max\": " << vec3(o.aabb_max) << "},\n  \"color\": ";
+    if (o.has_color)
+      os << "[" << int(o.r) << ", " << int(o.g) << ", " << int(o.b) << "]";
+    else
+      os << "null";
+    if (o.has_intensity)
+      os << ", \"intensity\": " << num(o.intensity);
+    os << "}";
+  }
+  os << (objects.empty() ? "]\n" : "\n]\n");
+  return os.str();
+}
+
+template <typename PointT>
+void printResult(const std::string& name, const tabletop::LoadedCloud& cloud,
+                 const tabletop::PipelineResult<PointT>& r)
+{
+  std::printf("%s: %zu points (%ux%u, %s), status: %s\n", name.c_str(), cloud.size(), cloud.width, cloud.height,
+              tabletop::toString(cloud.layout).c_str(), r.status.c_str());
+  if (!cloud.warning.empty())
+    std::printf("  warning: %s\n", cloud.warning.c_str());
+  const auto& p = r.plane;
+  if (p.found)
+  {
+    std::printf("table: plane %.4f %.4f %.4f %.4f (a b c d, m), axis (%.3f, %.3f, %.3f) %s, "
+                "size %.2f x %.2f m, %zu inliers (of %zu downsampled points)\n",
+                p.coefficients[0], p.coefficients[1], p.coefficients[2], p.coefficients[3], p.axis_used.x(),
+                p.axis_used.y(), p.axis_used.z(), p.axis_source.c_str(), r.hull.size.x(), r.hull.size.y(),
+                p.inliers.size(), r.normals.size());
+  }
+  else
+  {
+    std::printf("table: none (%s)\n", p.reason.empty() ? r.status.c_str() : p.reason.c_str());
+  }
+  for (const auto& o : r.objects)
+  {
+    std::printf("object %u: %zu points, centroid (%.3f, %.3f, %.3f) m, box %.1f x %.1f x %.1f cm", o.label,
+                o.point_count, o.centroid.x(), o.centroid.y(), o.centroid.z(), 100.0 * o.box_dimensions.x(),
+                100.0 * o.box_dimensions.y(), 100.0 * o.box_dimensions.z());
+    if (o.has_color)
+      std::printf(", color (%d, %d, %d)", o.r, o.g, o.b);
+    if (o.has_intensity)
+      std::printf(", intensity %.3f", o.intensity);
+    std::printf("\n");
+  }
+  std::printf("timing:");
+  for (const auto& t : r.timings)
+    std::printf(" %s %.1f", t.name.c_str(), t.ms);
+  std::printf(" total %.1f ms\n", r.total_ms);
+}
+
+bool isDirectory(const std::string& p)
+{
+  std::error_code ec;
+  return fs::is_directory(p, ec);
+}
+
+/// .pcd and .ply files of a directory, natural order.
+std::vector<std::string> cloudFilesIn(const std::string& dir)
+{
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+  {
+    std::string ext = it->path().extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if ((ext == ".pcd" || ext == ".ply") && it->is_regular_file(ec))
+      names.push_back(it->path().filename().string());
+  }
+  std::sort(names.begin(), names.end(), tabletop::naturalLess);
+  std::vector<std::string> out;
+  for (const auto& n : names)
+    out.push_back((fs::path(dir) / n).string());
+  return out;
+}
+
+bool sameFile(const std::string& a, const std::string& b)
+{
+  std::error_code ec;
+  return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
+}
+
+/// Processes one file; returns the number of objects, or -1 after printing the error.
+int processOne(const tabletop::TabletopPipeline& pipeline, const std::string& input, const std::string& labels_out,
+               const std::string& objects_out, bool verbose, double* total_ms)
+{
+  try
+  {
+    if (!labels_out.empty() && sameFile(input, labels_out))
+      throw tabletop::CloudIoError("--output would overwrite the input");
+    const tabletop::LoadedCloud cloud = tabletop::loadCloud(input);
+    int n = 0;
+    tabletop::withTypedCloud(cloud, [&](const auto& typed) {
+      using PointT = typename std::decay_t<decltype(typed)>::PointType;
+      tabletop::PipelineResult<PointT> r;
+      pipeline.process(typed, r);
+      if (verbose)
+        printResult(fs::path(input).filename().string(), cloud, r);
+      if (r.labels.size() != cloud.size())
+        throw tabletop::CloudIoError("internal: pipeline returned " + std::to_string(r.labels.size()) +
+                                     " labels for " + std::to_string(cloud.size()) + " points");
+      if (!labels_out.empty())
+      {
+        tabletop::writePcdAtomic(labels_out, tabletop::makeLabelCloud(typed, r.labels));
+        if (verbose)
+          std::printf("wrote %s\n", labels_out.c_str());
+      }
+      if (!objects_out.empty())
+      {
+        tabletop::writeTextAtomic(objects_out, objectsJson(r.objects));
+        if (verbose)
+          std::printf("wrote %s\n", objects_out.c_str());
+      }
+      n = static_cast<int>(r.objects.size());
+      if (total_ms)
+        *total_ms = r.total_ms;
+    });
+    return n;
+  }
+  catch (const std::exception& e)
+  {
+    std::fflush(stdout);
+    std::cerr << kTool << ": " << input << ": " << e.what() << std::endl;
+    return -1;
+  }
+}
+
+bool ensureDirectory(const std::string& dir, const char* what)
+{
+  std::error_code ec;
+  if (fs::is_directory(dir, ec))
+    return true;
+  if (fs::exists(dir, ec))
+  {
+    std::cerr << kTool << ": " << dir << ": " << what << " must be a directory with several inputs" << std::endl;
+    return false;
+  }
+  if (!fs::create_directories(dir, ec))
+  {
+    std::cerr << kTool << ": " << dir << ": cannot create directory: " << ec.message() << std::endl;
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  Options opt;
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string a = argv[i];
+    auto value = [&](const char* name) -> std::string {
+      if (i + 1 >= argc)
+      {
+        std::cerr << kTool << ": " << name << " needs a value" << std::endl;
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help")
+    {
+      usage(std::cout);
+      return 0;
+    }
+    else if (a == "--input" || a == "-i")
+      opt.inputs.push_back(value("--input"));
+    else if (a == "--output" || a == "-o")
+      opt.output = value("--output");
+    else if (a == "--config" || a == "-c")
+      opt.config = value("--config");
+    else if (a == "--objects")
+      opt.objects = value("--objects");
+    else if (a == "--quiet" || a == "-q")
+      opt.quiet = true;
+    else if (a.size() > 1 && a[0] == '-')
+    {
+      std::cerr << kTool << ": unknown option " << a << " (see --help)" << std::endl;
+      return 2;
+    }
+    else
+      opt.inputs.push_back(a);
+  }
+  if (opt.inputs.empty())
+  {
+    std::cerr << kTool << ": no input (see --help)" << std::endl;
+    return 2;
+  }
+
+  tabletop::PipelineParams params;
+  if (!opt.config.empty())
+  {
+    try
+    {
+      params = tabletop::loadParamsYaml(opt.config);
+    }
+    catch (const std::exception& e)
+    {
+      std::cerr << kTool << ": " << opt.config << ": " << e.what() << std::endl;
+      return 2;
+    }
+  }
+  std::unique_ptr<tabletop::TabletopPipeline> pipeline;
+  try
+  {
+    pipeline = std::make_unique<tabletop::TabletopPipeline>(params);
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << kTool << ": " << (opt.config.empty() ? std::string("parameters") : opt.config) << ": " << e.what()
+              << std::endl;
+    return 2;
+  }
+
+  // Expand directories.
+  bool multi = opt.inputs.size() > 1;
+  std::vector<std::string> files;
+  for (const auto& in : opt.inputs)
+  {
+    if (isDirectory(in))
+    {
+      multi = true;
+      const auto listed = cloudFilesIn(in);
+      if (listed.empty())
+        std::cerr << kTool << ": " << in << ": no .pcd or .ply files" << std::endl;
+      files.insert(files.end(), listed.begin(), listed.end());
+    }
+    else
+      files.push_back(in);
+  }
+  if (files.empty())
+    return 1;
+
+  if (!multi)
+  {
+    // An existing directory as --output / --objects receives <name>_labels.pcd / <name>_objects.json.
+    const std::string stem = fs::path(files[0]).stem().string();
+    const std::string labels_out =
+        isDirectory(opt.output) ? (fs::path(opt.output) / (stem + "_labels.pcd")).string() : opt.output;
+    const std::string objects_out =
+        isDirectory(opt.objects) ? (fs::path(opt.objects) / (stem + "_objects.json")).string() : opt.objects;
+    const int n = processOne(*pipeline, files[0], labels_out, objects_out, !opt.quiet, nullptr);
+    return n < 0 ? 1 : 0;
+  }
+
+  // Several inputs: outputs are directories, one file per input.
+  if (!opt.output.empty() && !ensureDirectory(opt.output, "--output"))
+    return 2;
+  if (!opt.objects.empty() && !ensureDirectory(opt.objects, "--objects"))
+    return 2;
+  std::set<std::string> stems;
+  for (const auto& f : files)
+  {
+    if (!stems.insert(fs::path(f).stem().string()).second)
+    {
+      std::cerr << kTool << ": " << f << ": two inputs named " << fs::path(f).stem().string()
+                << " would write the same output" << std::endl;
+      return 2;
+    }
+  }
+  int failed = 0;
+  for (std::size_t i = 0; i < files.size(); ++i)
+  {
+    const std::string stem = fs::path(files[i]).stem().string();
+    const std::string labels_out = opt.output.empty() ? "" : (fs::path(opt.output) / (stem + "_labels.pcd")).string();
+    const std::string objects_out =
+        opt.objects.empty() ? "" : (fs::path(opt.objects) / (stem + "_objects.json")).string();
+    double ms = 0.0;
+    const int n = processOne(*pipeline, files[i], labels_out, objects_out, false, &ms);
+    if (n < 0)
+    {
+      ++failed;
+      continue;
+    }
+    if (!opt.quiet)
+      std::printf("[%zu/%zu] %s: %d objects, %.0f ms\n", i + 1, files.size(), fs::path(files[i]).filename().c_str(), n,
+                  ms);
+    std::fflush(stdout);
+  }
+  if (!opt.quiet && !opt.output.empty())
+    std::printf("wrote %zu label files to %s\n", files.size() - failed, opt.output.c_str());
+  if (failed)
+    std::cerr << kTool << ": " << failed << " of " << files.size() << " inputs failed" << std::endl;
+  return failed ? 1 : 0;
+}
