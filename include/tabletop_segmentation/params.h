@@ -181,13 +181,14 @@ struct PrismParams
 /// \brief Euclidean clustering of the prism points, then an optional split of touching / stacked objects.
 struct ClusterParams
 {
-  double tolerance = 0.02;         ///< meters, largest gap inside one cluster
-  int min_cluster_size = 30;       ///< points of the clustered (downsampled) cloud
-  int max_cluster_size = 1000000;  ///< points of the clustered (downsampled) cloud
-  bool refine = true;              ///< split touching / stacked objects
-  double concave_angle_deg = 30.0; ///< refine: a concave crease sharper than this separates objects
-  double smooth_angle_deg = 12.0;  ///< refine: neighbours whose normals differ less always stay together
-  int min_segment_size = 30;       ///< refine: smaller pieces merge back into a neighbour
+  double tolerance = 0.02;          ///< meters, largest gap inside one cluster
+  int min_cluster_size = 30;        ///< points of the clustered (downsampled) cloud
+  int max_cluster_size = 1000000;   ///< points of the clustered (downsampled) cloud
+  bool refine = true;               ///< split touching / stacked objects
+  double concave_angle_deg = 25.0;  ///< refine: a concave crease sharper than this separates objects
+  double fold_angle_deg = 120.0;    ///< refine: a fold sharper than this (e.g. a cup's rim) separates surfaces
+  double boundary_radius = 0.02;    ///< refine: neighbourhood in which creases are looked for, meters
+  int min_segment_size = 30;        ///< refine: smaller pieces merge back into a neighbour
 
   template <class V>
   void visit(V&& v)
@@ -197,7 +198,8 @@ struct ClusterParams
     v(max_cluster_size, ParamInfo{"max_cluster_size", 1, 100000000, "points", "Largest object (downsampled points)", nullptr});
     v(refine, ParamInfo{"refine", 0, 1, "", "Split touching and stacked objects at concave creases", nullptr});
     v(concave_angle_deg, ParamInfo{"concave_angle_deg", 0, 180, "deg", "Refine: concave creases sharper than this separate objects", nullptr});
-    v(smooth_angle_deg, ParamInfo{"smooth_angle_deg", 0, 180, "deg", "Refine: neighbours with normals closer than this stay together", nullptr});
+    v(fold_angle_deg, ParamInfo{"fold_angle_deg", 0, 180, "deg", "Refine: folds sharper than this (cup rims) separate surfaces", nullptr});
+    v(boundary_radius, ParamInfo{"boundary_radius", 0.001, 0.2, "m", "Refine: neighbourhood searched for creases", nullptr});
     v(min_segment_size, ParamInfo{"min_segment_size", 1, 100000000, "points", "Refine: smaller pieces merge into a neighbour", nullptr});
   }
 };

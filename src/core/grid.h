@@ -148,6 +148,7 @@ public:
     map_.reset(n / 4 + 16);
     cell_of_point_.assign(n, -1);
     counts_.clear();
+    cells_.clear();
     for (std::size_t i = 0; i < n; ++i)
     {
       const Eigen::Vector3f p = position(i);
@@ -158,6 +159,8 @@ public:
       const int32_t k = map_.findOrInsert(c, static_cast<int32_t>(counts_.size()), inserted);
       if (inserted)
         counts_.push_back(0);
+      if (inserted)
+        cells_.push_back(c);
       ++counts_[k];
       cell_of_point_[i] = k;
     }
@@ -190,9 +193,31 @@ public:
         }
   }
 
+  /// Number of non-empty cells.
+  std::size_t numCells() const { return cells_.size(); }
+
+  /// Points of cell k: order()[start(k) .. start(k + 1)).
+  int32_t start(std::size_t k) const { return start_[k]; }
+  const std::vector<int32_t>& order() const { return order_; }
+
+  /// Appends to out the points of the 3x3x3 cells around cell k (k's own included).
+  void gatherAround(std::size_t k, std::vector<int32_t>& out) const
+  {
+    const Cell c = cells_[k];
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+        {
+          const int32_t m = map_.find(Cell{c.x + dx, c.y + dy, c.z + dz});
+          if (m >= 0)
+            out.insert(out.end(), order_.begin() + start_[m], order_.begin() + start_[m + 1]);
+        }
+  }
+
 private:
   Eigen::Vector3d inv_ = Eigen::Vector3d::Ones();
   CellMap map_;
+  std::vector<Cell> cells_;
   std::vector<int32_t> cell_of_point_, counts_, start_, order_;
 };
 

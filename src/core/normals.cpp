@@ -60,27 +60,57 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   const float r2 = static_cast<float>(params.radius * params.radius);
   const Eigen::Vector3f view = input.sensor_origin_.template head<3>();
   for (std::size_t i = 0; i < input.size(); ++i)
+    setNaNNormal(out[i]);
+  // Queries grouped by cell: the 27-cell neighbourhood is gathered once per cell into a
+  // contiguous array, then every query of that cell scans it.
+  const bool same = &input == &surface;
+  thread_local detail::CellBuckets query_buckets;
+  const detail::CellBuckets* qb = &buckets;
+  if (!same)
   {
-    PointNT& q = out[i];
-    const Eigen::Vector3f p(input[i].x, input[i].y, input[i].z);
-    if (!p.allFinite())
+    query_buckets.build(input.size(), params.radius,
+                        [&](std::size_t i) { return Eigen::Vector3f(input[i].x, input[i].y, input[i].z); });
+    qb = &query_buckets;
+  }
+  thread_local std::vector<int32_t> cand;
+  thread_local std::vector<Eigen::Vector3f> cand_pos;
+  for (std::size_t k = 0; k < qb->numCells(); ++k)
+  {
+    cand.clear();
+    if (same)
+      buckets.gatherAround(k, cand);
+    else
     {
-      setNaNNormal(q);
-      continue;
+      const int32_t first = qb->order()[qb->start(k)];
+      buckets.forNeighbourCells(Eigen::Vector3f(input[first].x, input[first].y, input[first].z),
+                                [&](int j) { cand.push_back(j); });
     }
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
-    int count = 0;
-    buckets.forNeighbourCells(p, [&](int j) {
-      const Eigen::Vector3f d(surface[j].x - p.x(), surface[j].y - p.y(), surface[j].z - p.z());
-      if (d.squaredNorm() > r2)
-        return;
-      const Eigen::Vector3d dd = d.cast<double>();
-      sum += dd;
-      outer += dd * dd.transpose();
-      ++count;
-    });
-    normalFromMoments(sum, outer, count, p, view, q);
+    cand_pos.resize(cand.size());
+    for (std::size_t m = 0; m < cand.size(); ++m)
+      cand_pos[m] = Eigen::Vector3f(surface[cand[m]].x, surface[cand[m]].y, surface[cand[m]].z);
+    for (int32_t m = qb->start(k); m < qb->start(k + 1); ++m)
+    {
+      const int32_t i = qb->order()[m];
+      const Eigen::Vector3f p(input[i].x, input[i].y, input[i].z);
+      // Moments relative to the query point: small numbers, float is exact enough.
+      float sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
+      int count = 0;
+      for (const Eigen::Vector3f& c : cand_pos)
+      {
+        // Branch-free: the radius test is a 0/1 weight (no mispredictions on the boundary).
+        const float dx = c.x() - p.x(), dy = c.y() - p.y(), dz = c.z() - p.z();
+        const float w = (dx * dx + dy * dy + dz * dz <= r2) ? 1.f : 0.f;
+        const float wx = w * dx, wy = w * dy, wz = w * dz;
+        sx += wx, sy += wy, sz += wz;
+        sxx += wx * dx, sxy += wx * dy, sxz += wx * dz;
+        syy += wy * dy, syz += wy * dz, szz += wz * dz;
+        count += static_cast<int>(w);
+      }
+      const Eigen::Vector3d sum(sx, sy, sz);
+      Eigen::Matrix3d outer;
+      outer << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
+      normalFromMoments(sum, outer, count, p, view, out[i]);
+    }
   }
 }
 
