@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 #include <string>
@@ -536,6 +537,58 @@ TEST(SceneGenerator, NoiseFreePointsLieOnTheirSurfaces)
       EXPECT_LT(worst_object, 1e-3f);  // every object point on its own object's surface
       EXPECT_GT(s.table_points, 10000);
     }
+  }
+}
+
+TEST(SceneGenerator, NearestSurfaceWinsAndMissesHitNothing)
+{
+  for (uint32_t seed = 0; seed < 5; ++seed)
+  {
+    const ts::World w = ts::generateWorld(ts::WorldSpec{seed});
+    const ts::Camera cam = ts::defaultCamera(w, seed);
+    const ts::Scene s = ts::render(w, cam, exact());
+    std::vector<Eigen::Isometry3f> inv;
+    for (const auto& o : w.objects)
+      inv.push_back(o.pose.inverse(Eigen::Isometry) * cam.pose_in_base);  // camera -> object
+    const Eigen::Isometry3f table_inv = w.table_pose.inverse(Eigen::Isometry) * cam.pose_in_base;
+    auto blocked = [&](const Eigen::Vector3f& pc) {
+      for (size_t k = 0; k < w.objects.size(); ++k)
+      {
+        const ts::Object& o = w.objects[k];
+        const Eigen::Vector3f p = inv[k] * pc;
+        const Eigen::Vector3f h = 0.5f * o.dimensions;
+        const bool in = o.shape == "cylinder"
+                            ? p.x() * p.x() + p.y() * p.y() <= h.x() * h.x() && std::fabs(p.z()) <= h.z()
+                            : (p.cwiseAbs().array() <= h.array()).all();
+        if (in)
+          return true;
+      }
+      return false;
+    };
+    // Depth at which the ray crosses the table top inside its rectangle, or +inf.
+    auto tableCrossing = [&](const Eigen::Vector3f& ray) {
+      const Eigen::Vector3f o = table_inv.translation(), d = table_inv.linear() * ray;
+      const float z = -o.z() / d.z();
+      const Eigen::Vector3f q = o + z * d;
+      return z > 0.f && std::fabs(q.x()) <= 0.5f * w.table_size.x() && std::fabs(q.y()) <= 0.5f * w.table_size.y()
+                 ? z
+                 : std::numeric_limits<float>::infinity();
+    };
+    int rays = 0;
+    for (int v = 3; v < cam.height; v += 11)
+      for (int u = 5; u < cam.width; u += 13)
+      {
+        const auto& p = s.cloud.at(u, v);
+        const Eigen::Vector3f ray(static_cast<float>((u - cam.cx) / cam.fx), static_cast<float>((v - cam.cy) / cam.fy), 1.f);
+        // From the camera to 2 mm before the hit (or to 3 m for a miss) the ray is in free space.
+        const float end = std::isfinite(p.z) ? p.z - 0.002f / ray.norm() : 3.f;
+        bool hit = tableCrossing(ray) < end;
+        for (float z = 0.05f; z < end && !hit; z += 0.004f)
+          hit = blocked(z * ray);
+        EXPECT_FALSE(hit) << "seed " << seed << " pixel " << u << "," << v << " label " << p.label;
+        ++rays;
+      }
+    EXPECT_GT(rays, 1500);
   }
 }
 
