@@ -1,0 +1,20 @@
+# Messages and dynamic_reconfigure configs of the nodelet suite.
+# Included by the top-level CMakeLists.txt BEFORE catkin_package().
+add_message_files(DIRECTORY msg FILES
+  Table.msg
+  Object.msg
+  ObjectArray.msg
+  CloudAddress.msg
+)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+
+# One .cfg per stage; the composite nodelet hosts all seven, one per stage namespace.
+generate_dynamic_reconfigure_options(
+  cfg/VoxelGrid.cfg
+  cfg/Crop.cfg
+  cfg/Normals.cfg
+  cfg/Plane.cfg
+  cfg/Hull.cfg
+  cfg/Prism.cfg
+  cfg/Clusters.cfg
+)

@@ -1,0 +1,56 @@
+# ---- nodelet suite: thin ROS glue over tabletop_core ----
+# Heavy PCL conversion templates live in src/nodelets/cloud.cpp and results.cpp only; each nodelet's
+# own .cpp calls the core's explicitly instantiated stages.
+add_library(tabletop_nodelets
+  src/nodelets/cloud.cpp
+  src/nodelets/results.cpp
+  src/nodelets/base.cpp
+  src/nodelets/voxel_grid.cpp
+  src/nodelets/crop_box.cpp
+  src/nodelets/normal_estimation.cpp
+  src/nodelets/table_plane.cpp
+  src/nodelets/table_hull.cpp
+  src/nodelets/polygonal_prism.cpp
+  src/nodelets/euclidean_clusters.cpp
+  src/nodelets/tabletop_segmentation.cpp
+  src/nodelets/cloud_file_source.cpp
+)
+target_include_directories(tabletop_nodelets PUBLIC include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+target_link_libraries(tabletop_nodelets PUBLIC tabletop_core ${catkin_LIBRARIES})
+add_dependencies(tabletop_nodelets ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
+
+# Every nodelet also runs as its own node.
+set(TABLETOP_STANDALONE
+  "tabletop_voxel_grid:tabletop_segmentation/VoxelGrid"
+  "tabletop_crop_box:tabletop_segmentation/CropBox"
+  "tabletop_normal_estimation:tabletop_segmentation/NormalEstimation"
+  "tabletop_table_plane:tabletop_segmentation/TablePlane"
+  "tabletop_table_hull:tabletop_segmentation/TableHull"
+  "tabletop_polygonal_prism:tabletop_segmentation/PolygonalPrism"
+  "tabletop_euclidean_clusters:tabletop_segmentation/EuclideanClusters"
+  "tabletop_segmentation_node:tabletop_segmentation/TabletopSegmentation"
+  "tabletop_cloud_file_source:tabletop_segmentation/CloudFileSource")
+add_custom_target(tabletop_nodes)
+foreach(entry ${TABLETOP_STANDALONE})
+  string(REPLACE ":" ";" parts ${entry})
+  list(GET parts 0 exe)
+  list(GET parts 1 type)
+  string(REPLACE "tabletop_" "" node_name ${exe})
+  add_executable(${exe} src/nodelets/standalone_main.cpp)
+  target_compile_definitions(${exe} PRIVATE TABLETOP_NODELET_TYPE="${type}" TABLETOP_NODELET_NAME="${node_name}")
+  target_include_directories(${exe} PRIVATE ${catkin_INCLUDE_DIRS})
+  target_link_libraries(${exe} ${catkin_LIBRARIES})
+  set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  add_dependencies(tabletop_nodes ${exe})
+endforeach()
+
+install(TARGETS tabletop_nodelets ${TABLETOP_STANDALONE_TARGETS}
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  include(${CMAKE_CURRENT_LIST_DIR}/nodelet_tests.cmake OPTIONAL)
+endif()

@@ -1,0 +1,7 @@
+# Debug (~debug_addresses: true): the in-memory address of a cloud a stage received or published,
+# to prove zero-copy transport inside one nodelet manager. header = the cloud's header.
+std_msgs/Header header
+# "input" or "output"
+string direction
+# address of the pcl::PointCloud object (0 for a cloud that arrived serialized and has not been converted yet)
+uint64 cloud_address

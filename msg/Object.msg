@@ -1,0 +1,28 @@
+# One object on the table. Geometry in the input cloud's frame unless said otherwise.
+
+# 1..N, also its value in the ~labels cloud
+uint32 label
+
+# Mean of the object's points (meters), with the input's header
+geometry_msgs/Point centroid
+geometry_msgs/PointStamped centroid_stamped
+
+# Oriented bounding box: center and orientation (box z = table normal), size along the box axes (meters)
+geometry_msgs/Pose box_pose
+geometry_msgs/Vector3 box_dimensions
+
+# Axis-aligned box in the table frame (z up, meters); its bottom reaches the table when the object stands on it
+geometry_msgs/Point aabb_min
+geometry_msgs/Point aabb_max
+
+# Number of full-resolution points
+uint32 point_count
+
+# Mean color (has_color) and mean intensity (has_intensity) of the points
+bool has_color
+std_msgs/ColorRGBA color
+bool has_intensity
+float32 intensity
+
+# Indices of the object's points in the input cloud (full resolution when the stage had it)
+int32[] indices

@@ -1,0 +1,144 @@
+#include <tabletop_segmentation/nodelets/base.h>
+
+#include <tabletop_segmentation/CloudAddress.h>
+
+#include <map>
+
+namespace tabletop
+{
+
+void FrameStats::received()
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++received_;
+}
+
+void FrameStats::processed(double ms, bool bad)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  ++processed_;
+  if (bad)
+    ++bad_;
+  last_ms_ = ms;
+  total_ms_ += ms;
+  max_ms_ = std::max(max_ms_, ms);
+}
+
+void FrameStats::report(diagnostic_updater::DiagnosticStatusWrapper& stat)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  const ros::WallTime now = ros::WallTime::now();
+  double rate = 0.0;
+  if (!last_report_.isZero() && now > last_report_)
+    rate = double(received_ - received_at_last_report_) / (now - last_report_).toSec();
+  last_report_ = now;
+  received_at_last_report_ = received_;
+  // Frames that arrived but never produced a result (e.g. no partner with the same stamp).
+  const uint64_t dropped = received_ > processed_ ? received_ - processed_ : 0;
+  if (bad_ > 0)
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "some frames had bad input (answered with empty results)");
+  else
+    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "ok");
+  stat.add("input rate (Hz)", rate);
+  stat.add("frames received", received_);
+  stat.add("frames processed", processed_);
+  stat.add("frames dropped (no result)", dropped);
+  stat.add("frames with bad input", bad_);
+  stat.add("processing time last (ms)", last_ms_);
+  stat.add("processing time mean (ms)", processed_ ? total_ms_ / double(processed_) : 0.0);
+  stat.add("processing time max (ms)", max_ms_);
+}
+
+StageNodelet::~StageNodelet() = default;
+
+void StageNodelet::onInit()
+{
+  NodeletLazy::onInit();
+
+  std::string point_type;
+  pnh_->param<std::string>("point_type", point_type, "auto");
+  if (!parseLayoutRequest(point_type, layout_request_))
+  {
+    const std::string why =
+        pnh_->resolveName("point_type") + " = '" + point_type + "' is not one of auto, xyz, xyzrgb, xyzi";
+    NODELET_FATAL("%s", why.c_str());
+    throw InvalidParameter(why);
+  }
+  pnh_->param("approximate_sync", approximate_sync_, false);
+  pnh_->param("queue_size", queue_size_, 5);
+  if (queue_size_ < 1)
+  {
+    const std::string why = pnh_->resolveName("queue_size") + " must be >= 1";
+    NODELET_FATAL("%s", why.c_str());
+    throw InvalidParameter(why);
+  }
+  pnh_->param("debug_addresses", debug_addresses_, false);
+
+  try
+  {
+    initParams();
+  }
+  catch (const std::exception& e)
+  {
+    NODELET_FATAL("invalid configuration, nodelet not started: %s", e.what());
+    throw;
+  }
+
+  if (debug_addresses_)
+    address_pub_ = pnh_->advertise<tabletop_segmentation::CloudAddress>("debug/addresses", 100);
+  advertiseOutputs();
+
+  updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
+  updater_->setHardwareID("none");
+  updater_->add("frames", &stats_, &FrameStats::report);
+  diagnostics_timer_ = pnh_->createTimer(ros::Duration(1.0), &StageNodelet::updateDiagnostics, this);
+
+  onInitPostProcess();
+}
+
+void StageNodelet::updateDiagnostics(const ros::TimerEvent&)
+{
+  if (updater_)
+    updater_->force_update();
+}
+
+bool StageNodelet::resolveInput(const CloudMessage& msg, AnyCloud& out, const char* input_name)
+{
+  const std::string why = resolveCloud(msg, layout_request_, out);
+  if (why.empty())
+    return true;
+  warnFrame(std::string("bad ") + input_name + ": " + why);
+  return false;
+}
+
+void StageNodelet::warnFrame(const std::string& why)
+{
+  // One warning per 5 s per kind of reason (the text up to the first digit), so a stream of bad
+  // frames does not flood the log but a new kind of problem is still reported.
+  static const double period = 5.0;
+  const std::string kind = why.substr(0, why.find_first_of("0123456789"));
+  const ros::WallTime now = ros::WallTime::now();
+  static std::mutex mutex;
+  static std::map<std::pair<const void*, std::string>, ros::WallTime> last;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    auto& t = last[{this, kind}];
+    if (!t.isZero() && (now - t).toSec() < period)
+      return;
+    t = now;
+  }
+  NODELET_WARN("%s (publishing an empty result)", why.c_str());
+}
+
+void StageNodelet::publishAddress(const CloudMessage& msg, bool input)
+{
+  if (!debug_addresses_)
+    return;
+  tabletop_segmentation::CloudAddress a;
+  a.header = msg.header;
+  a.direction = input ? "input" : "output";
+  a.cloud_address = msg.cloudAddress();
+  address_pub_.publish(a);
+}
+
+}  // namespace tabletop

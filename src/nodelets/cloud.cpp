@@ -1,0 +1,289 @@
+// CloudMessage: validation of PointCloud2 and conversion to / from the typed pcl clouds.
+// This is the one translation unit that instantiates pcl's PointCloud2 conversions for the six types.
+#include <tabletop_segmentation/nodelets/cloud.h>
+
+#include <pcl_conversions/pcl_conversions.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+
+#include <algorithm>
+#include <sstream>
+
+namespace tabletop
+{
+namespace
+{
+template <typename T>
+struct Tag
+{
+  using type = T;
+};
+
+const sensor_msgs::PointField* findField(const sensor_msgs::PointCloud2& msg, const std::string& name)
+{
+  for (const auto& f : msg.fields)
+    if (f.name == name)
+      return &f;
+  return nullptr;
+}
+
+uint32_t fieldSize(uint8_t datatype)
+{
+  switch (datatype)
+  {
+    case sensor_msgs::PointField::INT8:
+    case sensor_msgs::PointField::UINT8:
+      return 1;
+    case sensor_msgs::PointField::INT16:
+    case sensor_msgs::PointField::UINT16:
+      return 2;
+    case sensor_msgs::PointField::INT32:
+    case sensor_msgs::PointField::UINT32:
+    case sensor_msgs::PointField::FLOAT32:
+      return 4;
+    case sensor_msgs::PointField::FLOAT64:
+      return 8;
+    default:
+      return 0;
+  }
+}
+
+template <typename PointT>
+std::string convert(const sensor_msgs::PointCloud2& raw, AnyCloud& out)
+{
+  auto cloud = boost::make_shared<pcl::PointCloud<PointT>>();
+  pcl::fromROSMsg(raw, *cloud);
+  out = CloudConstPtr<PointT>(cloud);
+  return "";
+}
+
+template <typename PointT>
+std::string typeName(Tag<PointT>);
+template <>
+std::string typeName(Tag<pcl::PointXYZ>)
+{
+  return "xyz";
+}
+template <>
+std::string typeName(Tag<pcl::PointXYZRGB>)
+{
+  return "xyzrgb";
+}
+template <>
+std::string typeName(Tag<pcl::PointXYZI>)
+{
+  return "xyzi";
+}
+template <>
+std::string typeName(Tag<pcl::PointNormal>)
+{
+  return "xyz+normal";
+}
+template <>
+std::string typeName(Tag<pcl::PointXYZRGBNormal>)
+{
+  return "xyzrgb+normal";
+}
+template <>
+std::string typeName(Tag<pcl::PointXYZINormal>)
+{
+  return "xyzi+normal";
+}
+}  // namespace
+
+bool parseLayoutRequest(const std::string& text, LayoutRequest& out)
+{
+  if (text == "auto")
+  {
+    out.automatic = true;
+    return true;
+  }
+  out.automatic = false;
+  if (text == "xyz")
+    out.layout = PointLayout::XYZ;
+  else if (text == "xyzrgb")
+    out.layout = PointLayout::XYZRGB;
+  else if (text == "xyzi")
+    out.layout = PointLayout::XYZI;
+  else
+    return false;
+  return true;
+}
+
+const sensor_msgs::PointCloud2& CloudMessage::wire() const
+{
+  std::lock_guard<std::mutex> lock(wire_mutex_);
+  if (!wire_)
+  {
+    wire_ = boost::make_shared<sensor_msgs::PointCloud2>();
+    std::visit(
+        [&](const auto& c) {
+          using C = std::decay_t<decltype(c)>;
+          if constexpr (!std::is_same_v<C, std::monostate>)
+          {
+            if (c)
+              pcl::toROSMsg(*c, *wire_);
+          }
+          else if (raw)
+          {
+            *wire_ = *raw;
+          }
+        },
+        cloud);
+    wire_->header = header;  // the exact stamp, not the microsecond one of pcl::PCLHeader
+  }
+  return *wire_;
+}
+
+uint64_t CloudMessage::cloudAddress() const
+{
+  return std::visit(
+      [](const auto& c) -> uint64_t {
+        using C = std::decay_t<decltype(c)>;
+        if constexpr (std::is_same_v<C, std::monostate>)
+          return 0;
+        else
+          return reinterpret_cast<uint64_t>(c.get());
+      },
+      cloud);
+}
+
+std::size_t CloudMessage::size() const
+{
+  if (!std::holds_alternative<std::monostate>(cloud))
+    return cloudSize(cloud);
+  if (raw)
+    return static_cast<std::size_t>(raw->width) * raw->height;
+  return 0;
+}
+
+std::size_t cloudSize(const AnyCloud& cloud)
+{
+  return std::visit(
+      [](const auto& c) -> std::size_t {
+        using C = std::decay_t<decltype(c)>;
+        if constexpr (std::is_same_v<C, std::monostate>)
+          return 0;
+        else
+          return c ? c->size() : 0;
+      },
+      cloud);
+}
+
+std::string describe(const AnyCloud& cloud)
+{
+  return std::visit(
+      [](const auto& c) -> std::string {
+        using C = std::decay_t<decltype(c)>;
+        if constexpr (std::is_same_v<C, std::monostate>)
+          return "none";
+        else
+          return typeName(Tag<typename C::element_type::PointType>());
+      },
+      cloud);
+}
+
+std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg)
+{
+  std::ostringstream why;
+  if (msg.is_bigendian)
+    return "big-endian PointCloud2 is not supported";
+  uint64_t extent = 0;
+  for (const auto& f : msg.fields)
+  {
+    const uint32_t size = fieldSize(f.datatype);
+    if (size == 0)
+    {
+      why << "field '" << f.name << "' has unknown datatype " << int(f.datatype);
+      return why.str();
+    }
+    extent = std::max<uint64_t>(extent, uint64_t(f.offset) + uint64_t(size) * std::max<uint32_t>(f.count, 1));
+  }
+  for (const char* name : {"x", "y", "z"})
+  {
+    const sensor_msgs::PointField* f = findField(msg, name);
+    if (!f)
+    {
+      why << "no '" << name << "' field (fields:";
+      for (const auto& g : msg.fields)
+        why << " " << g.name;
+      why << ")";
+      return why.str();
+    }
+    if (f->datatype != sensor_msgs::PointField::FLOAT32)
+    {
+      why << "field '" << name << "' is not FLOAT32";
+      return why.str();
+    }
+  }
+  const uint64_t points = uint64_t(msg.width) * msg.height;
+  if (points == 0)
+    return "";
+  if (msg.point_step < extent)
+  {
+    why << "point_step " << msg.point_step << " is smaller than the fields (" << extent << " bytes)";
+    return why.str();
+  }
+  if (uint64_t(msg.row_step) < uint64_t(msg.width) * msg.point_step)
+  {
+    why << "row_step " << msg.row_step << " < width " << msg.width << " * point_step " << msg.point_step;
+    return why.str();
+  }
+  if (uint64_t(msg.data.size()) < uint64_t(msg.row_step) * msg.height)
+  {
+    why << "data has " << msg.data.size() << " bytes, row_step * height needs " << uint64_t(msg.row_step) * msg.height;
+    return why.str();
+  }
+  return "";
+}
+
+std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, AnyCloud& out)
+{
+  out = std::monostate();
+  if (!msg.error.empty())
+    return msg.error;
+  if (!std::holds_alternative<std::monostate>(msg.cloud))
+  {
+    if (msg.cloudAddress() == 0)
+      return "null cloud";
+    out = msg.cloud;
+    return "";
+  }
+  if (!msg.raw)
+    return "no cloud in the message";
+  const sensor_msgs::PointCloud2& raw = *msg.raw;
+  const std::string invalid = checkPointCloud2(raw);
+  if (!invalid.empty())
+    return invalid;
+
+  std::string names;
+  for (const auto& f : raw.fields)
+    names += (names.empty() ? "" : ",") + f.name;
+  PointLayout found = PointLayout::XYZ;
+  if (!layoutFromFields(names, found))
+    return "no x/y/z fields (" + names + ")";
+  const bool normals = findField(raw, "normal_x") && findField(raw, "normal_y") && findField(raw, "normal_z");
+
+  PointLayout layout = found;
+  if (!request.automatic)
+  {
+    layout = request.layout;
+    if (layout == PointLayout::XYZRGB && found != PointLayout::XYZRGB)
+      return "point_type xyzrgb requested but the cloud has no rgb/rgba field (" + names + ")";
+    if (layout == PointLayout::XYZI && !findField(raw, "intensity"))
+      return "point_type xyzi requested but the cloud has no intensity field (" + names + ")";
+  }
+  switch (layout)
+  {
+    case PointLayout::XYZ:
+      return normals ? convert<pcl::PointNormal>(raw, out) : convert<pcl::PointXYZ>(raw, out);
+    case PointLayout::XYZRGB:
+      return normals ? convert<pcl::PointXYZRGBNormal>(raw, out)
+                                            : convert<pcl::PointXYZRGB>(raw, out);
+    case PointLayout::XYZI:
+      return normals ? convert<pcl::PointXYZINormal>(raw, out)
+                                            : convert<pcl::PointXYZI>(raw, out);
+  }
+  return "unknown layout";
+}
+
+}  // namespace tabletop

@@ -1,0 +1,161 @@
+// tabletop_segmentation/EuclideanClusters: ~input (PolygonalPrism's ~output) + ~table (TableHull's
+// ~table) [+ ~full_resolution (the original input cloud) when ~use_full_resolution], same stamp ->
+// ~objects, ~biggest, ~labels, ~centroids, ~biggest_centroid, ~markers, ~output (the clustered points).
+#include <tabletop_segmentation/ClustersConfig.h>
+#include <tabletop_segmentation/nodelets/base.h>
+#include <tabletop_segmentation/nodelets/results.h>
+#include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/stages.h>
+
+#include <geometry_msgs/PointStamped.h>
+#include <geometry_msgs/PoseArray.h>
+#include <pcl/common/io.h>
+#include <pluginlib/class_list_macros.hpp>
+#include <visualization_msgs/MarkerArray.h>
+
+namespace tabletop
+{
+
+/// \brief Clusters stage: Euclidean clusters + refinement (tabletop::clusterObjects), labels carried
+/// back to the full-resolution input (tabletop::propagateLabelsByGrid) and object properties
+/// (tabletop::computeObjects). Without the full-resolution input, labels and indices refer to ~input.
+///
+/// The voxel grid leaf sizes (for the label propagation) and the prism's height_min (labels need
+/// 0.5 * height_min above the table, as in TabletopPipeline) are read, cached, from the sibling
+/// stages' namespaces ~voxel_grid_ns (default "voxel_grid") and ~prism_ns (default "prism"),
+/// which their dynamic_reconfigure servers keep up to date.
+class EuclideanClustersNodelet : public StageNodelet
+{
+protected:
+  void initParams() override
+  {
+    params_ = makeParams<ClusterParams, tabletop_segmentation::ClustersConfig>("clusters");
+    pnh_->param("use_full_resolution", use_full_resolution_, false);
+    pnh_->param<std::string>("voxel_grid_ns", voxel_grid_ns_, "voxel_grid");
+    pnh_->param<std::string>("prism_ns", prism_ns_, "prism");
+  }
+  void advertiseOutputs() override
+  {
+    out_.objects = advertiseOutput<tabletop_segmentation::ObjectArray>("objects");
+    out_.biggest = advertiseOutput<CloudMessage>("biggest");
+    out_.labels = advertiseOutput<sensor_msgs::PointCloud2>("labels");
+    out_.centroids = advertiseOutput<geometry_msgs::PoseArray>("centroids");
+    out_.biggest_centroid = advertiseOutput<geometry_msgs::PointStamped>("biggest_centroid");
+    out_.markers = advertiseOutput<visualization_msgs::MarkerArray>("markers");
+    output_pub_ = advertiseOutput<CloudMessage>("output");
+  }
+  void subscribe() override
+  {
+    if (use_full_resolution_)
+      sync3_.start(*pnh_, "input", "table", "full_resolution", queue_size_, approximate_sync_,
+                   [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t,
+                          const CloudMessageConstPtr& full) { onInput(c, t, full); });
+    else
+      sync2_.start(*pnh_, "input", "table", queue_size_, approximate_sync_,
+                   [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t) {
+                     onInput(c, t, CloudMessageConstPtr());
+                   });
+  }
+  void unsubscribe() override
+  {
+    sync2_.stop();
+    sync3_.stop();
+  }
+
+private:
+  /// The voxel grid's leaf sizes and the prism's height_min, from the sibling namespaces.
+  void siblingParams(VoxelGridParams& grid, double& height_min)
+  {
+    ros::NodeHandle parent(*nh_);
+    parent.getParamCached(voxel_grid_ns_ + "/leaf_x", grid.leaf_x);
+    parent.getParamCached(voxel_grid_ns_ + "/leaf_y", grid.leaf_y);
+    parent.getParamCached(voxel_grid_ns_ + "/leaf_z", grid.leaf_z);
+    height_min = PrismParams().height_min;
+    parent.getParamCached(prism_ns_ + "/height_min", height_min);
+  }
+
+  void onInput(const CloudMessageConstPtr& msg, const tabletop_segmentation::TableConstPtr& table,
+               const CloudMessageConstPtr& full)
+  {
+    FrameTimer timer(stats_);
+    publishAddress(*msg, true);
+    const ClusterParams p = params_->get();
+    TablePlane plane;
+    TableHull hull;
+    fromTableMessage(*table, plane, hull);
+    AnyCloud in, full_cloud;
+    if (!resolveInput(*msg, in) || (full && !resolveInput(*full, full_cloud, "full_resolution")))
+    {
+      publishEmptyFrame(msg->header, "invalid input");
+      timer.done(true);
+      return;
+    }
+    bool done = false;
+    visitNormalTypes(in, [&](const auto& cloud) {
+      using PointNT = typename std::decay_t<decltype(*cloud)>::PointType;
+      std::vector<std::vector<int>> clusters;
+      if (plane.found)
+        clusters = clusterObjects(*cloud, std::vector<int>(), p, &plane);
+      std::vector<uint32_t> voxel_labels(cloud->size(), 0u);
+      for (std::size_t k = 0; k < clusters.size(); ++k)
+        for (int i : clusters[k])
+          voxel_labels[i] = static_cast<uint32_t>(k + 1);
+      const auto num = static_cast<uint32_t>(clusters.size());
+      const std::string status = !plane.found ? std::string("no table") : num == 0 ? "ok (no objects)" : "ok";
+
+      if (output_pub_.getNumSubscribers() > 0)
+      {
+        std::vector<int> clustered;
+        for (const auto& c : clusters)
+          clustered.insert(clustered.end(), c.begin(), c.end());
+        auto points = boost::make_shared<pcl::PointCloud<PointNT>>();
+        pcl::copyPointCloud(*cloud, clustered, *points);
+        output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(points))));
+      }
+
+      if (!full)
+      {
+        const std::vector<ObjectInfo> objects = computeObjects(*cloud, voxel_labels, num, plane, hull);
+        out_.publish<PointNT>(msg->header, cloud, voxel_labels, objects, plane, hull, status);
+        done = true;
+        return;
+      }
+      VoxelGridParams grid;
+      double height_min = 0;
+      siblingParams(grid, height_min);
+      done = visitInputTypes(full_cloud, [&](const auto& input) {
+        using PointT = typename std::decay_t<decltype(*input)>::PointType;
+        std::vector<uint32_t> labels;
+        propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, static_cast<float>(0.5 * height_min), labels);
+        const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
+        out_.publish<PointT>(msg->header, input, labels, objects, plane, hull, status);
+      });
+    });
+    if (!done)
+    {
+      warnFrame("clusters: unexpected input types " + describe(in) + " / " + describe(full_cloud) +
+                " (expected a cloud with normals and a full-resolution cloud without)");
+      publishEmptyFrame(msg->header, "invalid input");
+    }
+    timer.done(!done);
+  }
+
+  void publishEmptyFrame(const std_msgs::Header& header, const std::string& status)
+  {
+    out_.publishEmpty(header, status);
+    output_pub_.publish(CloudMessageConstPtr(
+        makeCloudMessage<pcl::PointNormal>(header, boost::make_shared<pcl::PointCloud<pcl::PointNormal>>())));
+  }
+
+  std::unique_ptr<ReconfigurableParams<ClusterParams, tabletop_segmentation::ClustersConfig>> params_;
+  bool use_full_resolution_ = false;
+  std::string voxel_grid_ns_, prism_ns_;
+  SyncedInputs2<CloudMessage, tabletop_segmentation::Table> sync2_;
+  SyncedInputs3<CloudMessage, tabletop_segmentation::Table, CloudMessage> sync3_;
+  FinalOutputs out_;
+  ros::Publisher output_pub_;
+};
+
+}  // namespace tabletop
+
+PLUGINLIB_EXPORT_CLASS(tabletop::EuclideanClustersNodelet, nodelet::Nodelet)

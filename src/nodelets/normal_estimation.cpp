@@ -1,0 +1,53 @@
+// tabletop_segmentation/NormalEstimation: ~input (xyz / xyzrgb / xyzi) -> ~output (the same points with
+// normals: PointNormal / PointXYZRGBNormal / PointXYZINormal).
+#include <tabletop_segmentation/NormalsConfig.h>
+#include <tabletop_segmentation/nodelets/base.h>
+#include <tabletop_segmentation/stages.h>
+
+#include <pluginlib/class_list_macros.hpp>
+
+namespace tabletop
+{
+
+/// \brief Normal estimation stage (tabletop::estimateNormals). Neighbours are searched among the
+/// stage's own input points (use_full_resolution_surface is honoured by the composite nodelet only).
+class NormalEstimationNodelet : public StageNodelet
+{
+protected:
+  void initParams() override { params_ = makeParams<NormalParams, tabletop_segmentation::NormalsConfig>("normals"); }
+  void advertiseOutputs() override { pub_ = advertiseOutput<CloudMessage>("output"); }
+  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &NormalEstimationNodelet::onCloud, this); }
+  void unsubscribe() override { sub_.shutdown(); }
+
+private:
+  void onCloud(const CloudMessageConstPtr& msg)
+  {
+    FrameTimer timer(stats_);
+    publishAddress(*msg, true);
+    const NormalParams p = params_->get();
+    CloudMessagePtr out;
+    AnyCloud in;
+    if (resolveInput(*msg, in) && !visitInputTypes(in, [&](const auto& cloud) {
+          using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
+          using PointNT = typename WithNormal<PointT>::type;
+          auto result = boost::make_shared<pcl::PointCloud<PointNT>>();
+          estimateNormals(*cloud, p, *result);
+          out = makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(result));
+        }))
+      warnFrame("normals: input of type " + describe(in) + " already has normals");
+    const bool bad = !out;
+    if (!out)
+      out = makeCloudMessage<pcl::PointNormal>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointNormal>>());
+    publishAddress(*out, false);
+    pub_.publish(CloudMessageConstPtr(out));
+    timer.done(bad);
+  }
+
+  std::unique_ptr<ReconfigurableParams<NormalParams, tabletop_segmentation::NormalsConfig>> params_;
+  ros::Subscriber sub_;
+  ros::Publisher pub_;
+};
+
+}  // namespace tabletop
+
+PLUGINLIB_EXPORT_CLASS(tabletop::NormalEstimationNodelet, nodelet::Nodelet)

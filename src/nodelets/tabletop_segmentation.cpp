@@ -1,0 +1,212 @@
+// tabletop_segmentation/TabletopSegmentation: the whole pipeline in one nodelet
+// (tabletop::TabletopPipeline::process). ~input -> the clusters stage's outputs (~objects, ~biggest,
+// ~labels, ~centroids, ~biggest_centroid, ~markers) and every stage's intermediates under
+// ~<stage>/... (voxel_grid/output, crop/output, normals/output, plane/{output,inliers,model,table},
+// hull/{output,polygon,table}, prism/{output,indices}). Parameters: one reconfigurable set per stage
+// in ~<stage>/ (the sections of config/tabletop.yaml).
+#include <tabletop_segmentation/ClustersConfig.h>
+#include <tabletop_segmentation/CropConfig.h>
+#include <tabletop_segmentation/HullConfig.h>
+#include <tabletop_segmentation/NormalsConfig.h>
+#include <tabletop_segmentation/PlaneConfig.h>
+#include <tabletop_segmentation/PrismConfig.h>
+#include <tabletop_segmentation/VoxelGridConfig.h>
+#include <tabletop_segmentation/nodelets/base.h>
+#include <tabletop_segmentation/nodelets/results.h>
+#include <tabletop_segmentation/pipeline.h>
+
+#include <geometry_msgs/PointStamped.h>
+#include <geometry_msgs/PolygonStamped.h>
+#include <geometry_msgs/PoseArray.h>
+#include <pcl/common/io.h>
+#include <pcl_msgs/ModelCoefficients.h>
+#include <pcl_msgs/PointIndices.h>
+#include <pluginlib/class_list_macros.hpp>
+#include <visualization_msgs/MarkerArray.h>
+
+namespace tabletop
+{
+
+/// \brief The composite nodelet: same outputs and parameters as the chain, in one callback.
+class TabletopSegmentationNodelet : public StageNodelet
+{
+protected:
+  void initParams() override
+  {
+    voxel_grid_ = makeParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>("voxel_grid", "voxel_grid");
+    crop_ = makeParams<CropParams, tabletop_segmentation::CropConfig>("crop", "crop");
+    normals_ = makeParams<NormalParams, tabletop_segmentation::NormalsConfig>("normals", "normals");
+    plane_ = makeParams<PlaneParams, tabletop_segmentation::PlaneConfig>("plane", "plane");
+    hull_ = makeParams<HullParams, tabletop_segmentation::HullConfig>("hull", "hull");
+    prism_ = makeParams<PrismParams, tabletop_segmentation::PrismConfig>("prism", "prism");
+    clusters_ = makeParams<ClusterParams, tabletop_segmentation::ClustersConfig>("clusters", "clusters");
+    validate(currentParams());
+  }
+
+  void advertiseOutputs() override
+  {
+    out_.objects = advertiseOutput<tabletop_segmentation::ObjectArray>("objects");
+    out_.biggest = advertiseOutput<CloudMessage>("biggest");
+    out_.labels = advertiseOutput<sensor_msgs::PointCloud2>("labels");
+    out_.centroids = advertiseOutput<geometry_msgs::PoseArray>("centroids");
+    out_.biggest_centroid = advertiseOutput<geometry_msgs::PointStamped>("biggest_centroid");
+    out_.markers = advertiseOutput<visualization_msgs::MarkerArray>("markers");
+    voxel_pub_ = advertiseOutput<CloudMessage>("voxel_grid/output");
+    crop_pub_ = advertiseOutput<CloudMessage>("crop/output");
+    normals_pub_ = advertiseOutput<CloudMessage>("normals/output");
+    plane_output_pub_ = advertiseOutput<CloudMessage>("plane/output");
+    plane_inliers_pub_ = advertiseOutput<pcl_msgs::PointIndices>("plane/inliers");
+    plane_model_pub_ = advertiseOutput<pcl_msgs::ModelCoefficients>("plane/model");
+    plane_table_pub_ = advertiseOutput<tabletop_segmentation::Table>("plane/table");
+    hull_output_pub_ = advertiseOutput<CloudMessage>("hull/output");
+    hull_polygon_pub_ = advertiseOutput<geometry_msgs::PolygonStamped>("hull/polygon");
+    hull_table_pub_ = advertiseOutput<tabletop_segmentation::Table>("hull/table");
+    prism_output_pub_ = advertiseOutput<CloudMessage>("prism/output");
+    prism_indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("prism/indices");
+  }
+
+  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &TabletopSegmentationNodelet::onCloud, this); }
+  void unsubscribe() override { sub_.shutdown(); }
+
+private:
+  PipelineParams currentParams()
+  {
+    boost::recursive_mutex::scoped_lock lock(config_mutex_);
+    PipelineParams p;
+    p.voxel_grid = voxel_grid_->get();
+    p.crop = crop_->get();
+    p.normals = normals_->get();
+    p.plane = plane_->get();
+    p.hull = hull_->get();
+    p.prism = prism_->get();
+    p.clusters = clusters_->get();
+    return p;
+  }
+
+  void onCloud(const CloudMessageConstPtr& msg)
+  {
+    FrameTimer timer(stats_);
+    publishAddress(*msg, true);
+    PipelineParams params = currentParams();
+    AnyCloud in;
+    bool ok = resolveInput(*msg, in);
+    if (ok)
+    {
+      try
+      {
+        const TabletopPipeline pipeline(params);  // the parameters were validated one by one already
+        ok = visitInputTypes(in, [&](const auto& cloud) { run(pipeline, msg->header, cloud); });
+        if (!ok)
+          warnFrame("composite: input of type " + describe(in) + " has normals; expected xyz, xyzrgb or xyzi");
+      }
+      catch (const InvalidParameter& e)
+      {
+        warnFrame(std::string("composite: parameters rejected: ") + e.what());
+        ok = false;
+      }
+    }
+    if (!ok)
+      publishEmpty(msg->header);
+    timer.done(!ok);
+  }
+
+  template <typename PointT>
+  void run(const TabletopPipeline& pipeline, const std_msgs::Header& header, const CloudConstPtr<PointT>& cloud)
+  {
+    using PointNT = typename WithNormal<PointT>::type;
+    auto result = boost::make_shared<PipelineResult<PointT>>();
+    pipeline.process(*cloud, *result);
+    if (result->status != "ok" && result->status != "ok (no objects)")
+      warnFrame("composite: " + result->status);
+    // Intermediates: aliases into the one result object, no copies.
+    voxel_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, &result->voxels.cloud))));
+    crop_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, &result->cropped))));
+    normals_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(result, &result->normals))));
+    if (plane_output_pub_.getNumSubscribers() > 0)
+    {
+      auto inliers = boost::make_shared<pcl::PointCloud<PointNT>>();
+      if (result->plane.found)
+        pcl::copyPointCloud(result->normals, result->plane.inliers, *inliers);
+      plane_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(inliers))));
+    }
+    auto indices = boost::make_shared<pcl_msgs::PointIndices>();
+    indices->header = header;
+    indices->indices.assign(result->plane.inliers.begin(), result->plane.inliers.end());
+    plane_inliers_pub_.publish(indices);
+    auto model = boost::make_shared<pcl_msgs::ModelCoefficients>();
+    model->header = header;
+    if (result->plane.found)
+      model->values.assign(result->plane.coefficients.data(), result->plane.coefficients.data() + 4);
+    plane_model_pub_.publish(model);
+    plane_table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, TableHull())));
+
+    auto polygon = boost::make_shared<geometry_msgs::PolygonStamped>();
+    polygon->header = header;
+    auto vertices = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    for (const auto& v : result->hull.vertices)
+    {
+      geometry_msgs::Point32 q;
+      q.x = v.x();
+      q.y = v.y();
+      q.z = v.z();
+      polygon->polygon.points.push_back(q);
+      vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
+    }
+    hull_polygon_pub_.publish(polygon);
+    hull_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<pcl::PointXYZ>(header, CloudConstPtr<pcl::PointXYZ>(vertices))));
+    hull_table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, result->hull)));
+
+    if (prism_output_pub_.getNumSubscribers() > 0)
+    {
+      auto above = boost::make_shared<pcl::PointCloud<PointNT>>();
+      pcl::copyPointCloud(result->normals, result->above, *above);
+      prism_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(above))));
+    }
+    auto prism_indices = boost::make_shared<pcl_msgs::PointIndices>();
+    prism_indices->header = header;
+    prism_indices->indices.assign(result->above.begin(), result->above.end());
+    prism_indices_pub_.publish(prism_indices);
+
+    out_.publish<PointT>(header, cloud, result->labels, result->objects, result->plane, result->hull, result->status);
+  }
+
+  void publishEmpty(const std_msgs::Header& header)
+  {
+    auto empty = makeCloudMessage<pcl::PointXYZ>(header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>());
+    for (ros::Publisher* pub : {&voxel_pub_, &crop_pub_, &hull_output_pub_})
+      pub->publish(CloudMessageConstPtr(empty));
+    auto empty_normals = makeCloudMessage<pcl::PointNormal>(header, boost::make_shared<pcl::PointCloud<pcl::PointNormal>>());
+    for (ros::Publisher* pub : {&normals_pub_, &plane_output_pub_, &prism_output_pub_})
+      pub->publish(CloudMessageConstPtr(empty_normals));
+    auto indices = boost::make_shared<pcl_msgs::PointIndices>();
+    indices->header = header;
+    plane_inliers_pub_.publish(indices);
+    prism_indices_pub_.publish(indices);
+    auto model = boost::make_shared<pcl_msgs::ModelCoefficients>();
+    model->header = header;
+    plane_model_pub_.publish(model);
+    auto table = boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, TablePlane(), TableHull()));
+    plane_table_pub_.publish(table);
+    hull_table_pub_.publish(table);
+    auto polygon = boost::make_shared<geometry_msgs::PolygonStamped>();
+    polygon->header = header;
+    hull_polygon_pub_.publish(polygon);
+    out_.publishEmpty(header, "invalid input");
+  }
+
+  std::unique_ptr<ReconfigurableParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>> voxel_grid_;
+  std::unique_ptr<ReconfigurableParams<CropParams, tabletop_segmentation::CropConfig>> crop_;
+  std::unique_ptr<ReconfigurableParams<NormalParams, tabletop_segmentation::NormalsConfig>> normals_;
+  std::unique_ptr<ReconfigurableParams<PlaneParams, tabletop_segmentation::PlaneConfig>> plane_;
+  std::unique_ptr<ReconfigurableParams<HullParams, tabletop_segmentation::HullConfig>> hull_;
+  std::unique_ptr<ReconfigurableParams<PrismParams, tabletop_segmentation::PrismConfig>> prism_;
+  std::unique_ptr<ReconfigurableParams<ClusterParams, tabletop_segmentation::ClustersConfig>> clusters_;
+  ros::Subscriber sub_;
+  FinalOutputs out_;
+  ros::Publisher voxel_pub_, crop_pub_, normals_pub_, plane_output_pub_, plane_inliers_pub_, plane_model_pub_,
+      plane_table_pub_, hull_output_pub_, hull_polygon_pub_, hull_table_pub_, prism_output_pub_, prism_indices_pub_;
+};
+
+}  // namespace tabletop
+
+PLUGINLIB_EXPORT_CLASS(tabletop::TabletopSegmentationNodelet, nodelet::Nodelet)

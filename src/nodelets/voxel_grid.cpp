@@ -1,0 +1,50 @@
+// tabletop_segmentation/VoxelGrid: ~input (PointCloud2, any layout) -> ~output (downsampled cloud).
+#include <tabletop_segmentation/VoxelGridConfig.h>
+#include <tabletop_segmentation/nodelets/base.h>
+#include <tabletop_segmentation/stages.h>
+
+#include <pluginlib/class_list_macros.hpp>
+
+namespace tabletop
+{
+
+/// \brief Voxel grid stage: averages the points of each voxel (tabletop::voxelGrid).
+class VoxelGridNodelet : public StageNodelet
+{
+protected:
+  void initParams() override { params_ = makeParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>("voxel_grid"); }
+  void advertiseOutputs() override { pub_ = advertiseOutput<CloudMessage>("output"); }
+  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &VoxelGridNodelet::onCloud, this); }
+  void unsubscribe() override { sub_.shutdown(); }
+
+private:
+  void onCloud(const CloudMessageConstPtr& msg)
+  {
+    FrameTimer timer(stats_);
+    publishAddress(*msg, true);
+    const VoxelGridParams p = params_->get();
+    CloudMessagePtr out;
+    AnyCloud in;
+    if (resolveInput(*msg, in) && !visitInputTypes(in, [&](const auto& cloud) {
+          using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
+          auto result = boost::make_shared<VoxelGridResult<PointT>>();
+          voxelGrid(*cloud, p, *result);
+          out = makeCloudMessage<PointT>(msg->header, CloudConstPtr<PointT>(result, &result->cloud));
+        }))
+      warnFrame("voxel grid: input of type " + describe(in) + " has normals; expected xyz, xyzrgb or xyzi");
+    const bool bad = !out;
+    if (!out)
+      out = makeCloudMessage<pcl::PointXYZ>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>());
+    publishAddress(*out, false);
+    pub_.publish(CloudMessageConstPtr(out));
+    timer.done(bad);
+  }
+
+  std::unique_ptr<ReconfigurableParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>> params_;
+  ros::Subscriber sub_;
+  ros::Publisher pub_;
+};
+
+}  // namespace tabletop
+
+PLUGINLIB_EXPORT_CLASS(tabletop::VoxelGridNodelet, nodelet::Nodelet)
