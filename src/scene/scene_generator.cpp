@@ -77,8 +77,34 @@ public:
     return rad * std::cos(2.0 * M_PI * u2);
   }
 
+  /// Standard normal in float precision (Box-Muller on 24-bit uniforms): the fast path for per-pixel noise.
+  float normalFast()
+  {
+    if (has_spare_f_)
+    {
+      has_spare_f_ = false;
+      return spare_f_;
+    }
+    const float u1 = (static_cast<float>(gen_() >> 8) + 0.5f) * (1.f / 16777216.f);  // (0, 1)
+    const float u2 = static_cast<float>(gen_() >> 8) * (1.f / 16777216.f);
+    const float rad = std::sqrt(-2.f * std::log(u1));
+    const float a = 2.f * kPi * u2;
+    spare_f_ = rad * std::sin(a);
+    has_spare_f_ = true;
+    return rad * std::cos(a);
+  }
+  /// Approximately standard normal from one 32-bit draw (sum of its four bytes, |value| < 3.5).
+  float normalBytes()
+  {
+    const uint32_t x = gen_();
+    const int sum = static_cast<int>((x & 0xFF) + ((x >> 8) & 0xFF) + ((x >> 16) & 0xFF) + (x >> 24));
+    return static_cast<float>(sum - 510) * (1.f / 147.8f);  // variance of a byte: (256^2 - 1) / 12
+  }
+
 private:
   std::mt19937 gen_;
+  bool has_spare_f_ = false;
+  float spare_f_ = 0.f;
   bool has_spare_ = false;
   double spare_ = 0.0;
 };
@@ -459,6 +485,8 @@ struct Primitive
   Eigen::Vector3f half;  // table: half sizes; box: half extents; cylinder: radius, radius, half height
   uint32_t label = 0;
   uint8_t cr = 0, cg = 0, cb = 0;
+  int u0 = 0, u1 = std::numeric_limits<int>::max();  // pixel columns that can see it (inclusive)
+  int v0 = 0, v1 = std::numeric_limits<int>::max();  // pixel rows that can see it (inclusive)
 };
 
 /// Ray o + t d (local frame). Returns the smallest t > 0 of an entry hit, or +inf.
@@ -738,6 +766,41 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
     p.cr = r;
     p.cg = g;
     p.cb = b;
+    if (kind != 0)
+    {
+      // Image rectangle of the projected bounding box, when all its corners are in front of the camera
+      // (the projection of a convex solid lies inside the hull of its bounding box's projected corners).
+      const Eigen::Isometry3f cam_from_local = cam_from_base * pose_base;
+      float umin = std::numeric_limits<float>::max(), umax = -umin, vmin = umin, vmax = -umin;
+      bool in_front = true;
+      for (int c = 0; c < 8; ++c)
+      {
+        const Eigen::Vector3f corner((c & 1) ? half.x() : -half.x(), (c & 2) ? half.y() : -half.y(),
+                                     (c & 4) ? half.z() : -half.z());
+        const Eigen::Vector3f q = cam_from_local * corner;
+        if (q.z() < 0.01f)
+        {
+          in_front = false;
+          break;
+        }
+        const float pu = static_cast<float>(camera.fx * q.x() / q.z() + camera.cx);
+        const float pv = static_cast<float>(camera.fy * q.y() / q.z() + camera.cy);
+        umin = std::min(umin, pu);
+        umax = std::max(umax, pu);
+        vmin = std::min(vmin, pv);
+        vmax = std::max(vmax, pv);
+      }
+      if (in_front)
+      {
+        const float big = 1e6f;  // keeps the casts in range for corners far outside the image
+        p.u0 = static_cast<int>(std::floor(std::clamp(umin, -big, big))) - 1;
+        p.u1 = static_cast<int>(std::ceil(std::clamp(umax, -big, big))) + 1;
+        p.v0 = static_cast<int>(std::floor(std::clamp(vmin, -big, big))) - 1;
+        p.v1 = static_cast<int>(std::ceil(std::clamp(vmax, -big, big))) + 1;
+      }
+      else
+        p.u0 = p.v0 = std::numeric_limits<int>::min();
+    }
     prims.push_back(p);
   };
   addPrimitive(0, world.table_pose, Eigen::Vector3f(0.5f * world.table_size.x(), 0.5f * world.table_size.y(), 0.f),
@@ -772,18 +835,27 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
   Rng noise_rng(mixSeed(spec.seed, 4000u));
   const size_t np = prims.size();
   std::vector<Eigen::Vector3f> row_dir(np);
+  std::vector<size_t> active;
+  active.reserve(np);
   for (int v = 0; v < h; ++v)
   {
     const float y = static_cast<float>((v - camera.cy) / camera.fy);
+    active.clear();
     for (size_t k = 0; k < np; ++k)
+    {
       row_dir[k] = prims[k].r.col(2) + prims[k].r.col(1) * y;
+      if (v >= prims[k].v0 && v <= prims[k].v1)
+        active.push_back(k);
+    }
     for (int u = 0; u < w; ++u)
     {
       const float x = static_cast<float>((u - camera.cx) / camera.fx);
       float best_t = std::numeric_limits<float>::infinity();
       int best = -1;
-      for (size_t k = 0; k < np; ++k)
+      for (size_t k : active)
       {
+        if (u < prims[k].u0 || u > prims[k].u1)
+          continue;
         const Eigen::Vector3f d = row_dir[k] + prims[k].r.col(0) * x;
         const float t = intersect(prims[k], d);
         if (t < best_t)
@@ -805,9 +877,9 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
       if (spec.noise)
       {
         const float sigma = 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f);
-        z += sigma * static_cast<float>(noise_rng.normal());
+        z += sigma * noise_rng.normalFast();
         const auto jitter = [&noise_rng](int c) {
-          return std::clamp(c + static_cast<int>(std::lround(3.0 * noise_rng.normal())), 0, 255);
+          return std::clamp(c + static_cast<int>(std::lround(3.f * noise_rng.normalBytes())), 0, 255);
         };
         r = jitter(r);
         g = jitter(g);
@@ -892,7 +964,10 @@ void writeScenePcd(const Scene& scene, const std::string& path)
   }
   catch (const std::exception& e)
   {
-    throw std::runtime_error("writeScenePcd: cannot write " + path + ": " + e.what());
+    std::string why = e.what();
+    while (!why.empty() && (why[0] == ':' || why[0] == ' '))
+      why.erase(0, 1);
+    throw std::runtime_error("writeScenePcd: cannot write " + path + ": " + why);
   }
   if (rc < 0)
     throw std::runtime_error("writeScenePcd: cannot write " + path);
