@@ -2,15 +2,13 @@
  * \file test_scene_generator.cpp
  * \brief Unit tests of the synthetic tabletop scene generator (world, cameras, renderer, PCD/JSON output).
  */
-#include "tabletop_segmentation/scene_generator.h"
-
 #include <gtest/gtest.h>
 #include <pcl/io/pcd_io.h>
-
-#include <boost/property_tree/json_parser.hpp>
-#include <boost/property_tree/ptree.hpp>
+#include <unistd.h>
 
 #include <algorithm>
+#include <boost/property_tree/json_parser.hpp>
+#include <boost/property_tree/ptree.hpp>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -19,21 +17,24 @@
 #include <map>
 #include <set>
 #include <string>
-#include <unistd.h>
 #include <vector>
+
+#include "tabletop_segmentation/scene_generator.h"
 
 namespace ts = tabletop::scene;
 
 namespace
 {
 
-bool sameBits(float a, float b) { return std::memcmp(&a, &b, sizeof(float)) == 0 || (std::isnan(a) && std::isnan(b)); }
+bool sameBits(float a, float b)
+{
+  return std::memcmp(&a, &b, sizeof(float)) == 0 || (std::isnan(a) && std::isnan(b));
+}
 
 /// Number of points that differ in xyz (bitwise, NaN == NaN), color or label.
 size_t countDifferences(const pcl::PointCloud<pcl::PointXYZRGBL>& a, const pcl::PointCloud<pcl::PointXYZRGBL>& b)
 {
-  if (a.size() != b.size())
-    return std::max(a.size(), b.size());
+  if (a.size() != b.size()) return std::max(a.size(), b.size());
   size_t diff = 0;
   for (size_t i = 0; i < a.size(); ++i)
   {
@@ -67,8 +68,7 @@ bool insideObject(const ts::Object& o, const Eigen::Vector3f& p_base, float marg
     return r > 0.f && p.x() * p.x() + p.y() * p.y() <= r * r && std::fabs(p.z()) <= 0.5f * o.dimensions.z() - margin;
   }
   for (int i = 0; i < 3; ++i)
-    if (std::fabs(p[i]) > 0.5f * o.dimensions[i] - margin)
-      return false;
+    if (std::fabs(p[i]) > 0.5f * o.dimensions[i] - margin) return false;
   return true;
 }
 
@@ -81,13 +81,11 @@ float surfaceDistance(const ts::Object& o, const Eigen::Vector3f& p_base)
   {
     const float radial = std::hypot(p.x(), p.y()) - h.x();
     const float axial = std::fabs(p.z()) - h.z();
-    if (radial <= 0.f && axial <= 0.f)
-      return std::min(-radial, -axial);
+    if (radial <= 0.f && axial <= 0.f) return std::min(-radial, -axial);
     return std::hypot(std::max(radial, 0.f), std::max(axial, 0.f));
   }
   const Eigen::Vector3f q = p.cwiseAbs() - h;
-  if ((q.array() <= 0.f).all())
-    return -q.maxCoeff();
+  if ((q.array() <= 0.f).all()) return -q.maxCoeff();
   return q.cwiseMax(0.f).norm();
 }
 
@@ -104,7 +102,8 @@ std::vector<Eigen::Vector3f> surfaceSamples(const ts::Object& o, float step)
     {
       const float a = 2.f * static_cast<float>(M_PI) * i / na;
       for (int k = 0; k < nz; ++k)
-        out.push_back(o.pose * Eigen::Vector3f(h.x() * std::cos(a), h.x() * std::sin(a), -h.z() + 2.f * h.z() * k / (nz - 1)));
+        out.push_back(o.pose *
+                      Eigen::Vector3f(h.x() * std::cos(a), h.x() * std::sin(a), -h.z() + 2.f * h.z() * k / (nz - 1)));
       for (int k = 0; k < nr; ++k)
         for (float z : {-h.z(), h.z()})
         {
@@ -170,8 +169,7 @@ TEST(SceneGenerator, DifferentSeedGivesDifferentScene)
   const ts::Scene c = ts::render(a.world, a.camera, r1);
   const ts::Scene d = ts::render(a.world, a.camera, r2);
   size_t valid = 0;
-  for (const auto& p : c.cloud)
-    valid += std::isfinite(p.z);
+  for (const auto& p : c.cloud) valid += std::isfinite(p.z);
   EXPECT_GT(countDifferences(c.cloud, d.cloud), 9 * valid / 10);  // every valid point has its own noise
 }
 
@@ -236,8 +234,7 @@ TEST(SceneGenerator, ObjectCountFollowsSpec)
   EXPECT_TRUE(empty.objects.empty());
   const ts::Scene s = ts::render(empty, ts::defaultCamera(empty, 1), exact());
   EXPECT_GT(s.table_points, 50000);
-  for (const auto& p : s.cloud)
-    EXPECT_TRUE(p.label == ts::kTableLabel || p.label == ts::kInvalidLabel);
+  for (const auto& p : s.cloud) EXPECT_TRUE(p.label == ts::kTableLabel || p.label == ts::kInvalidLabel);
 }
 
 TEST(SceneGenerator, ColorsAreDistinctAndSaturated)
@@ -247,7 +244,8 @@ TEST(SceneGenerator, ColorsAreDistinctAndSaturated)
     ts::WorldSpec spec;
     spec.seed = seed;
     const ts::World w = ts::generateWorld(spec);
-    auto sat = [](int r, int g, int b) {
+    auto sat = [](int r, int g, int b)
+    {
       const int mx = std::max({r, g, b}), mn = std::min({r, g, b});
       return mx > 0 ? double(mx - mn) / mx : 0.0;
     };
@@ -277,15 +275,13 @@ TEST(SceneGenerator, NoInterpenetrationTouchingMeansContact)
     for (size_t i = 0; i < w.objects.size(); ++i)
       for (size_t j = 0; j < w.objects.size(); ++j)
       {
-        if (i == j)
-          continue;
+        if (i == j) continue;
         const ts::Object &a = w.objects[i], &b = w.objects[j];
         const bool touch = std::count(a.touching_labels.begin(), a.touching_labels.end(), b.label) > 0;
         const bool stack = (a.stacked && a.supported_by == b.label) || (b.stacked && b.supported_by == a.label);
         // Touching is symmetric.
         EXPECT_EQ(touch, std::count(b.touching_labels.begin(), b.touching_labels.end(), a.label) > 0);
-        if (touch && i < j)
-          ++touching_pairs;
+        if (touch && i < j) ++touching_pairs;
         bool penetrates = false, within_3mm = false, within_2cm = false;
         for (const auto& p : surfaceSamples(a, 0.004f))
         {
@@ -301,8 +297,7 @@ TEST(SceneGenerator, NoInterpenetrationTouchingMeansContact)
         else
           EXPECT_FALSE(within_2cm);  // clearly apart (clearance 3 cm)
       }
-    for (const auto& o : w.objects)
-      stacked += o.stacked;
+    for (const auto& o : w.objects) stacked += o.stacked;
   }
   EXPECT_GT(touching_pairs, 5);
   EXPECT_GT(stacked, 3);
@@ -336,8 +331,8 @@ TEST(SceneGenerator, StackedObjectStandsOnAnotherObjectsTop)
       for (float sx : {-0.5f, 0.5f})
         for (float sy : {-0.5f, 0.5f})
         {
-          const Eigen::Vector3f corner = o.pose * Eigen::Vector3f(sx * o.dimensions.x(), sy * o.dimensions.y(),
-                                                                  -0.5f * o.dimensions.z());
+          const Eigen::Vector3f corner =
+              o.pose * Eigen::Vector3f(sx * o.dimensions.x(), sy * o.dimensions.y(), -0.5f * o.dimensions.z());
           const Eigen::Vector3f local = below.pose.inverse(Eigen::Isometry) * corner;
           EXPECT_LE(std::fabs(local.x()), 0.5f * below.dimensions.x() + 1e-4f);
           EXPECT_LE(std::fabs(local.y()), 0.5f * below.dimensions.y() + 1e-4f);
@@ -428,12 +423,10 @@ TEST(SceneGenerator, MostObjectsInViewSomePartlyOut)
     for (int v = 0; v < h; ++v)
       for (int u = 0; u < w; ++u)
         if (u == 0 || v == 0 || u == w - 1 || v == h - 1)
-          if (s.cloud.at(u, v).label >= 20)
-            at_border.insert(s.cloud.at(u, v).label);
+          if (s.cloud.at(u, v).label >= 20) at_border.insert(s.cloud.at(u, v).label);
     cut_by_border += static_cast<int>(at_border.size());
     int seen = 0;
-    for (int n : s.visible_points)
-      seen += n > 100;
+    for (int n : s.visible_points) seen += n > 100;
     objects += static_cast<int>(s.visible_points.size());
     visible += seen;
     EXPECT_GE(2 * seen, static_cast<int>(s.visible_points.size())) << "seed " << seed;
@@ -454,8 +447,7 @@ TEST(SceneGenerator, CloudIsOrganized640x480)
   EXPECT_FALSE(s.cloud.is_dense);
   // A real scene's share of valid points (mOSD: 54-68 %).
   size_t valid = 0;
-  for (const auto& p : s.cloud)
-    valid += std::isfinite(p.z);
+  for (const auto& p : s.cloud) valid += std::isfinite(p.z);
   EXPECT_GT(valid, s.cloud.size() / 3);
   EXPECT_LT(valid, s.cloud.size());
 }
@@ -475,8 +467,7 @@ TEST(SceneGenerator, LabelsFollowConventionAndMatchVisiblePoints)
     int table = 0;
     for (const auto& kv : count)
     {
-      if (kv.first == ts::kInvalidLabel)
-        continue;
+      if (kv.first == ts::kInvalidLabel) continue;
       if (kv.first == ts::kTableLabel)
       {
         table = kv.second;
@@ -511,8 +502,7 @@ TEST(SceneGenerator, NoiseFreePointsLieOnTheirSurfaces)
       float worst_table = 0.f, worst_object = 0.f;
       for (const auto& p : s.cloud)
       {
-        if (p.label == ts::kInvalidLabel)
-          continue;
+        if (p.label == ts::kInvalidLabel) continue;
         const Eigen::Vector3f pc = p.getVector3fMap();
         const Eigen::Vector3f pb = cam.pose_in_base * pc;
         if (p.label == ts::kTableLabel)
@@ -551,7 +541,8 @@ TEST(SceneGenerator, NearestSurfaceWinsAndMissesHitNothing)
     for (const auto& o : w.objects)
       inv.push_back(o.pose.inverse(Eigen::Isometry) * cam.pose_in_base);  // camera -> object
     const Eigen::Isometry3f table_inv = w.table_pose.inverse(Eigen::Isometry) * cam.pose_in_base;
-    auto blocked = [&](const Eigen::Vector3f& pc) {
+    auto blocked = [&](const Eigen::Vector3f& pc)
+    {
       for (size_t k = 0; k < w.objects.size(); ++k)
       {
         const ts::Object& o = w.objects[k];
@@ -560,13 +551,13 @@ TEST(SceneGenerator, NearestSurfaceWinsAndMissesHitNothing)
         const bool in = o.shape == "cylinder"
                             ? p.x() * p.x() + p.y() * p.y() <= h.x() * h.x() && std::fabs(p.z()) <= h.z()
                             : (p.cwiseAbs().array() <= h.array()).all();
-        if (in)
-          return true;
+        if (in) return true;
       }
       return false;
     };
     // Depth at which the ray crosses the table top inside its rectangle, or +inf.
-    auto tableCrossing = [&](const Eigen::Vector3f& ray) {
+    auto tableCrossing = [&](const Eigen::Vector3f& ray)
+    {
       const Eigen::Vector3f o = table_inv.translation(), d = table_inv.linear() * ray;
       const float z = -o.z() / d.z();
       const Eigen::Vector3f q = o + z * d;
@@ -579,12 +570,12 @@ TEST(SceneGenerator, NearestSurfaceWinsAndMissesHitNothing)
       for (int u = 5; u < cam.width; u += 13)
       {
         const auto& p = s.cloud.at(u, v);
-        const Eigen::Vector3f ray(static_cast<float>((u - cam.cx) / cam.fx), static_cast<float>((v - cam.cy) / cam.fy), 1.f);
+        const Eigen::Vector3f ray(static_cast<float>((u - cam.cx) / cam.fx), static_cast<float>((v - cam.cy) / cam.fy),
+                                  1.f);
         // From the camera to 2 mm before the hit (or to 3 m for a miss) the ray is in free space.
         const float end = std::isfinite(p.z) ? p.z - 0.002f / ray.norm() : 3.f;
         bool hit = tableCrossing(ray) < end;
-        for (float z = 0.05f; z < end && !hit; z += 0.004f)
-          hit = blocked(z * ray);
+        for (float z = 0.05f; z < end && !hit; z += 0.004f) hit = blocked(z * ray);
         EXPECT_FALSE(hit) << "seed " << seed << " pixel " << u << "," << v << " label " << p.label;
         ++rays;
       }
@@ -600,8 +591,7 @@ TEST(SceneGenerator, NoisyTablePointsFitPlaneWithinKinectNoise)
   int n = 0;
   for (const auto& p : s.cloud)
   {
-    if (p.label != ts::kTableLabel)
-      continue;
+    if (p.label != ts::kTableLabel) continue;
     const Eigen::Vector3f pc = p.getVector3fMap();
     const double r = plane.head<3>().dot(pc) + plane.w();
     // Noise is along the ray: a depth error e moves the point by e * (n . ray / ray_z) off the plane.
@@ -633,20 +623,16 @@ TEST(SceneGenerator, BoxSeenFromAboveHasItsHeight)
     for (size_t i = 0; i < w.objects.size(); ++i)
     {
       const ts::Object& o = w.objects[i];
-      if (o.shape != "box")
-        continue;
+      if (o.shape != "box") continue;
       // Seen from above: the pixel of the center of its top face shows this box.
       const Eigen::Vector3f top_center = o.pose * Eigen::Vector3f(0, 0, 0.5f * o.dimensions.z());
       Eigen::Vector2f px;
-      if (!ts::projectToImage(cam, top_center, px))
-        continue;
+      if (!ts::projectToImage(cam, top_center, px)) continue;
       const int u = static_cast<int>(std::lround(px.x())), v = static_cast<int>(std::lround(px.y()));
-      if (u < 0 || v < 0 || u >= cam.width || v >= cam.height || s.cloud.at(u, v).label != o.label)
-        continue;
+      if (u < 0 || v < 0 || u >= cam.width || v >= cam.height || s.cloud.at(u, v).label != o.label) continue;
       float max_height = -1.f;
       for (const auto& p : s.cloud)
-        if (p.label == o.label)
-          max_height = std::max(max_height, plane.head<3>().dot(p.getVector3fMap()) + plane.w());
+        if (p.label == o.label) max_height = std::max(max_height, plane.head<3>().dot(p.getVector3fMap()) + plane.w());
       const float expected = o.stacked ? ts::topAboveTable(w, o) : o.dimensions.z();
       EXPECT_NEAR(max_height, expected, 0.002f) << "seed " << seed << " box " << o.label;
       ++checked;
@@ -680,8 +666,8 @@ TEST(SceneGenerator, HolesAreInvalidAndAddedOnlyWithTheFlag)
     }
   }
   EXPECT_EQ(gained, 0u);
-  EXPECT_GT(lost, 50u);      // a few blobs ...
-  EXPECT_LT(lost, 20000u);   // ... not a big part of the image
+  EXPECT_GT(lost, 50u);     // a few blobs ...
+  EXPECT_LT(lost, 20000u);  // ... not a big part of the image
 }
 
 // ------------------------------------------------------------------------------------------ output
@@ -695,8 +681,7 @@ TEST(SceneGenerator, PcdRoundTripKeepsPointsAndLabels)
     std::ifstream in(path, std::ios::binary);
     std::string line, fields, data;
     while (std::getline(in, line) && line.rfind("DATA", 0) != 0)
-      if (line.rfind("FIELDS", 0) == 0)
-        fields = line;
+      if (line.rfind("FIELDS", 0) == 0) fields = line;
     data = line;
     EXPECT_EQ(data, "DATA binary_compressed");
     EXPECT_EQ(fields, "FIELDS x y z rgba label");
@@ -719,14 +704,11 @@ TEST(SceneGenerator, GroundTruthJsonMatchesScene)
   ASSERT_NO_THROW(boost::property_tree::read_json(path, pt));
   EXPECT_EQ(pt.get<uint32_t>("seed"), 4u);
   std::vector<float> plane;
-  for (const auto& v : pt.get_child("table.plane_camera"))
-    plane.push_back(v.second.get_value<float>());
+  for (const auto& v : pt.get_child("table.plane_camera")) plane.push_back(v.second.get_value<float>());
   ASSERT_EQ(plane.size(), 4u);
-  for (int k = 0; k < 4; ++k)
-    EXPECT_NEAR(plane[k], s.table_plane_camera[k], 1e-6f);
+  for (int k = 0; k < 4; ++k) EXPECT_NEAR(plane[k], s.table_plane_camera[k], 1e-6f);
   std::vector<float> size;
-  for (const auto& v : pt.get_child("table.size"))
-    size.push_back(v.second.get_value<float>());
+  for (const auto& v : pt.get_child("table.size")) size.push_back(v.second.get_value<float>());
   ASSERT_EQ(size.size(), 2u);
   EXPECT_NEAR(size[0], s.world.table_size.x(), 1e-6f);
   EXPECT_NEAR(size[1], s.world.table_size.y(), 1e-6f);
@@ -742,14 +724,11 @@ TEST(SceneGenerator, GroundTruthJsonMatchesScene)
     EXPECT_EQ(j.get<int>("visible_points"), s.visible_points[i]);
     EXPECT_EQ(j.get<bool>("stacked"), o.stacked);
     std::vector<float> pos;
-    for (const auto& v : j.get_child("pose_camera.position"))
-      pos.push_back(v.second.get_value<float>());
+    for (const auto& v : j.get_child("pose_camera.position")) pos.push_back(v.second.get_value<float>());
     ASSERT_EQ(pos.size(), 3u);
-    for (int k = 0; k < 3; ++k)
-      EXPECT_NEAR(pos[k], s.objects_camera[i].pose.translation()[k], 1e-6f);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(pos[k], s.objects_camera[i].pose.translation()[k], 1e-6f);
     std::vector<float> dims;
-    for (const auto& v : j.get_child("dimensions"))
-      dims.push_back(v.second.get_value<float>());
+    for (const auto& v : j.get_child("dimensions")) dims.push_back(v.second.get_value<float>());
     ASSERT_EQ(dims.size(), 3u);
     EXPECT_NEAR(dims[2], o.dimensions.z(), 1e-6f);
     ++i;

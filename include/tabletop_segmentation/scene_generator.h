@@ -21,7 +21,6 @@
 #include <pcl/point_types.h>
 
 #include <Eigen/Geometry>
-
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -45,39 +44,39 @@ constexpr int kMaxObjects = 12;
 /// \brief What generateWorld() makes. Invalid values make generateWorld() throw std::invalid_argument.
 struct WorldSpec
 {
-  uint32_t seed = 0;             ///< everything random in the world comes from this seed
-  int min_objects = 3;           ///< 0 .. kMaxObjects
-  int max_objects = 7;           ///< min_objects .. kMaxObjects
-  bool allow_stacked = true;     ///< some boxes may stand on other boxes
-  bool allow_touching = true;    ///< some pairs of objects may be in contact side by side
-  double stacked_probability = 0.3;   ///< 0..1, chance that an object is tried as stacked (when a support exists)
-  double touching_probability = 0.25; ///< 0..1, chance that an object is tried as touching another one
-  double clearance = 0.03;       ///< meters, smallest gap between objects that do not touch (0.005 .. 0.2)
+  uint32_t seed = 0;                   ///< everything random in the world comes from this seed
+  int min_objects = 3;                 ///< 0 .. kMaxObjects
+  int max_objects = 7;                 ///< min_objects .. kMaxObjects
+  bool allow_stacked = true;           ///< some boxes may stand on other boxes
+  bool allow_touching = true;          ///< some pairs of objects may be in contact side by side
+  double stacked_probability = 0.3;    ///< 0..1, chance that an object is tried as stacked (when a support exists)
+  double touching_probability = 0.25;  ///< 0..1, chance that an object is tried as touching another one
+  double clearance = 0.03;             ///< meters, smallest gap between objects that do not touch (0.005 .. 0.2)
 };
 
 /// \brief One solid on the table.
 struct Object
 {
-  uint32_t label = 0;       ///< mOSD label: 20, 30, 40, ...
-  std::string shape;        ///< "box" or "cylinder"
+  uint32_t label = 0;                                      ///< mOSD label: 20, 30, 40, ...
+  std::string shape;                                       ///< "box" or "cylinder"
   Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();  ///< center of the solid (base frame)
   Eigen::Vector3f dimensions = Eigen::Vector3f::Zero();    ///< meters; box: x y z, cylinder: diameter diameter height
-  uint8_t r = 0, g = 0, b = 0;  ///< base color (the rendered points carry it, plus noise)
-  bool stacked = false;         ///< stands on another object (supported_by), not on the table
-  bool touching = false;        ///< in side contact with at least one other object (touching_labels)
-  uint32_t supported_by = 0;    ///< label of the object below when stacked, else 0 (the table)
+  uint8_t r = 0, g = 0, b = 0;                             ///< base color (the rendered points carry it, plus noise)
+  bool stacked = false;                   ///< stands on another object (supported_by), not on the table
+  bool touching = false;                  ///< in side contact with at least one other object (touching_labels)
+  uint32_t supported_by = 0;              ///< label of the object below when stacked, else 0 (the table)
   std::vector<uint32_t> touching_labels;  ///< labels of the objects it is in side contact with
 };
 
 /// \brief The table and its objects, in a base frame with z up (a robot's base: x forward).
 struct World
 {
-  uint32_t seed = 0;                                            ///< WorldSpec::seed it came from
-  Eigen::Vector2f table_size = Eigen::Vector2f::Zero();         ///< meters, along the table frame's x and y
-  float table_height = 0.f;                                     ///< meters, z of the table top in the base frame
-  Eigen::Isometry3f table_pose = Eigen::Isometry3f::Identity(); ///< table frame: origin at the center of the top, z up
-  uint8_t table_r = 0, table_g = 0, table_b = 0;                ///< table color (low saturation)
-  std::vector<Object> objects;                                  ///< labels 20, 30, ... in this order
+  uint32_t seed = 0;                                             ///< WorldSpec::seed it came from
+  Eigen::Vector2f table_size = Eigen::Vector2f::Zero();          ///< meters, along the table frame's x and y
+  float table_height = 0.f;                                      ///< meters, z of the table top in the base frame
+  Eigen::Isometry3f table_pose = Eigen::Isometry3f::Identity();  ///< table frame: origin at the center of the top, z up
+  uint8_t table_r = 0, table_g = 0, table_b = 0;                 ///< table color (low saturation)
+  std::vector<Object> objects;                                   ///< labels 20, 30, ... in this order
 };
 
 /// \brief A pinhole RGB-D camera. The optical frame is REP-103 optical: z forward, x right, y down.
@@ -85,19 +84,21 @@ struct Camera
 {
   int width = 640;
   int height = 480;
-  double fx = 525, fy = 525;    ///< focal lengths, pixels
+  double fx = 525, fy = 525;      ///< focal lengths, pixels
   double cx = 319.5, cy = 239.5;  ///< principal point, pixels
-  Eigen::Isometry3f pose_in_base = Eigen::Isometry3f::Identity();  ///< optical frame in the base frame (p_base = pose * p_cam)
+  Eigen::Isometry3f pose_in_base =
+      Eigen::Isometry3f::Identity();  ///< optical frame in the base frame (p_base = pose * p_cam)
 };
 
 /// \brief Rendering options.
 struct RenderSpec
 {
-  bool noise = true;      ///< Kinect-like depth noise along the ray, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m, and color noise
-  bool nan_holes = true;  ///< a few random elliptic blobs of invalid pixels
-  uint32_t seed = 0;      ///< seed of the noise and the holes
-  float min_range = 0.3f; ///< meters, depths below are invalid (Kinect near limit)
-  float max_range = 5.0f; ///< meters, depths beyond are invalid
+  bool noise =
+      true;  ///< Kinect-like depth noise along the ray, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m, and color noise
+  bool nan_holes = true;   ///< a few random elliptic blobs of invalid pixels
+  uint32_t seed = 0;       ///< seed of the noise and the holes
+  float min_range = 0.3f;  ///< meters, depths below are invalid (Kinect near limit)
+  float max_range = 5.0f;  ///< meters, depths beyond are invalid
 };
 
 /// \brief A rendered view with its ground truth.
@@ -106,11 +107,11 @@ struct Scene
   /// organized width x height, camera optical frame; invalid = NaN xyz with label 0; table 1; objects as in World
   pcl::PointCloud<pcl::PointXYZRGBL> cloud;
   Eigen::Vector4f table_plane_camera = Eigen::Vector4f::Zero();  ///< a b c d (unit normal pointing up), camera frame
-  std::vector<Object> objects_camera;  ///< World::objects with poses in the camera frame
-  std::vector<int> visible_points;     ///< per object (same order), number of valid points with its label
-  int table_points = 0;                ///< number of valid points labeled table
-  Camera camera;                       ///< the camera it was rendered with
-  World world;                         ///< the world it was rendered from
+  std::vector<Object> objects_camera;                            ///< World::objects with poses in the camera frame
+  std::vector<int> visible_points;  ///< per object (same order), number of valid points with its label
+  int table_points = 0;             ///< number of valid points labeled table
+  Camera camera;                    ///< the camera it was rendered with
+  World world;                      ///< the world it was rendered from
 };
 
 /// \brief Makes a table (0.8-1.6 m x 0.6-1.0 m, top 0.6-0.9 m high) in front of the base origin

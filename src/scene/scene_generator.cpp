@@ -25,7 +25,10 @@ namespace
 
 constexpr float kPi = 3.14159265358979323846f;
 
-float deg2rad(float d) { return d * kPi / 180.f; }
+float deg2rad(float d)
+{
+  return d * kPi / 180.f;
+}
 
 /// Mixes a user seed and a stream id into an independent 32-bit seed (splitmix64 finalizer).
 uint32_t mixSeed(uint32_t seed, uint32_t stream)
@@ -54,8 +57,7 @@ public:
   /// Uniform integer in [lo, hi].
   int uniformInt(int lo, int hi)
   {
-    if (hi <= lo)
-      return lo;
+    if (hi <= lo) return lo;
     const int v = lo + static_cast<int>(uniform() * (hi - lo + 1));
     return std::min(v, hi);
   }
@@ -68,8 +70,7 @@ public:
       return spare_;
     }
     double u1 = uniform();
-    while (u1 <= 1e-300)
-      u1 = uniform();
+    while (u1 <= 1e-300) u1 = uniform();
     const double u2 = uniform();
     const double rad = std::sqrt(-2.0 * std::log(u1));
     spare_ = rad * std::sin(2.0 * M_PI * u2);
@@ -152,29 +153,29 @@ float segmentPointDistance(const Eigen::Vector2f& a, const Eigen::Vector2f& b, c
   return (a + t * ab - p).norm();
 }
 
-float cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b) { return a.x() * b.y() - a.y() * b.x(); }
+float cross2(const Eigen::Vector2f& a, const Eigen::Vector2f& b)
+{
+  return a.x() * b.y() - a.y() * b.x();
+}
 
 bool insidePolygon(const Footprint& poly, const Eigen::Vector2f& p)
 {
   for (int i = 0; i < 4; ++i)
-    if (cross2(poly.v[(i + 1) % 4] - poly.v[i], p - poly.v[i]) < 0.f)
-      return false;
+    if (cross2(poly.v[(i + 1) % 4] - poly.v[i], p - poly.v[i]) < 0.f) return false;
   return true;
 }
 
 float polygonBoundaryDistance(const Footprint& poly, const Eigen::Vector2f& p)
 {
   float d = std::numeric_limits<float>::max();
-  for (int i = 0; i < 4; ++i)
-    d = std::min(d, segmentPointDistance(poly.v[i], poly.v[(i + 1) % 4], p));
+  for (int i = 0; i < 4; ++i) d = std::min(d, segmentPointDistance(poly.v[i], poly.v[(i + 1) % 4], p));
   return d;
 }
 
 /// Signed distance between two footprints: gap when apart, minus the penetration depth when overlapping.
 float footprintDistance(const Footprint& a, const Footprint& b)
 {
-  if (a.circle && b.circle)
-    return (a.c - b.c).norm() - a.radius - b.radius;
+  if (a.circle && b.circle) return (a.c - b.c).norm() - a.radius - b.radius;
   if (a.circle || b.circle)
   {
     const Footprint& circ = a.circle ? a : b;
@@ -201,13 +202,11 @@ float footprintDistance(const Footprint& a, const Footprint& b)
         bmax = std::max(bmax, pb);
       }
       const float overlap = std::min(amax, bmax) - std::max(amin, bmin);
-      if (overlap < 0.f)
-        separated = true;
+      if (overlap < 0.f) separated = true;
       min_overlap = std::min(min_overlap, overlap);
     }
   }
-  if (!separated)
-    return -min_overlap;
+  if (!separated) return -min_overlap;
   float d = std::numeric_limits<float>::max();
   for (int i = 0; i < 4; ++i)
   {
@@ -219,11 +218,9 @@ float footprintDistance(const Footprint& a, const Footprint& b)
 
 bool footprintInsideRect(const Footprint& f, float rx, float ry)
 {
-  if (f.circle)
-    return std::fabs(f.c.x()) + f.radius <= rx && std::fabs(f.c.y()) + f.radius <= ry;
+  if (f.circle) return std::fabs(f.c.x()) + f.radius <= rx && std::fabs(f.c.y()) + f.radius <= ry;
   for (const auto& p : f.v)
-    if (std::fabs(p.x()) > rx || std::fabs(p.y()) > ry)
-      return false;
+    if (std::fabs(p.x()) > rx || std::fabs(p.y()) > ry) return false;
   return true;
 }
 
@@ -244,8 +241,7 @@ struct Placed
 void hsvToRgb(float h, float s, float v, uint8_t& r, uint8_t& g, uint8_t& b)
 {
   h = std::fmod(h, 360.f);
-  if (h < 0.f)
-    h += 360.f;
+  if (h < 0.f) h += 360.f;
   const float c = v * s;
   const float x = c * (1.f - std::fabs(std::fmod(h / 60.f, 2.f) - 1.f));
   const float m = v - c;
@@ -281,8 +277,7 @@ void validateSpec(const WorldSpec& s)
     err << "touching_probability " << s.touching_probability << " outside [0, 1]";
   else if (!(s.clearance >= 0.005 && s.clearance <= 0.2))
     err << "clearance " << s.clearance << " m outside [0.005, 0.2]";
-  if (!err.str().empty())
-    throw std::invalid_argument("WorldSpec: " + err.str());
+  if (!err.str().empty()) throw std::invalid_argument("WorldSpec: " + err.str());
 }
 
 // Object sizes, meters.
@@ -311,11 +306,9 @@ std::vector<Placed> placeObjects(const WorldSpec& spec, Rng& rng, int n, float r
     for (int i = 0; i < static_cast<int>(placed.size()); ++i)
     {
       const Placed& p = placed[i];
-      if (p.support >= 0)
-        continue;
+      if (p.support >= 0) continue;
       on_table.push_back(i);
-      if (p.is_box && !p.has_top && p.dims.z() <= kMaxStackBottomHeight &&
-          kMaxStackHeight - p.dims.z() >= kMinSize)
+      if (p.is_box && !p.has_top && p.dims.z() <= kMaxStackBottomHeight && kMaxStackHeight - p.dims.z() >= kMinSize)
         supports.push_back(i);
     }
 
@@ -346,8 +339,7 @@ std::vector<Placed> placeObjects(const WorldSpec& spec, Rng& rng, int n, float r
         if (std::fabs(local.x()) > 0.5f * bot.dims.x() + 1e-5f || std::fabs(local.y()) > 0.5f * bot.dims.y() + 1e-5f)
           on_face = false;
       }
-      if (!on_face)
-        continue;
+      if (!on_face) continue;
     }
     else
     {
@@ -410,27 +402,23 @@ std::vector<Placed> placeObjects(const WorldSpec& spec, Rng& rng, int n, float r
         cand.yaw = rng.uniform(-kPi, kPi);
       }
       cand.fp = makeFootprint(cand.is_box, cand.c, cand.yaw, cand.dims);
-      if (!footprintInsideRect(cand.fp, rx, ry))
-        continue;
+      if (!footprintInsideRect(cand.fp, rx, ry)) continue;
     }
 
     bool ok = true;
     for (int j = 0; j < static_cast<int>(placed.size()) && ok; ++j)
     {
-      if (j == cand.support)
-        continue;
+      if (j == cand.support) continue;
       const float d = footprintDistance(cand.fp, placed[j].fp);
       if (j == partner)
         ok = d >= -kContactTolerance && d <= kContactTolerance;
       else
         ok = d >= clearance;
     }
-    if (!ok)
-      continue;
+    if (!ok) continue;
 
     const int idx = static_cast<int>(placed.size());
-    if (cand.support >= 0)
-      placed[cand.support].has_top = true;
+    if (cand.support >= 0) placed[cand.support].has_top = true;
     if (partner >= 0)
     {
       cand.touching.push_back(partner);
@@ -446,8 +434,7 @@ Eigen::Isometry3f lookAt(const Eigen::Vector3f& pos, const Eigen::Vector3f& targ
 {
   const Eigen::Vector3f z = (target - pos).normalized();
   Eigen::Vector3f x = z.cross(up);
-  if (x.norm() < 1e-6f)
-    x = z.unitOrthogonal();
+  if (x.norm() < 1e-6f) x = z.unitOrthogonal();
   x.normalize();
   const Eigen::Vector3f y = z.cross(x);
   Eigen::Matrix3f r;
@@ -479,9 +466,9 @@ Camera placeCamera(const World& world, Rng& rng, float azimuth, const Eigen::Vec
 
 struct Primitive
 {
-  int kind = 0;  // 0 table rectangle, 1 box, 2 upright cylinder (local z axis)
-  Eigen::Matrix3f r;  // camera -> local rotation
-  Eigen::Vector3f o;  // camera origin in local coordinates
+  int kind = 0;          // 0 table rectangle, 1 box, 2 upright cylinder (local z axis)
+  Eigen::Matrix3f r;     // camera -> local rotation
+  Eigen::Vector3f o;     // camera origin in local coordinates
   Eigen::Vector3f half;  // table: half sizes; box: half extents; cylinder: radius, radius, half height
   uint32_t label = 0;
   uint8_t cr = 0, cg = 0, cb = 0;
@@ -496,11 +483,9 @@ inline float intersect(const Primitive& p, const Eigen::Vector3f& d)
   const Eigen::Vector3f& o = p.o;
   if (p.kind == 0)
   {
-    if (std::fabs(d.z()) < 1e-9f)
-      return inf;
+    if (std::fabs(d.z()) < 1e-9f) return inf;
     const float t = -o.z() / d.z();
-    if (t <= 0.f)
-      return inf;
+    if (t <= 0.f) return inf;
     const float x = o.x() + t * d.x(), y = o.y() + t * d.y();
     return (std::fabs(x) <= p.half.x() && std::fabs(y) <= p.half.y()) ? t : inf;
   }
@@ -511,18 +496,15 @@ inline float intersect(const Primitive& p, const Eigen::Vector3f& d)
     {
       if (std::fabs(d[i]) < 1e-12f)
       {
-        if (std::fabs(o[i]) > p.half[i])
-          return inf;
+        if (std::fabs(o[i]) > p.half[i]) return inf;
         continue;
       }
       const float inv = 1.f / d[i];
       float t1 = (-p.half[i] - o[i]) * inv, t2 = (p.half[i] - o[i]) * inv;
-      if (t1 > t2)
-        std::swap(t1, t2);
+      if (t1 > t2) std::swap(t1, t2);
       tmin = std::max(tmin, t1);
       tmax = std::min(tmax, t2);
-      if (tmin > tmax)
-        return inf;
+      if (tmin > tmax) return inf;
     }
     return tmin > 0.f ? tmin : inf;
   }
@@ -538,8 +520,7 @@ inline float intersect(const Primitive& p, const Eigen::Vector3f& d)
     if (disc >= 0.f)
     {
       const float t = (-b - std::sqrt(disc)) / a;
-      if (t > 0.f && std::fabs(o.z() + t * d.z()) <= hh)
-        best = t;
+      if (t > 0.f && std::fabs(o.z() + t * d.z()) <= hh) best = t;
     }
   }
   if (std::fabs(d.z()) > 1e-12f)
@@ -549,8 +530,7 @@ inline float intersect(const Primitive& p, const Eigen::Vector3f& d)
     if (t > 0.f && t < best)
     {
       const float x = o.x() + t * d.x(), y = o.y() + t * d.y();
-      if (x * x + y * y <= r * r)
-        best = t;
+      if (x * x + y * y <= r * r) best = t;
     }
   }
   return best;
@@ -558,8 +538,7 @@ inline float intersect(const Primitive& p, const Eigen::Vector3f& d)
 
 std::string jsonNum(double v)
 {
-  if (!std::isfinite(v))
-    return "null";
+  if (!std::isfinite(v)) return "null";
   std::ostringstream s;
   s << std::setprecision(9) << v;
   return s.str();
@@ -606,16 +585,13 @@ World generateWorld(const WorldSpec& spec)
     const float rx = std::min(0.5f * w.table_size.x() - 0.04f, 0.45f);
     const float ry = std::min(0.5f * w.table_size.y() - 0.04f, 0.32f);
     std::vector<Placed> placed = placeObjects(spec, rng, n, rx, ry);
-    if (static_cast<int>(placed.size()) < spec.min_objects)
-      continue;
+    if (static_cast<int>(placed.size()) < spec.min_objects) continue;
 
     // Distinct saturated colors: hues spread evenly, in random order, with a little jitter.
     const int m = static_cast<int>(placed.size());
     std::vector<int> slots(m);
-    for (int i = 0; i < m; ++i)
-      slots[i] = i;
-    for (int i = m - 1; i > 0; --i)
-      std::swap(slots[i], slots[rng.uniformInt(0, i)]);
+    for (int i = 0; i < m; ++i) slots[i] = i;
+    for (int i = m - 1; i > 0; --i) std::swap(slots[i], slots[rng.uniformInt(0, i)]);
     const float hue0 = rng.uniform(0.f, 360.f);
     const float spacing = 360.f / std::max(m, 1);
 
@@ -635,14 +611,13 @@ World generateWorld(const WorldSpec& spec)
       o.stacked = p.support >= 0;
       o.supported_by = o.stacked ? kFirstObjectLabel + kLabelStep * static_cast<uint32_t>(p.support) : 0;
       o.touching = !p.touching.empty();
-      for (int t : p.touching)
-        o.touching_labels.push_back(kFirstObjectLabel + kLabelStep * static_cast<uint32_t>(t));
+      for (int t : p.touching) o.touching_labels.push_back(kFirstObjectLabel + kLabelStep * static_cast<uint32_t>(t));
       w.objects.push_back(o);
     }
     return w;
   }
-  throw std::runtime_error("generateWorld: could not place " + std::to_string(spec.min_objects) +
-                           " objects for seed " + std::to_string(spec.seed));
+  throw std::runtime_error("generateWorld: could not place " + std::to_string(spec.min_objects) + " objects for seed " +
+                           std::to_string(spec.seed));
 }
 
 // ---------------------------------------------------------------- cameras
@@ -650,8 +625,7 @@ World generateWorld(const WorldSpec& spec)
 bool projectToImage(const Camera& camera, const Eigen::Vector3f& p_base, Eigen::Vector2f& pixel)
 {
   const Eigen::Vector3f p = camera.pose_in_base.inverse(Eigen::Isometry) * p_base;
-  if (p.z() <= 1e-6f)
-    return false;
+  if (p.z() <= 1e-6f) return false;
   pixel = Eigen::Vector2f(static_cast<float>(camera.fx * p.x() / p.z() + camera.cx),
                           static_cast<float>(camera.fy * p.y() / p.z() + camera.cy));
   return true;
@@ -679,8 +653,8 @@ Camera defaultCamera(const World& world, uint32_t seed)
     for (const Object& o : world.objects)
     {
       Eigen::Vector2f px;
-      if (projectToImage(cam, o.pose.translation(), px) && px.x() >= 0.f && px.x() <= cam.width - 1 &&
-          px.y() >= 0.f && px.y() <= cam.height - 1)
+      if (projectToImage(cam, o.pose.translation(), px) && px.x() >= 0.f && px.x() <= cam.width - 1 && px.y() >= 0.f &&
+          px.y() <= cam.height - 1)
         ++in_view;
     }
     if (in_view > best_in_view)
@@ -697,8 +671,7 @@ Camera defaultCamera(const World& world, uint32_t seed)
 std::vector<Camera> viewpointsAround(const World& world, int n, uint32_t seed)
 {
   std::vector<Camera> cams;
-  if (n <= 0)
-    return cams;
+  if (n <= 0) return cams;
   Rng rng(mixSeed(seed, 3000u));
   const Eigen::Vector3f center = world.table_pose.translation();
   const Eigen::Matrix3f rt = world.table_pose.linear();
@@ -706,7 +679,8 @@ std::vector<Camera> viewpointsAround(const World& world, int n, uint32_t seed)
   for (int k = 0; k < n; ++k)
   {
     const float az = az0 + 2.f * kPi * static_cast<float>(k) / static_cast<float>(n) + rng.uniform(-0.1f, 0.1f);
-    const Eigen::Vector3f target = center + rt.col(0) * rng.uniform(-0.03f, 0.03f) + rt.col(1) * rng.uniform(-0.03f, 0.03f);
+    const Eigen::Vector3f target =
+        center + rt.col(0) * rng.uniform(-0.03f, 0.03f) + rt.col(1) * rng.uniform(-0.03f, 0.03f);
     cams.push_back(placeCamera(world, rng, az, target));
   }
   return cams;
@@ -755,7 +729,8 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
 
   std::vector<Primitive> prims;
   auto addPrimitive = [&](int kind, const Eigen::Isometry3f& pose_base, const Eigen::Vector3f& half, uint32_t label,
-                          uint8_t r, uint8_t g, uint8_t b) {
+                          uint8_t r, uint8_t g, uint8_t b)
+  {
     const Eigen::Isometry3f local_from_cam = (cam_from_base * pose_base).inverse(Eigen::Isometry);
     Primitive p;
     p.kind = kind;
@@ -808,9 +783,9 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
   for (const Object& o : world.objects)
   {
     const bool cyl = o.shape == "cylinder";
-    const Eigen::Vector3f half = cyl ? Eigen::Vector3f(0.5f * o.dimensions.x(), 0.5f * o.dimensions.x(),
-                                                       0.5f * o.dimensions.z())
-                                     : Eigen::Vector3f(0.5f * o.dimensions);
+    const Eigen::Vector3f half =
+        cyl ? Eigen::Vector3f(0.5f * o.dimensions.x(), 0.5f * o.dimensions.x(), 0.5f * o.dimensions.z())
+            : Eigen::Vector3f(0.5f * o.dimensions);
     addPrimitive(cyl ? 2 : 1, o.pose, half, o.label, o.r, o.g, o.b);
     Object oc = o;
     oc.pose = cam_from_base * o.pose;
@@ -826,7 +801,8 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
   cloud.points.resize(static_cast<size_t>(w) * static_cast<size_t>(h));
 
   const float nan = std::numeric_limits<float>::quiet_NaN();
-  auto setInvalid = [nan](pcl::PointXYZRGBL& p) {
+  auto setInvalid = [nan](pcl::PointXYZRGBL& p)
+  {
     p.x = p.y = p.z = nan;
     p.rgba = 0;
     p.label = kInvalidLabel;
@@ -844,8 +820,7 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
     for (size_t k = 0; k < np; ++k)
     {
       row_dir[k] = prims[k].r.col(2) + prims[k].r.col(1) * y;
-      if (v >= prims[k].v0 && v <= prims[k].v1)
-        active.push_back(k);
+      if (v >= prims[k].v0 && v <= prims[k].v1) active.push_back(k);
     }
     for (int u = 0; u < w; ++u)
     {
@@ -854,8 +829,7 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
       int best = -1;
       for (size_t k : active)
       {
-        if (u < prims[k].u0 || u > prims[k].u1)
-          continue;
+        if (u < prims[k].u0 || u > prims[k].u1) continue;
         const Eigen::Vector3f d = row_dir[k] + prims[k].r.col(0) * x;
         const float t = intersect(prims[k], d);
         if (t < best_t)
@@ -878,9 +852,8 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
       {
         const float sigma = 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f);
         z += sigma * noise_rng.normalFast();
-        const auto jitter = [&noise_rng](int c) {
-          return std::clamp(c + static_cast<int>(std::lround(3.f * noise_rng.normalBytes())), 0, 255);
-        };
+        const auto jitter = [&noise_rng](int c)
+        { return std::clamp(c + static_cast<int>(std::lround(3.f * noise_rng.normalBytes())), 0, 255); };
         r = jitter(r);
         g = jitter(g);
         b = jitter(b);
@@ -918,8 +891,7 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
         for (int u = u0; u <= u1; ++u)
         {
           const float du = (u - cu) / ru, dv = (v - cv) / rv;
-          if (du * du + dv * dv <= 1.f)
-            setInvalid(cloud.points[static_cast<size_t>(v) * w + u]);
+          if (du * du + dv * dv <= 1.f) setInvalid(cloud.points[static_cast<size_t>(v) * w + u]);
         }
     }
   }
@@ -932,8 +904,7 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
     else if (p.label >= kFirstObjectLabel && (p.label - kFirstObjectLabel) % kLabelStep == 0)
     {
       const size_t i = (p.label - kFirstObjectLabel) / kLabelStep;
-      if (i < scene.visible_points.size())
-        ++scene.visible_points[i];
+      if (i < scene.visible_points.size()) ++scene.visible_points[i];
     }
   }
   return scene;
@@ -954,8 +925,7 @@ Scene generateScene(uint32_t seed)
 
 void writeScenePcd(const Scene& scene, const std::string& path)
 {
-  if (scene.cloud.empty())
-    throw std::runtime_error("writeScenePcd: empty cloud, nothing written to " + path);
+  if (scene.cloud.empty()) throw std::runtime_error("writeScenePcd: empty cloud, nothing written to " + path);
   int rc = -1;
   try
   {
@@ -965,19 +935,16 @@ void writeScenePcd(const Scene& scene, const std::string& path)
   catch (const std::exception& e)
   {
     std::string why = e.what();
-    while (!why.empty() && (why[0] == ':' || why[0] == ' '))
-      why.erase(0, 1);
+    while (!why.empty() && (why[0] == ':' || why[0] == ' ')) why.erase(0, 1);
     throw std::runtime_error("writeScenePcd: cannot write " + path + ": " + why);
   }
-  if (rc < 0)
-    throw std::runtime_error("writeScenePcd: cannot write " + path);
+  if (rc < 0) throw std::runtime_error("writeScenePcd: cannot write " + path);
 }
 
 bool writeGroundTruthJson(const Scene& scene, const std::string& path)
 {
   std::ofstream out(path);
-  if (!out)
-    return false;
+  if (!out) return false;
   const Camera& c = scene.camera;
   const World& w = scene.world;
   const Eigen::Vector4f& pl = scene.table_plane_camera;
@@ -997,8 +964,9 @@ bool writeGroundTruthJson(const Scene& scene, const std::string& path)
   for (size_t i = 0; i < w.objects.size(); ++i)
   {
     const Object& o = w.objects[i];
-    const Eigen::Isometry3f pose_cam =
-        i < scene.objects_camera.size() ? scene.objects_camera[i].pose : c.pose_in_base.inverse(Eigen::Isometry) * o.pose;
+    const Eigen::Isometry3f pose_cam = i < scene.objects_camera.size()
+                                           ? scene.objects_camera[i].pose
+                                           : c.pose_in_base.inverse(Eigen::Isometry) * o.pose;
     const int visible = i < scene.visible_points.size() ? scene.visible_points[i] : 0;
     out << (i ? ",\n" : "\n") << "    {\"label\": " << o.label << ", \"shape\": \"" << o.shape
         << "\", \"pose_camera\": " << jsonPose(pose_cam) << ", \"pose_base\": " << jsonPose(o.pose)
@@ -1007,8 +975,7 @@ bool writeGroundTruthJson(const Scene& scene, const std::string& path)
         << "], \"visible_points\": " << visible << ", \"stacked\": " << (o.stacked ? "true" : "false")
         << ", \"supported_by\": " << o.supported_by << ", \"touching\": " << (o.touching ? "true" : "false")
         << ", \"touching_labels\": [";
-    for (size_t k = 0; k < o.touching_labels.size(); ++k)
-      out << (k ? ", " : "") << o.touching_labels[k];
+    for (size_t k = 0; k < o.touching_labels.size(); ++k) out << (k ? ", " : "") << o.touching_labels[k];
     out << "]}";
   }
   out << (w.objects.empty() ? "]\n" : "\n  ]\n") << "}\n";

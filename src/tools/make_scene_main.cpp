@@ -2,8 +2,6 @@
  * \file make_scene_main.cpp
  * \brief tabletop_make_scene: writes a synthetic tabletop scene (organized PCD) and its ground truth (JSON).
  */
-#include "tabletop_segmentation/scene_generator.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -13,6 +11,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "tabletop_segmentation/scene_generator.h"
 
 namespace
 {
@@ -49,8 +49,7 @@ struct Options
 
 bool parseUnsigned(const std::string& s, unsigned long long max, unsigned long long& out)
 {
-  if (s.empty() || s.size() > 20 || s.find_first_not_of("0123456789") != std::string::npos)
-    return false;
+  if (s.empty() || s.size() > 20 || s.find_first_not_of("0123456789") != std::string::npos) return false;
   try
   {
     out = std::stoull(s);
@@ -69,9 +68,9 @@ bool parseArgs(int argc, char** argv, Options& o)
   for (size_t i = 0; i < args.size(); ++i)
   {
     const std::string& a = args[i];
-    auto value = [&](const char* what) -> std::string {
-      if (i + 1 >= args.size())
-        throw std::invalid_argument(a + " needs " + what);
+    auto value = [&](const char* what) -> std::string
+    {
+      if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs " + what);
       return args[++i];
     };
     unsigned long long n = 0;
@@ -129,12 +128,9 @@ bool parseArgs(int argc, char** argv, Options& o)
     else
       throw std::invalid_argument("unknown argument '" + a + "' (see --help)");
   }
-  if (!o.have_seed)
-    throw std::invalid_argument("--seed is required (see --help)");
-  if (o.views > 0 && o.prefix.empty())
-    throw std::invalid_argument("--views needs --output-prefix");
-  if (o.views == 0 && !o.prefix.empty())
-    throw std::invalid_argument("--output-prefix needs --views");
+  if (!o.have_seed) throw std::invalid_argument("--seed is required (see --help)");
+  if (o.views > 0 && o.prefix.empty()) throw std::invalid_argument("--views needs --output-prefix");
+  if (o.views == 0 && !o.prefix.empty()) throw std::invalid_argument("--output-prefix needs --views");
   if (o.output.empty() && o.views == 0)
     throw std::invalid_argument("--output is required (or --views with --output-prefix)");
   if (!o.json.empty() && o.output.empty())
@@ -147,21 +143,20 @@ void printScene(const tabletop::scene::Scene& s)
   const auto& w = s.world;
   const Eigen::Vector3f n = s.table_plane_camera.head<3>();
   const double tilt = std::acos(std::clamp(-n.y(), -1.f, 1.f)) * 180.0 / M_PI;
-  std::printf("table: label 1, %.1f x %.1f cm, height %.1f cm, plane (%.4f %.4f %.4f %.4f), %.1f deg from camera -y, "
-              "camera %.2f m above it, %d points\n",
-              100.0 * w.table_size.x(), 100.0 * w.table_size.y(), 100.0 * w.table_height, n.x(), n.y(), n.z(),
-              s.table_plane_camera[3], tilt, std::fabs(s.table_plane_camera[3]), s.table_points);
+  std::printf(
+      "table: label 1, %.1f x %.1f cm, height %.1f cm, plane (%.4f %.4f %.4f %.4f), %.1f deg from camera -y, "
+      "camera %.2f m above it, %d points\n",
+      100.0 * w.table_size.x(), 100.0 * w.table_size.y(), 100.0 * w.table_height, n.x(), n.y(), n.z(),
+      s.table_plane_camera[3], tilt, std::fabs(s.table_plane_camera[3]), s.table_points);
   for (size_t i = 0; i < w.objects.size(); ++i)
   {
     const auto& o = w.objects[i];
     std::string rel;
-    if (o.stacked)
-      rel += ", on " + std::to_string(o.supported_by);
-    for (uint32_t t : o.touching_labels)
-      rel += ", touches " + std::to_string(t);
+    if (o.stacked) rel += ", on " + std::to_string(o.supported_by);
+    for (uint32_t t : o.touching_labels) rel += ", touches " + std::to_string(t);
     std::printf("object: label %u, %s, %.1f x %.1f x %.1f cm, color (%d %d %d), %d points%s\n", o.label,
-                o.shape.c_str(), 100.0 * o.dimensions.x(), 100.0 * o.dimensions.y(), 100.0 * o.dimensions.z(),
-                int(o.r), int(o.g), int(o.b), s.visible_points[i], rel.c_str());
+                o.shape.c_str(), 100.0 * o.dimensions.x(), 100.0 * o.dimensions.y(), 100.0 * o.dimensions.z(), int(o.r),
+                int(o.g), int(o.b), s.visible_points[i], rel.c_str());
   }
 }
 
@@ -171,8 +166,7 @@ void writeOrThrow(const tabletop::scene::Scene& s, const std::string& pcd, const
   std::printf("wrote %s\n", pcd.c_str());
   if (!json.empty())
   {
-    if (!tabletop::scene::writeGroundTruthJson(s, json))
-      throw std::runtime_error("cannot write " + json);
+    if (!tabletop::scene::writeGroundTruthJson(s, json)) throw std::runtime_error("cannot write " + json);
     std::printf("wrote %s\n", json.c_str());
   }
 }
@@ -226,8 +220,7 @@ int main(int argc, char** argv)
           const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
           total += ms;
           best = std::min(best, ms);
-          if (again.cloud.size() != s.cloud.size())
-            throw std::runtime_error("render changed size");
+          if (again.cloud.size() != s.cloud.size()) throw std::runtime_error("render changed size");
         }
         std::printf("render %dx%d: %.1f ms mean, %.1f ms best over %d runs\n", cam.width, cam.height,
                     total / opt.time_render, best, opt.time_render);
