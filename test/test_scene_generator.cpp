@@ -385,6 +385,7 @@ TEST(SceneGenerator, InvalidSpecsAreRejected)
   EXPECT_THROW(ts::render(w, cam, ts::RenderSpec()), std::invalid_argument);
   EXPECT_TRUE(ts::viewpointsAround(w, 0, 1).empty());
   EXPECT_TRUE(ts::viewpointsAround(w, -3, 1).empty());
+  EXPECT_THROW(ts::viewpointsAround(w, ts::kMaxViewpoints + 1, 1), std::invalid_argument);
 }
 
 // ------------------------------------------------------------------------------------------ cameras

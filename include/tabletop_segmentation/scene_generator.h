@@ -10,8 +10,8 @@
  * one per object. All lengths are meters, angles radians, unless a name says otherwise.
  *
  * Everything is a pure function of its inputs and seeds: no global state, no clock. The random
- * numbers come from std::mt19937 with our own uniform/normal transforms, so a seed gives the same
- * scene with any standard library.
+ * numbers come from std::mt19937 (explicitly seeded) with our own uniform/normal transforms, so the
+ * scenes do not depend on the standard library's distributions.
  *
  * ROS-free: PCL common/io and Eigen only; does not depend on tabletop_core.
  */
@@ -40,6 +40,8 @@ constexpr uint32_t kFirstObjectLabel = 20;
 constexpr uint32_t kLabelStep = 10;
 /// \brief Largest number of objects generateWorld() accepts.
 constexpr int kMaxObjects = 12;
+/// \brief Largest number of cameras viewpointsAround() makes.
+constexpr int kMaxViewpoints = 1000;
 
 /// \brief What generateWorld() makes. Invalid values make generateWorld() throw std::invalid_argument.
 struct WorldSpec
@@ -125,12 +127,12 @@ World generateWorld(const WorldSpec& spec);
 Camera defaultCamera(const World& world, uint32_t seed);
 
 /// \brief n cameras at evenly spread azimuths around the table (each like defaultCamera()).
-/// Returns an empty vector for n <= 0.
+/// Returns an empty vector for n <= 0. \throws std::invalid_argument for n > kMaxViewpoints
 std::vector<Camera> viewpointsAround(const World& world, int n, uint32_t seed);
 
 /// \brief Ray casts every pixel against the table top (finite rectangle) and the objects, nearest
 /// hit wins; rays that miss everything are NaN (no floor, no walls). Then noise and holes.
-/// \throws std::invalid_argument for a camera with non-positive size or focal length
+/// \throws std::invalid_argument for a camera with size outside [1, 8192] or a non-positive focal length
 Scene render(const World& world, const Camera& camera, const RenderSpec& spec);
 
 /// \brief generateWorld(seed) + defaultCamera() + render() with default specs, all seeded from seed.

@@ -448,6 +448,10 @@ Eigen::Isometry3f lookAt(const Eigen::Vector3f& pos, const Eigen::Vector3f& targ
 }
 
 /// One camera looking at target from the horizontal direction azimuth (in the table's plane).
+///
+/// The ranges follow the mOSD learn scenes (Kinect on a tripod/robot): there the camera is 0.59-0.61 m
+/// above the table, the visible table's centroid 0.81-0.98 m away, the table normal 34-43 deg from the
+/// camera's -y, and 167k-209k of the 307k pixels are valid.
 Camera placeCamera(const World& world, Rng& rng, float azimuth, const Eigen::Vector3f& target)
 {
   const Eigen::Matrix3f rt = world.table_pose.linear();
@@ -672,6 +676,9 @@ std::vector<Camera> viewpointsAround(const World& world, int n, uint32_t seed)
 {
   std::vector<Camera> cams;
   if (n <= 0) return cams;
+  if (n > kMaxViewpoints)
+    throw std::invalid_argument("viewpointsAround: n = " + std::to_string(n) + " above " +
+                                std::to_string(kMaxViewpoints));
   Rng rng(mixSeed(seed, 3000u));
   const Eigen::Vector3f center = world.table_pose.translation();
   const Eigen::Matrix3f rt = world.table_pose.linear();
@@ -714,10 +721,11 @@ float topAboveTable(const World& world, const Object& object)
 
 Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
 {
-  if (camera.width <= 0 || camera.height <= 0 || camera.width > 20000 || camera.height > 20000)
+  if (camera.width <= 0 || camera.height <= 0 || camera.width > 8192 || camera.height > 8192)
     throw std::invalid_argument("render: camera size " + std::to_string(camera.width) + "x" +
-                                std::to_string(camera.height) + " outside [1, 20000]");
-  if (!(camera.fx > 0.0) || !(camera.fy > 0.0) || !std::isfinite(camera.cx) || !std::isfinite(camera.cy))
+                                std::to_string(camera.height) + " outside [1, 8192]");
+  if (!(camera.fx > 0.0) || !(camera.fy > 0.0) || !std::isfinite(camera.fx) || !std::isfinite(camera.fy) ||
+      !std::isfinite(camera.cx) || !std::isfinite(camera.cy))
     throw std::invalid_argument("render: focal lengths must be positive and the principal point finite");
   if (!(spec.min_range >= 0.f) || !(spec.max_range > spec.min_range))
     throw std::invalid_argument("render: need 0 <= min_range < max_range");
