@@ -103,7 +103,6 @@ void TabletopPipeline::setParams(const PipelineParams& params)
 template <typename PointT>
 void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineResult<PointT>& out) const
 {
-  using PointNT = typename WithNormal<PointT>::type;
   const PipelineParams& P = params_;
   const auto start = std::chrono::steady_clock::now();
   out.timings.clear();
@@ -157,7 +156,8 @@ void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineRes
   out.above = extractPrism(out.normals, out.plane, out.hull, P.prism);
   clock.lap("prism");
 
-  out.clusters = clusterObjects(out.normals, out.above, P.clusters, &out.plane);
+  if (!out.above.empty())  // (empty indices would mean "all points" to clusterObjects)
+    out.clusters = clusterObjects(out.normals, out.above, P.clusters, &out.plane);
   clock.lap("clusters");
 
   std::vector<uint32_t> voxel_labels(out.voxels.cloud.size(), 0u);

@@ -1,0 +1,7 @@
+# Core unit tests: gtest, no ROS master, clouds built inside the tests.
+catkin_add_gtest(test_core_params test/core/test_params.cpp)
+target_link_libraries(test_core_params tabletop_core gtest_main)
+catkin_add_gtest(test_core_stages test/core/test_stages.cpp)
+target_link_libraries(test_core_stages tabletop_core gtest_main)
+catkin_add_gtest(test_core_pipeline test/core/test_pipeline.cpp)
+target_link_libraries(test_core_pipeline tabletop_core gtest_main)

@@ -1,0 +1,266 @@
+#include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/stages.h>
+
+#include "synthetic.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace
+{
+
+using Cloud = pcl::PointCloud<pcl::PointXYZRGB>;
+using CloudN = pcl::PointCloud<pcl::PointXYZRGBNormal>;
+
+double angleDeg(const Eigen::Vector3f& a, const Eigen::Vector3f& b)
+{
+  return std::acos(std::min(1.f, std::fabs(a.normalized().dot(b.normalized())))) * 180.0 / M_PI;
+}
+
+Cloud planeGrid(float spacing, int n, float z = 1.f)
+{
+  Cloud c;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+    {
+      pcl::PointXYZRGB p;
+      p.x = i * spacing;
+      p.y = j * spacing;
+      p.z = z;
+      p.r = 10, p.g = 20, p.b = 30;
+      c.push_back(p);
+    }
+  return c;
+}
+
+}  // namespace
+
+TEST(VoxelGrid, AveragesPointsAndColorsPerVoxel)
+{
+  Cloud c;
+  auto add = [&](float x, float y, float z, uint8_t r) {
+    pcl::PointXYZRGB p;
+    p.x = x, p.y = y, p.z = z, p.r = r, p.g = 0, p.b = 0;
+    c.push_back(p);
+  };
+  add(0.001f, 0.001f, 0.001f, 100);
+  add(0.003f, 0.003f, 0.003f, 200);
+  add(0.015f, 0.001f, 0.001f, 50);
+  add(std::numeric_limits<float>::quiet_NaN(), 0, 0, 0);
+  tabletop::VoxelGridResult<pcl::PointXYZRGB> r;
+  tabletop::voxelGrid(c, tabletop::VoxelGridParams(), r);
+  ASSERT_EQ(r.cloud.size(), 2u);
+  EXPECT_NEAR(r.cloud[0].x, 0.002f, 1e-6f);
+  EXPECT_EQ(r.cloud[0].r, 150);
+  EXPECT_EQ(r.cloud[1].r, 50);
+  EXPECT_EQ(r.point_to_voxel, (std::vector<int>{0, 0, 1, -1}));
+  EXPECT_EQ(r.invalid_points, 1u);
+
+  tabletop::VoxelGridParams p;
+  p.min_points_per_voxel = 2;
+  tabletop::voxelGrid(c, p, r);
+  ASSERT_EQ(r.cloud.size(), 1u);
+  EXPECT_EQ(r.point_to_voxel, (std::vector<int>{0, 0, -1, -1}));
+}
+
+TEST(VoxelGrid, TinyLeafOverHugeExtentDoesNotOverflow)
+{
+  // 1 mm voxels over a 2 km extent: 2e6 cells per axis, more than fit a packed 21-bit index.
+  Cloud c;
+  for (float x : {-1000.f, 0.f, 1000.f})
+  {
+    pcl::PointXYZRGB p;
+    p.x = x, p.y = x, p.z = x;
+    c.push_back(p);
+  }
+  pcl::PointXYZRGB huge;
+  huge.x = 1e30f, huge.y = 0, huge.z = 0;  // cell index beyond 32 bits: dropped, counted
+  c.push_back(huge);
+  tabletop::VoxelGridParams p;
+  p.leaf_x = p.leaf_y = p.leaf_z = 0.001;
+  tabletop::VoxelGridResult<pcl::PointXYZRGB> r;
+  tabletop::voxelGrid(c, p, r);
+  EXPECT_EQ(r.cloud.size(), 3u);
+  EXPECT_EQ(r.invalid_points, 1u);
+  EXPECT_EQ(r.point_to_voxel[3], -1);
+}
+
+TEST(CropBox, BoxNegativeAndKeepOrganized)
+{
+  Cloud c = planeGrid(0.1f, 10);  // x, y in [0, 0.9]
+  c.width = 10;
+  c.height = 10;
+  tabletop::CropParams p;
+  p.min_x = 0.25, p.max_x = 0.55;
+  const auto inside = tabletop::cropBoxIndices(c, p);
+  EXPECT_EQ(inside.size(), 30u);  // x = 0.3, 0.4, 0.5
+  p.negative = true;
+  EXPECT_EQ(tabletop::cropBoxIndices(c, p).size(), 70u);
+  p.negative = false;
+  p.keep_organized = true;
+  Cloud out;
+  tabletop::cropBox(c, p, out);
+  EXPECT_EQ(out.width, 10u);
+  EXPECT_EQ(out.height, 10u);
+  EXPECT_TRUE(std::isnan(out.at(0, 0).x));
+  EXPECT_FLOAT_EQ(out[inside[0]].x, c[inside[0]].x);
+}
+
+TEST(Normals, PlaneNormalsFaceTheViewpoint)
+{
+  for (const std::string method : {"grid", "radius", "knn"})
+  {
+    Cloud c = planeGrid(0.005f, 40, 1.f);  // plane z = 1, viewpoint at the origin
+    tabletop::NormalParams p;
+    p.method = method;
+    CloudN n;
+    tabletop::estimateNormals(c, p, n);
+    ASSERT_EQ(n.size(), c.size());
+    int valid = 0;
+    for (const auto& q : n)
+    {
+      if (!std::isfinite(q.normal_z))
+        continue;
+      ++valid;
+      EXPECT_LT(q.normal_z, -0.9999f) << method;  // towards the origin
+    }
+    EXPECT_EQ(valid, static_cast<int>(c.size())) << method;
+    EXPECT_EQ(n[5].r, 10);  // color carried over
+  }
+}
+
+TEST(Normals, IsolatedPointGetsNaN)
+{
+  Cloud c = planeGrid(0.005f, 10);
+  pcl::PointXYZRGB far;
+  far.x = far.y = 5, far.z = 5;
+  c.push_back(far);
+  CloudN n;
+  tabletop::estimateNormals(c, tabletop::NormalParams(), n);
+  EXPECT_TRUE(std::isnan(n.back().normal_x));
+}
+
+TEST(TablePlane, FindsTiltedTableWithoutHandSetAxis)
+{
+  // 40 degrees from the camera's -y: a fixed -y axis with 15 degrees finds nothing, auto finds it.
+  const auto scene = tabletop_test::render(tabletop_test::tableFrame(40.f), {{0.f, 0.f, 0.1f, 0.1f, 0.15f}}, 0.002f);
+  tabletop::VoxelGridResult<pcl::PointXYZRGB> v;
+  tabletop::voxelGrid(scene.cloud, tabletop::VoxelGridParams(), v);
+  CloudN n;
+  tabletop::estimateNormals(v.cloud, tabletop::NormalParams(), n);
+
+  tabletop::PlaneParams p;
+  const tabletop::TablePlane t = tabletop::segmentTablePlane(n, p);
+  ASSERT_TRUE(t.found) << t.reason;
+  EXPECT_EQ(t.axis_source, "estimated");
+  EXPECT_LT(angleDeg(t.coefficients.head<3>(), scene.up), 1.0);
+  EXPECT_GT(t.coefficients.head<3>().dot(scene.up), 0.f);  // oriented up
+  EXPECT_GT(t.inliers.size(), 1000u);
+
+  p.axis_mode = "fixed";
+  p.angle_tolerance_deg = 15;
+  const tabletop::TablePlane fixed = tabletop::segmentTablePlane(n, p);
+  EXPECT_FALSE(fixed.found);
+  EXPECT_FALSE(fixed.reason.empty());
+
+  // Same seed, same result; the axis from a target frame (fixed, right axis) works too.
+  p.axis_mode = "auto";
+  const tabletop::TablePlane again = tabletop::segmentTablePlane(n, tabletop::PlaneParams());
+  EXPECT_EQ(again.inliers, t.inliers);
+  p.axis_mode = "fixed";
+  p.axis_x = scene.up.x(), p.axis_y = scene.up.y(), p.axis_z = scene.up.z();
+  const tabletop::TablePlane given = tabletop::segmentTablePlane(n, p);
+  ASSERT_TRUE(given.found);
+  EXPECT_EQ(given.axis_source, "fixed");
+  EXPECT_LT(angleDeg(given.coefficients.head<3>(), scene.up), 1.0);
+}
+
+TEST(TableHull, ScaleAndPaddingChangeTheSize)
+{
+  Cloud c = planeGrid(0.01f, 51, 1.f);  // 0.5 x 0.5 m square at z = 1
+  CloudN n;
+  tabletop::estimateNormals(c, tabletop::NormalParams(), n);
+  tabletop::TablePlane plane;
+  plane.found = true;
+  plane.coefficients = Eigen::Vector4f(0, 0, -1, 1);  // z = 1, up towards the origin
+  std::vector<int> all(n.size());
+  for (std::size_t i = 0; i < all.size(); ++i)
+    all[i] = static_cast<int>(i);
+  tabletop::HullParams hp;
+  tabletop::TableHull h = tabletop::computeTableHull(n, all, plane, hp);
+  ASSERT_TRUE(h.valid());
+  EXPECT_EQ(h.vertices.size(), 4u);
+  EXPECT_NEAR(h.size.x(), 0.5f, 1e-4f);
+  EXPECT_NEAR(h.size.y(), 0.5f, 1e-4f);
+  EXPECT_NEAR(h.pose.translation().x(), 0.25f, 1e-4f);
+  EXPECT_GT(h.pose.linear().col(2).dot(Eigen::Vector3f(0, 0, -1)), 0.999f);
+  hp.scale = 0.5;
+  EXPECT_NEAR(tabletop::computeTableHull(n, all, plane, hp).size.x(), 0.25f, 1e-4f);
+  hp.scale = 1.0;
+  hp.padding = 0.1;
+  EXPECT_NEAR(tabletop::computeTableHull(n, all, plane, hp).size.x(), 0.7f, 1e-3f);
+
+  // The chain's prism stage rebuilds the same plane and frame from the vertices alone.
+  tabletop::TablePlane p2;
+  tabletop::TableHull h2;
+  ASSERT_TRUE(tabletop::tableFromHullVertices(h.vertices, p2, h2));
+  EXPECT_GT(p2.coefficients.head<3>().dot(plane.coefficients.head<3>()), 0.9999f);
+  EXPECT_NEAR(p2.coefficients[3], 1.f, 1e-4f);
+  EXPECT_NEAR(h2.size.x(), h.size.x(), 1e-4f);
+
+  EXPECT_FALSE(tabletop::computeTableHull(n, std::vector<int>{0, 1}, plane, tabletop::HullParams()).valid());
+}
+
+TEST(Prism, KeepsPointsAboveTheTableInsideTheHull)
+{
+  Cloud c = planeGrid(0.01f, 51, 1.f);
+  CloudN n;
+  tabletop::estimateNormals(c, tabletop::NormalParams(), n);
+  tabletop::TablePlane plane;
+  plane.found = true;
+  plane.coefficients = Eigen::Vector4f(0, 0, -1, 1);
+  std::vector<int> all(n.size());
+  for (std::size_t i = 0; i < all.size(); ++i)
+    all[i] = static_cast<int>(i);
+  const tabletop::TableHull hull = tabletop::computeTableHull(n, all, plane, tabletop::HullParams());
+  CloudN q;
+  auto add = [&](float x, float y, float z) {
+    pcl::PointXYZRGBNormal p;
+    p.x = x, p.y = y, p.z = z;
+    q.push_back(p);
+  };
+  add(0.2f, 0.2f, 0.95f);  // 5 cm above: in
+  add(0.2f, 0.2f, 1.05f);  // below the table: out
+  add(0.2f, 0.2f, 0.995f); // 5 mm: below height_min
+  add(0.9f, 0.2f, 0.95f);  // outside the hull
+  add(0.2f, 0.2f, 0.2f);   // 80 cm: above height_max
+  EXPECT_EQ(tabletop::extractPrism(q, plane, hull, tabletop::PrismParams()), (std::vector<int>{0}));
+}
+
+TEST(Clusters, SeparatesBlobsAndFiltersBySize)
+{
+  CloudN c;
+  auto blob = [&](float x0, int n) {
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+      {
+        pcl::PointXYZRGBNormal p;
+        p.x = x0 + i * 0.005f, p.y = j * 0.005f, p.z = 1.f;
+        p.normal_x = 0, p.normal_y = 0, p.normal_z = -1;
+        c.push_back(p);
+      }
+  };
+  blob(0.f, 10);   // 100 points
+  blob(0.5f, 12);  // 144 points
+  blob(1.0f, 3);   // 9 points
+  tabletop::ClusterParams p;
+  p.min_cluster_size = 20;
+  const auto cl = tabletop::clusterObjects(c, {}, p);
+  ASSERT_EQ(cl.size(), 2u);
+  EXPECT_EQ(cl[0].size(), 144u);  // largest first
+  EXPECT_EQ(cl[1].size(), 100u);
+  p.max_cluster_size = 120;
+  EXPECT_EQ(tabletop::clusterObjects(c, {}, p).size(), 1u);
+}
