@@ -28,4 +28,21 @@ if(CATKIN_ENABLE_TESTING)
   if(TARGET test_metrics)
     target_link_libraries(test_metrics tabletop_metrics gtest_main)
   endif()
+
+  catkin_add_gtest(test_cli test/test_cli.cpp)
+  if(TARGET test_cli)
+    target_link_libraries(test_cli tabletop_tools gtest_main)
+    add_dependencies(test_cli tabletop_segment tabletop_eval)
+    target_compile_definitions(test_cli PRIVATE
+      TABLETOP_SEGMENT_EXE="$<TARGET_FILE:tabletop_segment>"
+      TABLETOP_EVAL_EXE="$<TARGET_FILE:tabletop_eval>"
+      TABLETOP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  endif()
+
+  catkin_add_gtest(test_mosd_accuracy test/test_mosd_accuracy.cpp)
+  if(TARGET test_mosd_accuracy)
+    target_link_libraries(test_mosd_accuracy tabletop_tools gtest_main)
+    target_compile_definitions(test_mosd_accuracy PRIVATE
+      TABLETOP_DEFAULT_MOSD_DIR="${CMAKE_SOURCE_DIR}/../shared/data/mosd/learn")
+  endif()
 endif()

@@ -1,7 +1,6 @@
 // Unit tests of the segmentation accuracy metric on hand-made label sets.
-#include <tabletop_segmentation/metrics.h>
-
 #include <gtest/gtest.h>
+#include <tabletop_segmentation/metrics.h>
 
 #include <cstdint>
 #include <stdexcept>
@@ -15,8 +14,7 @@ using Labels = std::vector<uint32_t>;
 /// Sets labels[begin, begin + n) to value.
 void fill(Labels& labels, std::size_t begin, std::size_t n, uint32_t value)
 {
-  for (std::size_t i = begin; i < begin + n; ++i)
-    labels.at(i) = value;
+  for (std::size_t i = begin; i < begin + n; ++i) labels.at(i) = value;
 }
 
 /// A scene of 2000 points: 0..999 table (label 1..3), 1000..1199 object 20, 1200..1499 object 21,
@@ -92,9 +90,9 @@ TEST(Metrics, SplitObjectIsOverSegmented)
   Labels pred2 = pred;
   gt2.resize(2400, 0);
   pred2.resize(2400, 0);
-  fill(gt2, 2000, 400, 22);     // object 22: 400 points
-  fill(pred2, 2000, 250, 4);    // 62.5 % -> IoU 0.625, matches
-  fill(pred2, 2250, 150, 5);    // 37.5 % -> IoU 0.375, over-segmentation piece
+  fill(gt2, 2000, 400, 22);   // object 22: 400 points
+  fill(pred2, 2000, 250, 4);  // 62.5 % -> IoU 0.625, matches
+  fill(pred2, 2250, 150, 5);  // 37.5 % -> IoU 0.375, over-segmentation piece
   const tabletop::SceneScore s = tabletop::scoreScene(gt2, pred2);
   EXPECT_EQ(s.gt_segments, 3u);
   EXPECT_EQ(s.pred_segments, 4u);  // labels 1, 3, 4, 5 (label 2 has 70 points)
@@ -145,8 +143,8 @@ TEST(Metrics, IoUCountsBackgroundInTheUnion)
 {
   const Labels gt = groundTruth();
   Labels pred(gt.size(), 0);
-  fill(pred, 1000, 200, 1);   // object 20 ...
-  fill(pred, 1500, 250, 1);   // ... plus 250 background points: IoU 200 / 450 < 0.5
+  fill(pred, 1000, 200, 1);  // object 20 ...
+  fill(pred, 1500, 250, 1);  // ... plus 250 background points: IoU 200 / 450 < 0.5
   fill(pred, 1200, 300, 2);
   const tabletop::SceneScore s = tabletop::scoreScene(gt, pred);
   EXPECT_EQ(s.matches, 1u);
@@ -194,10 +192,10 @@ TEST(Metrics, TablePointsLabelledAsObject)
 {
   const Labels gt = groundTruth();
   Labels pred(gt.size(), 0);
-  fill(pred, 995, 205, 1);   // object 20 plus 5 table points (label 3)
+  fill(pred, 995, 205, 1);  // object 20 plus 5 table points (label 3)
   fill(pred, 1200, 300, 2);
-  fill(pred, 0, 5, 9);       // a 5-point speck on the table: ignored as a segment, counted as table-as-object
-  fill(pred, 1500, 40, 2);   // background points labelled: not table
+  fill(pred, 0, 5, 9);      // a 5-point speck on the table: ignored as a segment, counted as table-as-object
+  fill(pred, 1500, 40, 2);  // background points labelled: not table
   const tabletop::SceneScore s = tabletop::scoreScene(gt, pred);
   EXPECT_EQ(s.table_points, 1000u);
   EXPECT_EQ(s.table_as_object, 10u);

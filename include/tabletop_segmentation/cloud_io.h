@@ -9,11 +9,10 @@
  */
 #pragma once
 
-#include <tabletop_segmentation/point_types.h>
-
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#include <tabletop_segmentation/point_types.h>
 
 #include <cstdint>
 #include <memory>
@@ -36,8 +35,8 @@ struct LoadedCloud
 {
   std::string path;
   PointLayout layout = PointLayout::XYZ;
-  std::string fields;         ///< the file's field names, comma separated, e.g. "label,x,y,z,rgba"
-  uint32_t width = 0;         ///< as in the file; height > 1 means organized
+  std::string fields;  ///< the file's field names, comma separated, e.g. "label,x,y,z,rgba"
+  uint32_t width = 0;  ///< as in the file; height > 1 means organized
   uint32_t height = 0;
   std::shared_ptr<const pcl::PointCloud<pcl::PointXYZ>> xyz;
   std::shared_ptr<const pcl::PointCloud<pcl::PointXYZRGB>> xyzrgb;
@@ -70,17 +69,14 @@ auto withTypedCloud(const LoadedCloud& c, F&& f) -> decltype(f(*c.xyz))
   switch (c.layout)
   {
     case PointLayout::XYZRGB:
-      if (!c.xyzrgb)
-        throw CloudIoError("internal: XYZRGB cloud missing");
+      if (!c.xyzrgb) throw CloudIoError("internal: XYZRGB cloud missing");
       return f(*c.xyzrgb);
     case PointLayout::XYZI:
-      if (!c.xyzi)
-        throw CloudIoError("internal: XYZI cloud missing");
+      if (!c.xyzi) throw CloudIoError("internal: XYZI cloud missing");
       return f(*c.xyzi);
     case PointLayout::XYZ:
     default:
-      if (!c.xyz)
-        throw CloudIoError("internal: XYZ cloud missing");
+      if (!c.xyz) throw CloudIoError("internal: XYZ cloud missing");
       return f(*c.xyz);
   }
 }

@@ -20,10 +20,10 @@ namespace tabletop
 /// \brief Result of one scene.
 struct SceneResult
 {
-  std::string name;       ///< file name without directory, e.g. "learn3.pcd"
-  std::string category;   ///< mosdCategory(name)
-  std::string error;      ///< non-empty when the file could not be loaded (then nothing else is set)
-  std::string status;     ///< the pipeline's status ("ok", "no table: ...")
+  std::string name;         ///< file name without directory, e.g. "learn3.pcd"
+  std::string category;     ///< mosdCategory(name)
+  std::string error;        ///< non-empty when the file could not be loaded (then nothing else is set)
+  std::string status;       ///< the pipeline's status ("ok", "no table: ...")
   std::size_t objects = 0;  ///< objects the pipeline found
   SceneScore score;
   std::vector<StageTiming> timings;  ///< per stage, milliseconds
@@ -48,19 +48,19 @@ struct CategoryTotals
 /// \brief Everything tabletop_eval prints.
 struct EvalReport
 {
-  std::vector<SceneResult> scenes;        ///< in evaluation order (failed loads included, with error set)
-  Totals totals;                          ///< over the scenes that loaded
-  std::vector<CategoryTotals> categories; ///< boxes, stacked boxes, occluded, cylinders, other: those present
-  std::vector<TimingSummary> timings;     ///< per stage in pipeline order, then "total"
-  std::size_t failed = 0;                 ///< scenes that could not be loaded
-  std::size_t skipped_unlabelled = 0;     ///< .pcd files without a label field
+  std::vector<SceneResult> scenes;         ///< in evaluation order (failed loads included, with error set)
+  Totals totals;                           ///< over the scenes that loaded
+  std::vector<CategoryTotals> categories;  ///< boxes, stacked boxes, occluded, cylinders, other: those present
+  std::vector<TimingSummary> timings;      ///< per stage in pipeline order, then "total"
+  std::size_t failed = 0;                  ///< scenes that could not be loaded
+  std::size_t skipped_unlabelled = 0;      ///< .pcd files without a label field
 };
 
 /// \brief What evaluateDataset does besides the defaults.
 struct EvalOptions
 {
-  std::size_t limit = 0;         ///< evaluate only the first N labelled scenes (0 = all)
-  MetricOptions metric;          ///< segment conventions (mOSD's by default)
+  std::size_t limit = 0;  ///< evaluate only the first N labelled scenes (0 = all)
+  MetricOptions metric;   ///< segment conventions (mOSD's by default)
 };
 
 /// \brief mOSD learn-set category from a file name "learnN.pcd": 0-16 "boxes", 17-24 "stacked boxes",

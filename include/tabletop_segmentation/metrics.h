@@ -38,12 +38,12 @@ namespace tabletop
 /// \brief What counts as a segment, a match and a split; the defaults are mOSD's conventions.
 struct MetricOptions
 {
-  uint32_t gt_object_min_label = 20;   ///< ground-truth labels >= this are object segments
-  uint32_t gt_table_min_label = 1;     ///< ground-truth table labels: [min, max]
+  uint32_t gt_object_min_label = 20;  ///< ground-truth labels >= this are object segments
+  uint32_t gt_table_min_label = 1;    ///< ground-truth table labels: [min, max]
   uint32_t gt_table_max_label = 9;
   std::size_t min_segment_points = 100;  ///< smaller segments (gt and predicted) are ignored, points
-  double match_iou = 0.5;              ///< IoU (0..1) from which a gt and a predicted segment match
-  double split_fraction = 0.2;         ///< fraction (0..1) of a gt segment that counts for over/under-segmentation
+  double match_iou = 0.5;                ///< IoU (0..1) from which a gt and a predicted segment match
+  double split_fraction = 0.2;           ///< fraction (0..1) of a gt segment that counts for over/under-segmentation
 };
 
 /// \brief Ratio with the convention of metrics.h: 0/0 = 1 when `other` is 0 too, else 0.
@@ -52,13 +52,13 @@ double safeRatio(std::size_t num, std::size_t den, std::size_t other);
 /// \brief Counts of one scene (or, summed, of many) and the scores derived from them.
 struct SegmentCounts
 {
-  std::size_t gt_segments = 0;        ///< ground-truth object segments considered
-  std::size_t pred_segments = 0;      ///< predicted segments considered
-  std::size_t matches = 0;            ///< one-to-one matches with IoU >= match_iou
-  std::size_t over_segmented = 0;     ///< gt segments split into 2+ large predicted pieces
-  std::size_t under_segmented = 0;    ///< predicted segments holding large parts of 2+ gt segments
-  std::size_t table_points = 0;       ///< points with a ground-truth table label
-  std::size_t table_as_object = 0;    ///< of those, points with a predicted label > 0
+  std::size_t gt_segments = 0;      ///< ground-truth object segments considered
+  std::size_t pred_segments = 0;    ///< predicted segments considered
+  std::size_t matches = 0;          ///< one-to-one matches with IoU >= match_iou
+  std::size_t over_segmented = 0;   ///< gt segments split into 2+ large predicted pieces
+  std::size_t under_segmented = 0;  ///< predicted segments holding large parts of 2+ gt segments
+  std::size_t table_points = 0;     ///< points with a ground-truth table label
+  std::size_t table_as_object = 0;  ///< of those, points with a predicted label > 0
 
   /// \brief matches / pred_segments (see metrics.h for zero denominators), 0..1.
   double precision() const { return safeRatio(matches, pred_segments, gt_segments); }
@@ -83,11 +83,11 @@ struct SegmentMatch
 /// \brief Score of one scene: the counts, plus which segments were matched, missed or split (for diagnostics).
 struct SceneScore : SegmentCounts
 {
-  std::vector<SegmentMatch> matched;       ///< sorted by gt label
-  std::vector<uint32_t> missed_gt;         ///< gt segments without a match, sorted
-  std::vector<uint32_t> unmatched_pred;    ///< predicted segments without a match, sorted
-  std::vector<uint32_t> over_gt;           ///< the over-segmented gt labels, sorted
-  std::vector<uint32_t> under_pred;        ///< the under-segmenting predicted labels, sorted
+  std::vector<SegmentMatch> matched;     ///< sorted by gt label
+  std::vector<uint32_t> missed_gt;       ///< gt segments without a match, sorted
+  std::vector<uint32_t> unmatched_pred;  ///< predicted segments without a match, sorted
+  std::vector<uint32_t> over_gt;         ///< the over-segmented gt labels, sorted
+  std::vector<uint32_t> under_pred;      ///< the under-segmenting predicted labels, sorted
 };
 
 /// \brief Scores one scene. Throws std::invalid_argument when gt and pred differ in size or
@@ -108,7 +108,8 @@ struct Totals : SegmentCounts
   }
 };
 
-/// \brief One line: "P 0.950 R 0.930 F1 0.940 (matches 93, predicted 98, gt 100) over 2 under 3 table-as-object 0.41 %".
+/// \brief One line: "P 0.950 R 0.930 F1 0.940 (matches 93, predicted 98, gt 100) over 2 under 3 table-as-object 0.41
+/// %".
 std::string formatCounts(const SegmentCounts& c);
 
 }  // namespace tabletop

@@ -1,12 +1,10 @@
-#include <tabletop_segmentation/cloud_io.h>
-
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
-
 #include <sys/stat.h>
+#include <tabletop_segmentation/cloud_io.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -47,8 +45,7 @@ std::string extensionOf(const std::string& path)
 {
   const auto slash = path.find_last_of('/');
   const auto dot = path.find_last_of('.');
-  if (dot == std::string::npos || (slash != std::string::npos && dot < slash))
-    return "";
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
   return lower(path.substr(dot + 1));
 }
 
@@ -56,46 +53,40 @@ std::string extensionOf(const std::string& path)
 std::string checkFile(const std::string& path)
 {
   struct stat st;
-  if (::stat(path.c_str(), &st) != 0)
-    throw CloudIoError(std::strerror(errno));
-  if (S_ISDIR(st.st_mode))
-    throw CloudIoError("is a directory, not a point cloud file");
-  if (!S_ISREG(st.st_mode))
-    throw CloudIoError("not a regular file");
+  if (::stat(path.c_str(), &st) != 0) throw CloudIoError(std::strerror(errno));
+  if (S_ISDIR(st.st_mode)) throw CloudIoError("is a directory, not a point cloud file");
+  if (!S_ISREG(st.st_mode)) throw CloudIoError("not a regular file");
   std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw CloudIoError(std::string("cannot open: ") + std::strerror(errno));
-  if (st.st_size == 0)
-    throw CloudIoError("empty file");
+  if (!in) throw CloudIoError(std::string("cannot open: ") + std::strerror(errno));
+  if (st.st_size == 0) throw CloudIoError("empty file");
   std::string head(64, '\0');
   in.read(&head[0], static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<std::size_t>(in.gcount()));
-  if (head.empty())
-    throw CloudIoError("cannot read");
+  if (head.empty()) throw CloudIoError("cannot read");
   return head;
 }
 
-bool looksLikePly(const std::string& head) { return head.compare(0, 3, "ply") == 0; }
+bool looksLikePly(const std::string& head)
+{
+  return head.compare(0, 3, "ply") == 0;
+}
 
 bool looksLikePcd(const std::string& head)
 {
   // A PCD header starts with comments or one of its keywords.
   std::size_t i = 0;
-  while (i < head.size() && (head[i] == ' ' || head[i] == '\t' || head[i] == '\r' || head[i] == '\n'))
-    ++i;
+  while (i < head.size() && (head[i] == ' ' || head[i] == '\t' || head[i] == '\r' || head[i] == '\n')) ++i;
   const std::string rest = head.substr(i);
-  for (const char* kw : {"#", "VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS",
-                         "DATA"})
-    if (rest.compare(0, std::strlen(kw), kw) == 0)
-      return true;
+  for (const char* kw :
+       {"#", "VERSION", "FIELDS", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT", "POINTS", "DATA"})
+    if (rest.compare(0, std::strlen(kw), kw) == 0) return true;
   return false;
 }
 
 const pcl::PCLPointField* findField(const pcl::PCLPointCloud2& blob, const std::string& name)
 {
   for (const auto& f : blob.fields)
-    if (f.name == name)
-      return &f;
+    if (f.name == name) return &f;
   return nullptr;
 }
 
@@ -164,8 +155,7 @@ std::vector<double> fieldAsDouble(const pcl::PCLPointCloud2& blob, const pcl::PC
 {
   const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
   std::vector<double> out(n);
-  for (std::size_t i = 0; i < n; ++i)
-    out[i] = readScalar(&blob.data[pointOffset(blob, i) + f.offset], f.datatype);
+  for (std::size_t i = 0; i < n; ++i) out[i] = readScalar(&blob.data[pointOffset(blob, i) + f.offset], f.datatype);
   return out;
 }
 
@@ -173,10 +163,8 @@ std::vector<double> fieldAsDouble(const pcl::PCLPointCloud2& blob, const pcl::PC
 void checkBlob(const pcl::PCLPointCloud2& blob)
 {
   const std::size_t n = static_cast<std::size_t>(blob.width) * blob.height;
-  if (n == 0)
-    return;
-  if (blob.point_step == 0)
-    throw CloudIoError("malformed cloud: point size 0");
+  if (n == 0) return;
+  if (blob.point_step == 0) throw CloudIoError("malformed cloud: point size 0");
   if (blob.row_step < static_cast<std::size_t>(blob.width) * blob.point_step)
     throw CloudIoError("malformed cloud: row size smaller than width x point size");
   if (blob.data.size() < static_cast<std::size_t>(blob.height) * blob.row_step)
@@ -202,13 +190,10 @@ template <typename PointT, typename Setter>
 void fillFromField(const pcl::PCLPointCloud2& blob, const pcl::PCLPointField* f, pcl::PointCloud<PointT>& cloud,
                    Setter set)
 {
-  if (f == nullptr || isScalar(f, pcl::PCLPointField::FLOAT32))
-    return;
-  if (datatypeSize(f->datatype) == 0)
-    throw CloudIoError("field '" + f->name + "' has an unsupported data type");
+  if (f == nullptr || isScalar(f, pcl::PCLPointField::FLOAT32)) return;
+  if (datatypeSize(f->datatype) == 0) throw CloudIoError("field '" + f->name + "' has an unsupported data type");
   const std::vector<double> v = fieldAsDouble(blob, *f);
-  for (std::size_t i = 0; i < cloud.size(); ++i)
-    set(cloud[i], static_cast<float>(v[i]));
+  for (std::size_t i = 0; i < cloud.size(); ++i) set(cloud[i], static_cast<float>(v[i]));
 }
 
 template <typename PointT>
@@ -233,8 +218,7 @@ std::string joinFieldNames(const pcl::PCLPointCloud2& blob)
   std::string s;
   for (const auto& f : blob.fields)
   {
-    if (!s.empty())
-      s += ',';
+    if (!s.empty()) s += ',';
     s += f.name;
   }
   return s;
@@ -262,8 +246,9 @@ LoadedCloud cloudFromBlob(const pcl::PCLPointCloud2& blob, const std::string& pa
     // PCL maps "rgb" (float32 or uint32) and "rgba" (uint32) to PointXYZRGB's color.
     const pcl::PCLPointField* rgb = findField(blob, "rgb");
     const pcl::PCLPointField* rgba = findField(blob, "rgba");
-    const bool ok = (rgb && (isScalar(rgb, pcl::PCLPointField::FLOAT32) || isScalar(rgb, pcl::PCLPointField::UINT32))) ||
-                    (rgba && isScalar(rgba, pcl::PCLPointField::UINT32));
+    const bool ok =
+        (rgb && (isScalar(rgb, pcl::PCLPointField::FLOAT32) || isScalar(rgb, pcl::PCLPointField::UINT32))) ||
+        (rgba && isScalar(rgba, pcl::PCLPointField::UINT32));
     if (!ok)
     {
       c.warning = "color field is not a packed 32-bit rgb/rgba value: ignored";
@@ -285,8 +270,7 @@ LoadedCloud cloudFromBlob(const pcl::PCLPointCloud2& blob, const std::string& pa
 
   if (const pcl::PCLPointField* lf = findField(blob, "label"))
   {
-    if (datatypeSize(lf->datatype) == 0)
-      throw CloudIoError("field 'label' has an unsupported data type");
+    if (datatypeSize(lf->datatype) == 0) throw CloudIoError("field 'label' has an unsupported data type");
     const std::vector<double> v = fieldAsDouble(blob, *lf);
     c.labels.resize(v.size());
     for (std::size_t i = 0; i < v.size(); ++i)
@@ -318,8 +302,7 @@ LoadedCloud loadCloud(const std::string& path)
   pcl::PCLPointCloud2 blob;
   if (ext == "ply")
   {
-    if (!looksLikePly(head))
-      throw CloudIoError("not a PLY file (no 'ply' magic line)");
+    if (!looksLikePly(head)) throw CloudIoError("not a PLY file (no 'ply' magic line)");
     int r = -1;
     try
     {
@@ -329,13 +312,11 @@ LoadedCloud loadCloud(const std::string& path)
     {
       throw CloudIoError(std::string("unreadable PLY file: ") + e.what());
     }
-    if (r < 0)
-      throw CloudIoError("unreadable PLY file (malformed header or truncated data)");
+    if (r < 0) throw CloudIoError("unreadable PLY file (malformed header or truncated data)");
   }
   else
   {
-    if (!looksLikePcd(head))
-      throw CloudIoError("not a PCD file (no PCD header)");
+    if (!looksLikePcd(head)) throw CloudIoError("not a PCD file (no PCD header)");
     pcl::PCDReader reader;
     pcl::PCLPointCloud2 header_only;
     Eigen::Vector4f origin;
@@ -351,8 +332,7 @@ LoadedCloud loadCloud(const std::string& path)
     {
       throw CloudIoError(std::string("malformed PCD header: ") + e.what());
     }
-    if (r < 0)
-      throw CloudIoError("malformed PCD header");
+    if (r < 0) throw CloudIoError("malformed PCD header");
     try
     {
       r = reader.read(path, blob, origin, orientation, version);
@@ -361,19 +341,16 @@ LoadedCloud loadCloud(const std::string& path)
     {
       throw CloudIoError(std::string("unreadable PCD data: ") + e.what());
     }
-    if (r < 0)
-      throw CloudIoError("unreadable PCD data (truncated or corrupt)");
+    if (r < 0) throw CloudIoError("unreadable PCD data (truncated or corrupt)");
   }
-  if (blob.fields.empty())
-    throw CloudIoError("not a point cloud (no fields)");
+  if (blob.fields.empty()) throw CloudIoError("not a point cloud (no fields)");
   return cloudFromBlob(blob, path);
 }
 
 std::vector<std::string> pcdFieldNames(const std::string& path)
 {
   const std::string head = checkFile(path);
-  if (!looksLikePcd(head))
-    throw CloudIoError("not a PCD file (no PCD header)");
+  if (!looksLikePcd(head)) throw CloudIoError("not a PCD file (no PCD header)");
   QuietPcl quiet;
   pcl::PCDReader reader;
   pcl::PCLPointCloud2 header_only;
@@ -384,13 +361,13 @@ std::vector<std::string> pcdFieldNames(const std::string& path)
   if (reader.readHeader(path, header_only, origin, orientation, version, data_type, data_idx) < 0)
     throw CloudIoError("malformed PCD header");
   std::vector<std::string> names;
-  for (const auto& f : header_only.fields)
-    names.push_back(f.name);
+  for (const auto& f : header_only.fields) names.push_back(f.name);
   return names;
 }
 
 template <typename PointT>
-pcl::PointCloud<pcl::PointXYZL> makeLabelCloud(const pcl::PointCloud<PointT>& input, const std::vector<uint32_t>& labels)
+pcl::PointCloud<pcl::PointXYZL> makeLabelCloud(const pcl::PointCloud<PointT>& input,
+                                               const std::vector<uint32_t>& labels)
 {
   if (labels.size() != input.size())
     throw CloudIoError("label count " + std::to_string(labels.size()) + " differs from point count " +
@@ -429,8 +406,7 @@ std::string makeTempNextTo(const std::string& path)
   const auto slash = path.find_last_of('/');
   const std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash == 0 ? 1 : slash);
   const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
-  if (base.empty())
-    throw CloudIoError("output path names a directory");
+  if (base.empty()) throw CloudIoError("output path names a directory");
   struct stat st;
   if (::stat(dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
     throw CloudIoError("output directory " + dir + " does not exist");
@@ -438,8 +414,7 @@ std::string makeTempNextTo(const std::string& path)
   std::vector<char> buf(tmpl.begin(), tmpl.end());
   buf.push_back('\0');
   const int fd = ::mkstemp(buf.data());
-  if (fd < 0)
-    throw CloudIoError("cannot create a file in " + dir + ": " + std::strerror(errno));
+  if (fd < 0) throw CloudIoError("cannot create a file in " + dir + ": " + std::strerror(errno));
   ::close(fd);
   return std::string(buf.data());
 }

@@ -23,14 +23,10 @@ std::string mosdCategory(const std::string& file_name)
       !std::all_of(digits.begin(), digits.end(), [](unsigned char c) { return std::isdigit(c) != 0; }))
     return "other";
   const int n = std::stoi(digits);
-  if (n <= 16)
-    return "boxes";
-  if (n <= 24)
-    return "stacked boxes";
-  if (n <= 32)
-    return "occluded";
-  if (n <= 44)
-    return "cylinders";
+  if (n <= 16) return "boxes";
+  if (n <= 24) return "stacked boxes";
+  if (n <= 32) return "occluded";
+  if (n <= 44) return "cylinders";
   return "other";
 }
 
@@ -44,21 +40,15 @@ bool naturalLess(const std::string& a, const std::string& b)
     if (da && db)
     {
       std::size_t ie = i, je = j;
-      while (ie < a.size() && std::isdigit(static_cast<unsigned char>(a[ie])))
-        ++ie;
-      while (je < b.size() && std::isdigit(static_cast<unsigned char>(b[je])))
-        ++je;
+      while (ie < a.size() && std::isdigit(static_cast<unsigned char>(a[ie]))) ++ie;
+      while (je < b.size() && std::isdigit(static_cast<unsigned char>(b[je]))) ++je;
       // compare values: strip leading zeros, then by length, then lexically
       std::size_t is = i, js = j;
-      while (is + 1 < ie && a[is] == '0')
-        ++is;
-      while (js + 1 < je && b[js] == '0')
-        ++js;
-      if (ie - is != je - js)
-        return ie - is < je - js;
+      while (is + 1 < ie && a[is] == '0') ++is;
+      while (js + 1 < je && b[js] == '0') ++js;
+      if (ie - is != je - js) return ie - is < je - js;
       const int c = a.compare(is, ie - is, b, js, je - js);
-      if (c != 0)
-        return c < 0;
+      if (c != 0) return c < 0;
       if (ie - i != je - j)  // same value, fewer leading zeros first
         return ie - i < je - j;
       i = ie;
@@ -66,8 +56,7 @@ bool naturalLess(const std::string& a, const std::string& b)
     }
     else
     {
-      if (a[i] != b[j])
-        return a[i] < b[j];
+      if (a[i] != b[j]) return a[i] < b[j];
       ++i;
       ++j;
     }
@@ -83,17 +72,15 @@ std::vector<std::string> listLabelledPcds(const std::string& dir, std::size_t* u
     throw CloudIoError(ec ? ec.message() : std::string(fs::exists(dir, ec) ? "not a directory" : "no such directory"));
   std::vector<std::string> names;
   fs::directory_iterator it(dir, ec);
-  if (ec)
-    throw CloudIoError("cannot list: " + ec.message());
+  if (ec) throw CloudIoError("cannot list: " + ec.message());
   for (; it != fs::directory_iterator(); it.increment(ec))
   {
-    if (ec)
-      throw CloudIoError("cannot list: " + ec.message());
+    if (ec) throw CloudIoError("cannot list: " + ec.message());
     const fs::path p = it->path();
     std::string ext = p.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    if (ext == ".pcd" && it->is_regular_file(ec))
-      names.push_back(p.filename().string());
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (ext == ".pcd" && it->is_regular_file(ec)) names.push_back(p.filename().string());
   }
   std::sort(names.begin(), names.end(), naturalLess);
   std::vector<std::string> out;
@@ -116,8 +103,7 @@ std::vector<std::string> listLabelledPcds(const std::string& dir, std::size_t* u
     else
       ++skipped;
   }
-  if (unlabelled)
-    *unlabelled = skipped;
+  if (unlabelled) *unlabelled = skipped;
   return out;
 }
 
@@ -125,8 +111,7 @@ TimingSummary summarizeTimes(const std::string& name, std::vector<double> v)
 {
   TimingSummary s;
   s.name = name;
-  if (v.empty())
-    return s;
+  if (v.empty()) return s;
   std::sort(v.begin(), v.end());
   const std::size_t n = v.size();
   s.median_ms = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
@@ -141,8 +126,7 @@ EvalReport evaluateDataset(const std::string& dir, const PipelineParams& params,
   const TabletopPipeline pipeline(params);  // validates
   EvalReport report;
   std::vector<std::string> files = listLabelledPcds(dir, &report.skipped_unlabelled);
-  if (options.limit > 0 && files.size() > options.limit)
-    files.resize(options.limit);
+  if (options.limit > 0 && files.size() > options.limit) files.resize(options.limit);
 
   std::vector<std::string> stage_order;
   std::map<std::string, std::vector<double>> stage_times;
@@ -157,18 +141,19 @@ EvalReport evaluateDataset(const std::string& dir, const PipelineParams& params,
     try
     {
       const LoadedCloud cloud = loadCloud(files[i]);
-      if (!cloud.has_labels)
-        throw CloudIoError("no label field");
-      withTypedCloud(cloud, [&](const auto& typed) {
-        using PointT = typename std::decay_t<decltype(typed)>::PointType;
-        PipelineResult<PointT> result;
-        pipeline.process(typed, result);
-        r.status = result.status;
-        r.objects = result.objects.size();
-        r.timings = result.timings;
-        r.total_ms = result.total_ms;
-        r.score = scoreScene(cloud.labels, result.labels, options.metric);
-      });
+      if (!cloud.has_labels) throw CloudIoError("no label field");
+      withTypedCloud(cloud,
+                     [&](const auto& typed)
+                     {
+                       using PointT = typename std::decay_t<decltype(typed)>::PointType;
+                       PipelineResult<PointT> result;
+                       pipeline.process(typed, result);
+                       r.status = result.status;
+                       r.objects = result.objects.size();
+                       r.timings = result.timings;
+                       r.total_ms = result.total_ms;
+                       r.score = scoreScene(cloud.labels, result.labels, options.metric);
+                     });
     }
     catch (const std::exception& e)  // CloudIoError, or a size mismatch from scoreScene
     {
@@ -181,8 +166,7 @@ EvalReport evaluateDataset(const std::string& dir, const PipelineParams& params,
       by_category[r.category].add(r.score);
       for (const auto& t : r.timings)
       {
-        if (!stage_times.count(t.name))
-          stage_order.push_back(t.name);
+        if (!stage_times.count(t.name)) stage_order.push_back(t.name);
         stage_times[t.name].push_back(t.ms);
       }
       totals.push_back(r.total_ms);
@@ -192,15 +176,12 @@ EvalReport evaluateDataset(const std::string& dir, const PipelineParams& params,
       ++report.failed;
     }
     report.scenes.push_back(r);
-    if (on_scene)
-      on_scene(report.scenes.back(), i, files.size());
+    if (on_scene) on_scene(report.scenes.back(), i, files.size());
   }
 
   for (const char* c : {"boxes", "stacked boxes", "occluded", "cylinders", "other"})
-    if (by_category.count(c))
-      report.categories.push_back({c, by_category[c]});
-  for (const auto& name : stage_order)
-    report.timings.push_back(summarizeTimes(name, stage_times[name]));
+    if (by_category.count(c)) report.categories.push_back({c, by_category[c]});
+  for (const auto& name : stage_order) report.timings.push_back(summarizeTimes(name, stage_times[name]));
   report.timings.push_back(summarizeTimes("total", totals));
   return report;
 }

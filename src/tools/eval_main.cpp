@@ -30,19 +30,16 @@ void usage(std::ostream& os)
 
 std::string csvField(const std::string& s)
 {
-  if (s.find_first_of(",\"\n") == std::string::npos)
-    return s;
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
   std::string q = "\"";
-  for (char c : s)
-    q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
   return q + "\"";
 }
 
 std::string labelList(const std::vector<uint32_t>& v)
 {
   std::string s;
-  for (uint32_t l : v)
-    s += (s.empty() ? "" : " ") + std::to_string(l);
+  for (uint32_t l : v) s += (s.empty() ? "" : " ") + std::to_string(l);
   return "[" + s + "]";
 }
 
@@ -51,14 +48,14 @@ std::string csvReport(const tabletop::EvalReport& rep)
   std::ostringstream os;
   os << "scene,category,status,objects,gt_segments,pred_segments,matches,precision,recall,f1,over_segmented,"
         "under_segmented,table_points,table_as_object,table_as_object_pct";
-  for (const auto& t : rep.timings)
-    os << "," << t.name << "_ms";
+  for (const auto& t : rep.timings) os << "," << t.name << "_ms";
   os << "\n";
   char buf[64];
   for (const auto& r : rep.scenes)
   {
     const auto& s = r.score;
-    os << csvField(r.name) << "," << csvField(r.category) << "," << csvField(r.error.empty() ? r.status : "error: " + r.error);
+    os << csvField(r.name) << "," << csvField(r.category) << ","
+       << csvField(r.error.empty() ? r.status : "error: " + r.error);
     if (!r.error.empty())
     {
       os << "\n";
@@ -103,7 +100,8 @@ int main(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
-    auto value = [&](const char* name) -> std::string {
+    auto value = [&](const char* name) -> std::string
+    {
       if (i + 1 >= argc)
       {
         std::cerr << kTool << ": " << name << " needs a value" << std::endl;
@@ -162,7 +160,9 @@ int main(int argc, char** argv)
     }
     catch (const std::exception& e)
     {
-      std::cerr << kTool << ": " << config << ": " << e.what() << std::endl;
+      // loadParamsYaml's file errors already start with the path.
+      const std::string what = e.what();
+      std::cerr << kTool << ": " << (what.rfind(config, 0) == 0 ? what : config + ": " + what) << std::endl;
       return 2;
     }
   }
@@ -172,22 +172,26 @@ int main(int argc, char** argv)
   tabletop::EvalReport rep;
   try
   {
-    rep = tabletop::evaluateDataset(dir, params, options, [&](const tabletop::SceneResult& r, std::size_t i, std::size_t n) {
-      if (!r.error.empty())
-      {
-        std::fflush(stdout);
-        std::cerr << kTool << ": " << r.name << ": " << r.error << std::endl;
-        return;
-      }
-      std::printf("[%zu/%zu] %s (%s): %s, %zu objects, %.0f ms%s%s\n", i + 1, n, r.name.c_str(), r.category.c_str(),
-                  tabletop::formatCounts(r.score).c_str(), r.objects, r.total_ms, r.status == "ok" ? "" : ", status: ",
-                  r.status == "ok" ? "" : r.status.c_str());
-      if (verbose)
-        std::printf("    missed gt %s, unmatched predicted %s, over-segmented gt %s, under-segmenting predicted %s\n",
-                    labelList(r.score.missed_gt).c_str(), labelList(r.score.unmatched_pred).c_str(),
-                    labelList(r.score.over_gt).c_str(), labelList(r.score.under_pred).c_str());
-      std::fflush(stdout);
-    });
+    rep = tabletop::evaluateDataset(
+        dir, params, options,
+        [&](const tabletop::SceneResult& r, std::size_t i, std::size_t n)
+        {
+          if (!r.error.empty())
+          {
+            std::fflush(stdout);
+            std::cerr << kTool << ": " << r.name << ": " << r.error << std::endl;
+            return;
+          }
+          std::printf("[%zu/%zu] %s (%s): %s, %zu objects, %.0f ms%s%s\n", i + 1, n, r.name.c_str(), r.category.c_str(),
+                      tabletop::formatCounts(r.score).c_str(), r.objects, r.total_ms,
+                      r.status == "ok" ? "" : ", status: ", r.status == "ok" ? "" : r.status.c_str());
+          if (verbose)
+            std::printf(
+                "    missed gt %s, unmatched predicted %s, over-segmented gt %s, under-segmenting predicted %s\n",
+                labelList(r.score.missed_gt).c_str(), labelList(r.score.unmatched_pred).c_str(),
+                labelList(r.score.over_gt).c_str(), labelList(r.score.under_pred).c_str());
+          std::fflush(stdout);
+        });
   }
   catch (const tabletop::CloudIoError& e)
   {
@@ -196,7 +200,8 @@ int main(int argc, char** argv)
   }
   catch (const std::exception& e)  // InvalidParameter from the pipeline's constructor
   {
-    std::cerr << kTool << ": " << (config.empty() ? std::string("parameters") : config) << ": " << e.what() << std::endl;
+    std::cerr << kTool << ": " << (config.empty() ? std::string("parameters") : config) << ": " << e.what()
+              << std::endl;
     return 2;
   }
 
@@ -214,12 +219,9 @@ int main(int argc, char** argv)
                 c.totals.precision(), c.totals.recall(), &c == &rep.categories.back() ? "" : ";");
   std::printf("\n");
   std::printf("timing (ms over %zu scenes, median / p95):\n", ok);
-  for (const auto& t : rep.timings)
-    std::printf("  %-14s %8.1f / %8.1f\n", t.name.c_str(), t.median_ms, t.p95_ms);
-  if (rep.skipped_unlabelled)
-    std::printf("skipped %zu .pcd files without a label field\n", rep.skipped_unlabelled);
-  if (rep.failed)
-    std::printf("%zu scenes could not be loaded\n", rep.failed);
+  for (const auto& t : rep.timings) std::printf("  %-14s %8.1f / %8.1f\n", t.name.c_str(), t.median_ms, t.p95_ms);
+  if (rep.skipped_unlabelled) std::printf("skipped %zu .pcd files without a label field\n", rep.skipped_unlabelled);
+  if (rep.failed) std::printf("%zu scenes could not be loaded\n", rep.failed);
 
   if (!csv.empty())
   {

@@ -13,8 +13,7 @@ namespace tabletop
 
 double safeRatio(std::size_t num, std::size_t den, std::size_t other)
 {
-  if (den == 0)
-    return other == 0 ? 1.0 : 0.0;
+  if (den == 0) return other == 0 ? 1.0 : 0.0;
   return static_cast<double>(num) / static_cast<double>(den);
 }
 
@@ -62,22 +61,18 @@ SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_
     if (g >= opt.gt_table_min_label && g <= opt.gt_table_max_label && !g_obj)
     {
       ++s.table_points;
-      if (p > 0)
-        ++s.table_as_object;
+      if (p > 0) ++s.table_as_object;
     }
-    if (g_obj)
-      ++gt_size[g];
-    if (p > 0)
-      ++pred_size[p];
-    if (g_obj && p > 0)
-      ++inter[(static_cast<uint64_t>(g) << 32) | p];
+    if (g_obj) ++gt_size[g];
+    if (p > 0) ++pred_size[p];
+    if (g_obj && p > 0) ++inter[(static_cast<uint64_t>(g) << 32) | p];
   }
 
-  auto kept = [&](const std::unordered_map<uint32_t, std::size_t>& sizes) {
+  auto kept = [&](const std::unordered_map<uint32_t, std::size_t>& sizes)
+  {
     std::map<uint32_t, std::size_t> out;  // sorted by label
     for (const auto& kv : sizes)
-      if (kv.second >= opt.min_segment_points)
-        out.insert(kv);
+      if (kv.second >= opt.min_segment_points) out.insert(kv);
     return out;
   };
   const std::map<uint32_t, std::size_t> gts = kept(gt_size), preds = kept(pred_size);
@@ -96,26 +91,24 @@ SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_
   {
     const uint32_t g = static_cast<uint32_t>(kv.first >> 32), p = static_cast<uint32_t>(kv.first & 0xffffffffu);
     const auto gi = gts.find(g), pi = preds.find(p);
-    if (gi == gts.end() || pi == preds.end())
-      continue;
+    if (gi == gts.end() || pi == preds.end()) continue;
     const double uni = static_cast<double>(gi->second + pi->second - kv.second);
     overlaps.push_back({g, p, kv.second, static_cast<double>(kv.second) / uni});
   }
   // Deterministic order: IoU descending, then labels.
-  std::sort(overlaps.begin(), overlaps.end(), [](const Overlap& a, const Overlap& b) {
-    if (a.iou != b.iou)
-      return a.iou > b.iou;
-    return a.g != b.g ? a.g < b.g : a.p < b.p;
-  });
+  std::sort(overlaps.begin(), overlaps.end(),
+            [](const Overlap& a, const Overlap& b)
+            {
+              if (a.iou != b.iou) return a.iou > b.iou;
+              return a.g != b.g ? a.g < b.g : a.p < b.p;
+            });
 
   // One-to-one matching, greedy by IoU.
   std::map<uint32_t, bool> gt_matched, pred_matched;
   for (const auto& o : overlaps)
   {
-    if (o.iou < opt.match_iou)
-      break;
-    if (gt_matched[o.g] || pred_matched[o.p])
-      continue;
+    if (o.iou < opt.match_iou) break;
+    if (gt_matched[o.g] || pred_matched[o.p]) continue;
     gt_matched[o.g] = pred_matched[o.p] = true;
     s.matched.push_back({o.g, o.p, o.iou});
   }
@@ -123,11 +116,9 @@ SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_
   std::sort(s.matched.begin(), s.matched.end(),
             [](const SegmentMatch& a, const SegmentMatch& b) { return a.gt_label < b.gt_label; });
   for (const auto& kv : gts)
-    if (!gt_matched[kv.first])
-      s.missed_gt.push_back(kv.first);
+    if (!gt_matched[kv.first]) s.missed_gt.push_back(kv.first);
   for (const auto& kv : preds)
-    if (!pred_matched[kv.first])
-      s.unmatched_pred.push_back(kv.first);
+    if (!pred_matched[kv.first]) s.unmatched_pred.push_back(kv.first);
 
   // Over / under segmentation: pieces holding >= split_fraction of a gt segment.
   std::map<uint32_t, int> pieces_of_gt, gts_of_pred;
@@ -140,11 +131,9 @@ SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_
     }
   }
   for (const auto& kv : pieces_of_gt)
-    if (kv.second >= 2)
-      s.over_gt.push_back(kv.first);
+    if (kv.second >= 2) s.over_gt.push_back(kv.first);
   for (const auto& kv : gts_of_pred)
-    if (kv.second >= 2)
-      s.under_pred.push_back(kv.first);
+    if (kv.second >= 2) s.under_pred.push_back(kv.first);
   s.over_segmented = s.over_gt.size();
   s.under_segmented = s.under_pred.size();
   return s;

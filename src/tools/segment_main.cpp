@@ -1,13 +1,11 @@
 // tabletop_segment: runs the tabletop pipeline on .pcd / .ply files and writes per-point labels.
+#include <sys/stat.h>
 #include <tabletop_segmentation/cloud_io.h>
 #include <tabletop_segmentation/eval.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
 
 #include <Eigen/Geometry>
-
-#include <sys/stat.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -50,8 +48,7 @@ struct Options
 /// Formats a number for JSON (null for NaN / inf).
 std::string num(double v, int precision = 6)
 {
-  if (!std::isfinite(v))
-    return "null";
+  if (!std::isfinite(v)) return "null";
   char buf[64];
   std::snprintf(buf, sizeof(buf), "%.*g", precision, v);
   return buf;
@@ -74,14 +71,14 @@ std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects)
     os << (i ? ",\n " : "\n ") << "{\"label\": " << o.label << ", \"point_count\": " << o.point_count
        << ", \"centroid\": " << vec3(o.centroid) << ",\n  \"box\": {\"position\": " << vec3(pos)
        << ", \"orientation\": [" << num(q.x()) << ", " << num(q.y()) << ", " << num(q.z()) << ", " << num(q.w())
-       << "], \"dimensions\": " << vec3(o.box_dimensions) << "},\n  \"aabb_table_frame\": {\"min\": "
-       << vec3(o.aabb_min) << ", \"max\": " << vec3(o.aabb_max) << "},\n  \"color\": ";
+       << "], \"dimensions\": " << vec3(o.box_dimensions)
+       << "},\n  \"aabb_table_frame\": {\"min\": " << vec3(o.aabb_min) << ", \"max\": " << vec3(o.aabb_max)
+       << "},\n  \"color\": ";
     if (o.has_color)
       os << "[" << int(o.r) << ", " << int(o.g) << ", " << int(o.b) << "]";
     else
       os << "null";
-    if (o.has_intensity)
-      os << ", \"intensity\": " << num(o.intensity);
+    if (o.has_intensity) os << ", \"intensity\": " << num(o.intensity);
     os << "}";
   }
   os << (objects.empty() ? "]\n" : "\n]\n");
@@ -89,21 +86,19 @@ std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects)
 }
 
 template <typename PointT>
-void printResult(const std::string& name, const tabletop::LoadedCloud& cloud,
-                 const tabletop::PipelineResult<PointT>& r)
+void printResult(const std::string& name, const tabletop::LoadedCloud& cloud, const tabletop::PipelineResult<PointT>& r)
 {
   std::printf("%s: %zu points (%ux%u, %s), status: %s\n", name.c_str(), cloud.size(), cloud.width, cloud.height,
               tabletop::toString(cloud.layout).c_str(), r.status.c_str());
-  if (!cloud.warning.empty())
-    std::printf("  warning: %s\n", cloud.warning.c_str());
+  if (!cloud.warning.empty()) std::printf("  warning: %s\n", cloud.warning.c_str());
   const auto& p = r.plane;
   if (p.found)
   {
-    std::printf("table: plane %.4f %.4f %.4f %.4f (a b c d, m), axis (%.3f, %.3f, %.3f) %s, "
-                "size %.2f x %.2f m, %zu inliers (of %zu downsampled points)\n",
-                p.coefficients[0], p.coefficients[1], p.coefficients[2], p.coefficients[3], p.axis_used.x(),
-                p.axis_used.y(), p.axis_used.z(), p.axis_source.c_str(), r.hull.size.x(), r.hull.size.y(),
-                p.inliers.size(), r.normals.size());
+    std::printf(
+        "table: plane %.4f %.4f %.4f %.4f (a b c d, m), axis (%.3f, %.3f, %.3f) %s, "
+        "size %.2f x %.2f m, %zu inliers (of %zu downsampled points)\n",
+        p.coefficients[0], p.coefficients[1], p.coefficients[2], p.coefficients[3], p.axis_used.x(), p.axis_used.y(),
+        p.axis_used.z(), p.axis_source.c_str(), r.hull.size.x(), r.hull.size.y(), p.inliers.size(), r.normals.size());
   }
   else
   {
@@ -114,15 +109,12 @@ void printResult(const std::string& name, const tabletop::LoadedCloud& cloud,
     std::printf("object %u: %zu points, centroid (%.3f, %.3f, %.3f) m, box %.1f x %.1f x %.1f cm", o.label,
                 o.point_count, o.centroid.x(), o.centroid.y(), o.centroid.z(), 100.0 * o.box_dimensions.x(),
                 100.0 * o.box_dimensions.y(), 100.0 * o.box_dimensions.z());
-    if (o.has_color)
-      std::printf(", color (%d, %d, %d)", o.r, o.g, o.b);
-    if (o.has_intensity)
-      std::printf(", intensity %.3f", o.intensity);
+    if (o.has_color) std::printf(", color (%d, %d, %d)", o.r, o.g, o.b);
+    if (o.has_intensity) std::printf(", intensity %.3f", o.intensity);
     std::printf("\n");
   }
   std::printf("timing:");
-  for (const auto& t : r.timings)
-    std::printf(" %s %.1f", t.name.c_str(), t.ms);
+  for (const auto& t : r.timings) std::printf(" %s %.1f", t.name.c_str(), t.ms);
   std::printf(" total %.1f ms\n", r.total_ms);
 }
 
@@ -140,14 +132,13 @@ std::vector<std::string> cloudFilesIn(const std::string& dir)
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
   {
     std::string ext = it->path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    if ((ext == ".pcd" || ext == ".ply") && it->is_regular_file(ec))
-      names.push_back(it->path().filename().string());
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if ((ext == ".pcd" || ext == ".ply") && it->is_regular_file(ec)) names.push_back(it->path().filename().string());
   }
   std::sort(names.begin(), names.end(), tabletop::naturalLess);
   std::vector<std::string> out;
-  for (const auto& n : names)
-    out.push_back((fs::path(dir) / n).string());
+  for (const auto& n : names) out.push_back((fs::path(dir) / n).string());
   return out;
 }
 
@@ -167,31 +158,30 @@ int processOne(const tabletop::TabletopPipeline& pipeline, const std::string& in
       throw tabletop::CloudIoError("--output would overwrite the input");
     const tabletop::LoadedCloud cloud = tabletop::loadCloud(input);
     int n = 0;
-    tabletop::withTypedCloud(cloud, [&](const auto& typed) {
-      using PointT = typename std::decay_t<decltype(typed)>::PointType;
-      tabletop::PipelineResult<PointT> r;
-      pipeline.process(typed, r);
-      if (verbose)
-        printResult(fs::path(input).filename().string(), cloud, r);
-      if (r.labels.size() != cloud.size())
-        throw tabletop::CloudIoError("internal: pipeline returned " + std::to_string(r.labels.size()) +
-                                     " labels for " + std::to_string(cloud.size()) + " points");
-      if (!labels_out.empty())
-      {
-        tabletop::writePcdAtomic(labels_out, tabletop::makeLabelCloud(typed, r.labels));
-        if (verbose)
-          std::printf("wrote %s\n", labels_out.c_str());
-      }
-      if (!objects_out.empty())
-      {
-        tabletop::writeTextAtomic(objects_out, objectsJson(r.objects));
-        if (verbose)
-          std::printf("wrote %s\n", objects_out.c_str());
-      }
-      n = static_cast<int>(r.objects.size());
-      if (total_ms)
-        *total_ms = r.total_ms;
-    });
+    tabletop::withTypedCloud(cloud,
+                             [&](const auto& typed)
+                             {
+                               using PointT = typename std::decay_t<decltype(typed)>::PointType;
+                               tabletop::PipelineResult<PointT> r;
+                               pipeline.process(typed, r);
+                               if (verbose) printResult(fs::path(input).filename().string(), cloud, r);
+                               if (r.labels.size() != cloud.size())
+                                 throw tabletop::CloudIoError("internal: pipeline returned " +
+                                                              std::to_string(r.labels.size()) + " labels for " +
+                                                              std::to_string(cloud.size()) + " points");
+                               if (!labels_out.empty())
+                               {
+                                 tabletop::writePcdAtomic(labels_out, tabletop::makeLabelCloud(typed, r.labels));
+                                 if (verbose) std::printf("wrote %s\n", labels_out.c_str());
+                               }
+                               if (!objects_out.empty())
+                               {
+                                 tabletop::writeTextAtomic(objects_out, objectsJson(r.objects));
+                                 if (verbose) std::printf("wrote %s\n", objects_out.c_str());
+                               }
+                               n = static_cast<int>(r.objects.size());
+                               if (total_ms) *total_ms = r.total_ms;
+                             });
     return n;
   }
   catch (const std::exception& e)
@@ -205,8 +195,7 @@ int processOne(const tabletop::TabletopPipeline& pipeline, const std::string& in
 bool ensureDirectory(const std::string& dir, const char* what)
 {
   std::error_code ec;
-  if (fs::is_directory(dir, ec))
-    return true;
+  if (fs::is_directory(dir, ec)) return true;
   if (fs::exists(dir, ec))
   {
     std::cerr << kTool << ": " << dir << ": " << what << " must be a directory with several inputs" << std::endl;
@@ -228,7 +217,8 @@ int main(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
-    auto value = [&](const char* name) -> std::string {
+    auto value = [&](const char* name) -> std::string
+    {
       if (i + 1 >= argc)
       {
         std::cerr << kTool << ": " << name << " needs a value" << std::endl;
@@ -274,7 +264,9 @@ int main(int argc, char** argv)
     }
     catch (const std::exception& e)
     {
-      std::cerr << kTool << ": " << opt.config << ": " << e.what() << std::endl;
+      // loadParamsYaml's file errors already start with the path.
+      const std::string what = e.what();
+      std::cerr << kTool << ": " << (what.rfind(opt.config, 0) == 0 ? what : opt.config + ": " + what) << std::endl;
       return 2;
     }
   }
@@ -299,15 +291,13 @@ int main(int argc, char** argv)
     {
       multi = true;
       const auto listed = cloudFilesIn(in);
-      if (listed.empty())
-        std::cerr << kTool << ": " << in << ": no .pcd or .ply files" << std::endl;
+      if (listed.empty()) std::cerr << kTool << ": " << in << ": no .pcd or .ply files" << std::endl;
       files.insert(files.end(), listed.begin(), listed.end());
     }
     else
       files.push_back(in);
   }
-  if (files.empty())
-    return 1;
+  if (files.empty()) return 1;
 
   if (!multi)
   {
@@ -322,10 +312,8 @@ int main(int argc, char** argv)
   }
 
   // Several inputs: outputs are directories, one file per input.
-  if (!opt.output.empty() && !ensureDirectory(opt.output, "--output"))
-    return 2;
-  if (!opt.objects.empty() && !ensureDirectory(opt.objects, "--objects"))
-    return 2;
+  if (!opt.output.empty() && !ensureDirectory(opt.output, "--output")) return 2;
+  if (!opt.objects.empty() && !ensureDirectory(opt.objects, "--objects")) return 2;
   std::set<std::string> stems;
   for (const auto& f : files)
   {
@@ -357,7 +345,6 @@ int main(int argc, char** argv)
   }
   if (!opt.quiet && !opt.output.empty())
     std::printf("wrote %zu label files to %s\n", files.size() - failed, opt.output.c_str());
-  if (failed)
-    std::cerr << kTool << ": " << failed << " of " << files.size() << " inputs failed" << std::endl;
+  if (failed) std::cerr << kTool << ": " << failed << " of " << files.size() << " inputs failed" << std::endl;
   return failed ? 1 : 0;
 }
