@@ -639,6 +639,38 @@ TEST_F(Tools, BadFilesGiveOneLineErrorsAndWriteNothing)
   EXPECT_EQ(readFile(labels), "keep me");
 }
 
+TEST_F(Tools, EmptyAndAllNanInputsGiveEmptyResults)
+{
+  writeFile(in_ + "/zero.pcd",
+            "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nHEIGHT 1\n"
+            "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 0\nDATA ascii\n");
+  writeFile(in_ + "/nan.pcd",
+            "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 2\n"
+            "VIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA ascii\nnan nan nan\nnan nan nan\nnan nan nan\nnan nan nan\n");
+  for (const std::string name : {"zero", "nan"})
+  {
+    const std::string labels = out_ + "/" + name + "_l.pcd", objects = out_ + "/" + name + "_o.json";
+    const RunResult r = segment(q(in_ + "/" + name + ".pcd") + " --output " + q(labels) + " --objects " + q(objects));
+    ASSERT_EQ(r.code, 0) << name << ": " << r.out << r.err;
+    EXPECT_NE(r.out.find("table: none"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("object 1:"), std::string::npos) << r.out;
+    pcl::PointCloud<pcl::PointXYZL> out;
+    ASSERT_EQ(pcl::io::loadPCDFile(labels, out), 0) << name;
+    EXPECT_EQ(out.size(), name == "zero" ? 0u : 4u);
+    EXPECT_EQ(out.width, name == "zero" ? 0u : 2u);
+    for (const auto& p : out) EXPECT_EQ(p.label, 0u);
+    EXPECT_EQ(readFile(objects), "[]\n");
+  }
+  // a header that declares billions of points: a one-line error, no crash
+  writeFile(in_ + "/huge.pcd",
+            "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 400000000\n"
+            "HEIGHT 100\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 40000000000\nDATA binary\nabc");
+  const RunResult h = segment(q(in_ + "/huge.pcd") + " --output " + q(out_ + "/h.pcd"));
+  EXPECT_EQ(h.code, 1) << h.err;
+  EXPECT_EQ(countLines(h.err), 1u) << h.err;
+  EXPECT_FALSE(fs::exists(out_ + "/h.pcd"));
+}
+
 TEST_F(Tools, UsageAndConfigErrors)
 {
   EXPECT_EQ(segment("").code, 2);

@@ -15,6 +15,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <new>
 #include <sstream>
 
 namespace tabletop
@@ -308,6 +309,10 @@ LoadedCloud loadCloud(const std::string& path)
     {
       r = pcl::io::loadPLYFile(path, blob);
     }
+    catch (const std::bad_alloc&)
+    {
+      throw CloudIoError("unreadable PLY file: more points than can be loaded");
+    }
     catch (const std::exception& e)
     {
       throw CloudIoError(std::string("unreadable PLY file: ") + e.what());
@@ -328,6 +333,10 @@ LoadedCloud loadCloud(const std::string& path)
     {
       r = reader.readHeader(path, header_only, origin, orientation, version, data_type, data_idx);
     }
+    catch (const std::bad_alloc&)
+    {
+      throw CloudIoError("malformed PCD header: more points than can be loaded");
+    }
     catch (const std::exception& e)
     {
       throw CloudIoError(std::string("malformed PCD header: ") + e.what());
@@ -336,6 +345,10 @@ LoadedCloud loadCloud(const std::string& path)
     try
     {
       r = reader.read(path, blob, origin, orientation, version);
+    }
+    catch (const std::bad_alloc&)
+    {
+      throw CloudIoError("unreadable PCD data: more points than can be loaded");
     }
     catch (const std::exception& e)
     {
