@@ -59,6 +59,8 @@ target_link_libraries(tabletop_core PUBLIC ${PCL_LIBRARIES} yaml-cpp)
 include(cmake/scene.cmake OPTIONAL)
 include(cmake/tools.cmake OPTIONAL)
 include(cmake/nodelets.cmake OPTIONAL)
+include(cmake/frames.cmake OPTIONAL)
+include(cmake/bench.cmake OPTIONAL)
 
 if(CATKIN_ENABLE_TESTING)
   include(cmake/core_tests.cmake OPTIONAL)

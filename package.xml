@@ -42,5 +42,6 @@
 
   <export>
     <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
+    <nodelet plugin="${prefix}/frames_plugins.xml"/>
   </export>
 </package>
