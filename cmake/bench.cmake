@@ -4,7 +4,7 @@ add_executable(tabletop_bench_inproc bench/src/bench_inproc.cpp)
 target_link_libraries(tabletop_bench_inproc PRIVATE tabletop_tools tabletop_core ${PCL_LIBRARIES})
 
 # tabletop_bench_driver: a ROS node that feeds clouds to a nodelet manager and records result stamps.
-if(TARGET tabletop_nodelets)
+if(TARGET tabletop_nodelets AND EXISTS ${PROJECT_SOURCE_DIR}/bench/src/bench_driver.cpp)
   add_executable(tabletop_bench_driver bench/src/bench_driver.cpp)
   target_include_directories(tabletop_bench_driver PRIVATE include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
   target_link_libraries(tabletop_bench_driver PRIVATE tabletop_tools ${catkin_LIBRARIES})
