@@ -1,0 +1,410 @@
+/**
+ * \file bench_driver.cpp
+ * \brief ROS benchmark driver: publishes the same scenes (sensor_msgs/PointCloud2, XYZRGB, 640x480)
+ * to a nodelet manager running in ANOTHER process, records when each frame's result comes back, and
+ * reads the manager's CPU time (/proc/<pid>/stat utime+stime, all threads) and peak RSS (VmHWM)
+ * around the measured frames, so the driver's own work is not counted.
+ *
+ * Systems (what the result is):
+ *   ours     tabletop_segmentation/ObjectArray on --result (one per frame, header = input header);
+ *            the chain of stage nodelets and the composite nodelet both publish it.
+ *   pcl_ros  sensor_msgs/PointCloud2 on --result: pcl_ros's EuclideanClusterExtraction publishes one
+ *            cloud per cluster, the i-th stamped input stamp + i ms; a frame is done at its last cluster
+ *            (a frame without any cluster gives no message and counts as dropped). The table axis
+ *            for SACSegmentationFromNormals is published on --axis before each frame (pcl_msgs/
+ *            ModelCoefficients), estimated per scene by our core (untimed).
+ *
+ * Stamps are whole microseconds (pcl_ros rounds to microseconds) whose last three digits are the
+ * frame number modulo 1000, so a result stamp (+ i ms) names its frame without ambiguity.
+ * Latency = arrival of the (last) result message - the wall time the frame was published.
+ *
+ * Modes: --rate HZ publishes at a fixed rate (frames that get no result within --timeout after the
+ * run count as dropped); --rate 0 is closed loop (the next frame is published as soon as the
+ * previous one's result arrived, or after --timeout, then counted dropped) = as fast as it keeps up.
+ */
+#include "bench_common.h"
+
+#include <tabletop_segmentation/ObjectArray.h>
+#include <tabletop_segmentation/cloud_io.h>
+#include <tabletop_segmentation/pipeline.h>
+
+#include <pcl/common/io.h>
+#include <pcl_conversions/pcl_conversions.h>
+#include <pcl_msgs/ModelCoefficients.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+
+#include <pcl/PCLPointCloud2.h>
+#include <pcl/conversions.h>
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace
+{
+
+const char* kUsage =
+    "Usage: tabletop_bench_driver --system ours|pcl_ros --scenes LIST --manager-pid PID [options]\n"
+    "  --input TOPIC       where the clouds go (default /bench/input)\n"
+    "  --result TOPIC      where results come from (default /tabletop/objects)\n"
+    "  --axis TOPIC        pcl_ros: table axis topic (default /bench_pcl/plane/axis)\n"
+    "  --frames N          measured frames (default 300)\n"
+    "  --warmup N          results to wait for before measuring (default 10)\n"
+    "  --rate HZ           fixed rate; 0 = closed loop, as fast as the system keeps up (default 0)\n"
+    "  --timeout S         seconds a frame may take before it counts as dropped (default 2)\n"
+    "  --frames-out CSV    per-frame records: frame,scene,latency_ms,objects\n"
+    "  --rss-out CSV       RSS samples of the manager, every --rss-every frames (default 100)\n"
+    "  --frame-id ID       header frame_id (default camera_rgb_optical_frame)\n";
+
+struct Options
+{
+  std::string system, scenes, input = "/bench/input", result = "/tabletop/objects", axis = "/bench_pcl/plane/axis";
+  std::string frames_out, rss_out, frame_id = "camera_rgb_optical_frame";
+  int manager_pid = 0, frames = 300, warmup = 10, rss_every = 100;
+  double rate = 0.0, timeout = 2.0;
+};
+
+Options parse(const std::vector<std::string>& args)
+{
+  Options o;
+  for (std::size_t i = 0; i < args.size(); ++i)
+  {
+    const std::string& a = args[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
+      return args[++i];
+    };
+    if (a == "--system") o.system = next();
+    else if (a == "--scenes") o.scenes = next();
+    else if (a == "--manager-pid") o.manager_pid = std::stoi(next());
+    else if (a == "--input") o.input = next();
+    else if (a == "--result") o.result = next();
+    else if (a == "--axis") o.axis = next();
+    else if (a == "--frames") o.frames = std::stoi(next());
+    else if (a == "--warmup") o.warmup = std::stoi(next());
+    else if (a == "--rate") o.rate = std::stod(next());
+    else if (a == "--timeout") o.timeout = std::stod(next());
+    else if (a == "--frames-out") o.frames_out = next();
+    else if (a == "--rss-out") o.rss_out = next();
+    else if (a == "--rss-every") o.rss_every = std::stoi(next());
+    else if (a == "--frame-id") o.frame_id = next();
+    else if (a == "--help" || a == "-h")
+    {
+      std::cout << kUsage;
+      std::exit(0);
+    }
+    else throw std::invalid_argument("unknown argument " + a);
+  }
+  if (o.system != "ours" && o.system != "pcl_ros") throw std::invalid_argument("--system must be ours or pcl_ros");
+  if (o.scenes.empty() || o.manager_pid <= 0) throw std::invalid_argument("--scenes and --manager-pid are required");
+  if (o.frames < 1 || o.warmup < 0 || o.rate < 0 || o.timeout <= 0 || o.rss_every < 1)
+    throw std::invalid_argument("bad numbers");
+  return o;
+}
+
+/// What came back for one frame.
+struct Arrival
+{
+  double first = 0.0;  ///< monotonic seconds of the first result message
+  double last = 0.0;   ///< ... of the last one
+  int messages = 0;
+  int objects = 0;     ///< objects in the ObjectArray, or number of cluster clouds
+};
+
+class Driver
+{
+public:
+  explicit Driver(const Options& o) : o_(o) {}
+
+  void load()
+  {
+    tabletop::PipelineParams params;
+    params.normals.num_threads = 1;
+    const tabletop::TabletopPipeline pipeline(params);
+    for (const std::string& path : tabletop::bench::readLines(o_.scenes))
+    {
+      const tabletop::LoadedCloud c = tabletop::loadCloud(path);
+      pcl::PointCloud<pcl::PointXYZRGB> cloud;
+      tabletop::withTypedCloud(c, [&](const auto& typed) {
+        pcl::copyPointCloud(typed, cloud);
+        return 0;
+      });
+      Eigen::Vector3f axis(0.f, -1.f, 0.f);
+      if (o_.system == "pcl_ros")
+      {
+        tabletop::PipelineResult<pcl::PointXYZRGB> r;
+        pipeline.process(cloud, r);
+        if (r.plane.axis_used.norm() > 0.5f) axis = r.plane.axis_used.normalized();
+      }
+      sensor_msgs::PointCloud2Ptr msg(new sensor_msgs::PointCloud2);
+      pcl::PCLPointCloud2 blob;
+      pcl::toPCLPointCloud2(cloud, blob);
+      pcl_conversions::moveFromPCL(blob, *msg);
+      msg->header.frame_id = o_.frame_id;
+      clouds_.push_back(msg);
+      axes_.push_back(axis);
+    }
+    if (clouds_.empty()) throw std::runtime_error("no scenes in " + o_.scenes);
+  }
+
+  int run()
+  {
+    ros::NodeHandle nh;
+    pub_ = nh.advertise<sensor_msgs::PointCloud2>(o_.input, 2);
+    if (o_.system == "pcl_ros")
+    {
+      axis_pub_ = nh.advertise<pcl_msgs::ModelCoefficients>(o_.axis, 1, true);
+      sub_ = nh.subscribe(o_.result, 50, &Driver::onClusters, this, ros::TransportHints().tcpNoDelay());
+    }
+    else
+      sub_ = nh.subscribe(o_.result, 10, &Driver::onObjects, this, ros::TransportHints().tcpNoDelay());
+    ros::AsyncSpinner spinner(1);
+    spinner.start();
+
+    // Wait until the system is connected both ways (lazy nodelets subscribe their inputs once
+    // their outputs have a subscriber).
+    const double connect_deadline = now() + 30.0;
+    while (ros::ok() && (pub_.getNumSubscribers() == 0 || sub_.getNumPublishers() == 0))
+    {
+      if (now() > connect_deadline)
+      {
+        std::cerr << "tabletop_bench_driver: no connection to " << o_.input << " / " << o_.result << "\n";
+        return 1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+
+    // Warm-up: closed loop until o_.warmup results came back (at most 3 * warmup + 5 tries).
+    int got = 0;
+    for (int i = 0; got < o_.warmup && i < 3 * o_.warmup + 5 && ros::ok(); ++i)
+      got += sendAndWait(i % static_cast<int>(clouds_.size())) ? 1 : 0;
+    if (got < o_.warmup)
+    {
+      std::cerr << "tabletop_bench_driver: warm-up: only " << got << " of " << o_.warmup << " results\n";
+      return 1;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      arrivals_.clear();
+      sent_.clear();
+    }
+
+    std::vector<std::pair<int, long>> rss;
+    const long rss_start = tabletop::bench::processStatusKb(o_.manager_pid, "VmRSS");
+    const double cpu0 = tabletop::bench::processCpuSeconds(o_.manager_pid);
+    const double t0 = now() + 0.02;
+    for (int k = 0; k < o_.frames && ros::ok(); ++k)
+    {
+      const int scene = k % static_cast<int>(clouds_.size());
+      if (o_.rate > 0)
+      {
+        const double due = t0 + k / o_.rate;
+        const double wait = due - now();
+        if (wait > 0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+        send(scene);
+      }
+      else
+        sendAndWait(scene);
+      if (!o_.rss_out.empty() && (k + 1) % o_.rss_every == 0)
+        rss.emplace_back(k + 1, tabletop::bench::processStatusKb(o_.manager_pid, "VmRSS"));
+    }
+    // let the last frames finish: until every frame has a result or nothing arrived for timeout s
+    double last_change = now();
+    std::size_t last_count = 0;
+    while (ros::ok())
+    {
+      std::size_t count;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        count = arrivals_.size();
+      }
+      if (count >= static_cast<std::size_t>(o_.frames)) break;
+      if (count != last_count) last_count = count, last_change = now();
+      if (now() - last_change > o_.timeout) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // trailing cluster messages
+    double end;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      end = t0;
+      for (const auto& a : arrivals_) end = std::max(end, a.second.last);
+    }
+    const double cpu = tabletop::bench::processCpuSeconds(o_.manager_pid) - cpu0;
+    const long hwm = tabletop::bench::processStatusKb(o_.manager_pid, "VmHWM");
+    const long rss_end = tabletop::bench::processStatusKb(o_.manager_pid, "VmRSS");
+    spinner.stop();
+
+    std::vector<tabletop::bench::FrameRecord> records;
+    int dropped = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (const auto& s : sent_)
+      {
+        auto it = arrivals_.find(s.first);
+        if (it == arrivals_.end())
+        {
+          ++dropped;
+          continue;
+        }
+        records.push_back({s.first, s.first % static_cast<int>(clouds_.size()), (it->second.last - s.second) * 1e3,
+                           it->second.objects});
+      }
+    }
+    if (!o_.frames_out.empty() && !tabletop::bench::writeFrames(o_.frames_out, records))
+      throw std::runtime_error("cannot write " + o_.frames_out);
+    if (!o_.rss_out.empty())
+    {
+      std::FILE* f = std::fopen(o_.rss_out.c_str(), "w");
+      if (!f) throw std::runtime_error("cannot write " + o_.rss_out);
+      std::fprintf(f, "frame,vmrss_kb\n");
+      for (const auto& s : rss) std::fprintf(f, "%d,%ld\n", s.first, s.second);
+      std::fclose(f);
+    }
+    std::printf("system=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld "
+                "rss_end_kb=%ld scenes=%zu late_messages=%d\n",
+                o_.system.c_str(), records.size(), dropped, end - t0, cpu, hwm, rss_start, rss_end, clouds_.size(),
+                late_);
+    return 0;
+  }
+
+private:
+  static double now() { return tabletop::bench::monotonicSeconds(); }
+
+  /// Publishes frame number frame_counter_ (scene given); returns the frame number.
+  int send(int scene)
+  {
+    const int frame = frame_counter_++;
+    if (o_.system == "pcl_ros")
+    {
+      pcl_msgs::ModelCoefficients axis;
+      axis.header.frame_id = o_.frame_id;
+      axis.values = {axes_[scene].x(), axes_[scene].y(), axes_[scene].z()};
+      if (axis.values != last_axis_)
+      {
+        axis_pub_.publish(axis);
+        last_axis_ = axis.values;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+    }
+    // a new message object per frame (subscribers in other processes get it serialized; the
+    // header is ours alone)
+    sensor_msgs::PointCloud2Ptr msg(new sensor_msgs::PointCloud2(*clouds_[scene]));
+    const ros::Time t = ros::Time::now();
+    const uint64_t us = (t.toNSec() / 1000000ull) * 1000ull + static_cast<uint64_t>(frame % 1000);
+    msg->header.stamp.fromNSec(us * 1000ull);
+    msg->header.seq = static_cast<uint32_t>(frame);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      pending_[static_cast<int64_t>(us)] = frame;
+      if (pending_.size() > 4000) pending_.erase(pending_.begin());
+      sent_.emplace_back(frame, now());
+    }
+    pub_.publish(msg);
+    return frame;
+  }
+
+  bool sendAndWait(int scene)
+  {
+    const int frame = send(scene);
+    std::unique_lock<std::mutex> lock(mutex_);
+    return cv_.wait_for(lock, std::chrono::duration<double>(o_.timeout),
+                        [&] { return arrivals_.count(frame) > 0; });
+  }
+
+  /// Frame number of a result stamp: the sent stamp at most 999 ms earlier with the same last
+  /// three microsecond digits (pcl_ros adds i ms to the i-th cluster). -1 if none.
+  int frameOf(const ros::Time& stamp) const
+  {
+    const int64_t us = static_cast<int64_t>(stamp.toNSec() / 1000ull);
+    auto it = pending_.upper_bound(us);
+    while (it != pending_.begin())
+    {
+      --it;
+      const int64_t d = us - it->first;
+      if (d >= 1000000) break;
+      if (d % 1000 == 0) return it->second;
+    }
+    return -1;
+  }
+
+  void record(const ros::Time& stamp, int objects, bool count_messages)
+  {
+    const double t = now();
+    std::lock_guard<std::mutex> lock(mutex_);
+    const int frame = frameOf(stamp);
+    if (frame < 0)
+    {
+      ++late_;
+      return;
+    }
+    Arrival& a = arrivals_[frame];
+    if (a.messages == 0) a.first = t;
+    a.last = t;
+    ++a.messages;
+    a.objects = count_messages ? a.messages : objects;
+    cv_.notify_all();
+  }
+
+  void onObjects(const tabletop_segmentation::ObjectArray::ConstPtr& msg)
+  {
+    record(msg->header.stamp, static_cast<int>(msg->objects.size()), false);
+  }
+
+  void onClusters(const sensor_msgs::PointCloud2::ConstPtr& msg) { record(msg->header.stamp, 0, true); }
+
+  Options o_;
+  std::vector<sensor_msgs::PointCloud2ConstPtr> clouds_;
+  std::vector<Eigen::Vector3f> axes_;
+  std::vector<float> last_axis_;
+  ros::Publisher pub_, axis_pub_;
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::map<int64_t, int> pending_;                 // sent stamp (us) -> frame
+  std::vector<std::pair<int, double>> sent_;       // frame, publish time (measured frames)
+  std::map<int, Arrival> arrivals_;                // frame -> result arrival
+  int frame_counter_ = 0;
+  int late_ = 0;                                   // result messages that matched no frame
+};
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  ros::init(argc, argv, "tabletop_bench_driver", ros::init_options::AnonymousName);
+  Options o;
+  try
+  {
+    std::vector<std::string> args;
+    ros::removeROSArgs(argc, argv, args);
+    args.erase(args.begin());
+    o = parse(args);
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << "tabletop_bench_driver: " << e.what() << "\n" << kUsage;
+    return 2;
+  }
+  try
+  {
+    Driver d(o);
+    d.load();
+    return d.run();
+  }
+  catch (const std::exception& e)
+  {
+    std::cerr << "tabletop_bench_driver: " << e.what() << "\n";
+    return 1;
+  }
+}
