@@ -56,11 +56,15 @@ target_include_directories(tabletop_core PUBLIC include ${PCL_INCLUDE_DIRS} ${EI
 target_compile_definitions(tabletop_core PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(tabletop_core PUBLIC ${PCL_LIBRARIES} yaml-cpp)
 
-include(cmake/scene.cmake OPTIONAL)
-include(cmake/tools.cmake OPTIONAL)
-include(cmake/nodelets.cmake OPTIONAL)
-include(cmake/frames.cmake OPTIONAL)
-include(cmake/bench.cmake OPTIONAL)
+# TABLETOP_CORE_ONLY: build just the core and its unit tests (fast iteration on the algorithms).
+option(TABLETOP_CORE_ONLY "Build only tabletop_core and its unit tests" OFF)
+if(NOT TABLETOP_CORE_ONLY)
+  include(cmake/scene.cmake OPTIONAL)
+  include(cmake/tools.cmake OPTIONAL)
+  include(cmake/nodelets.cmake OPTIONAL)
+  include(cmake/frames.cmake OPTIONAL)
+  include(cmake/bench.cmake OPTIONAL)
+endif()
 
 if(CATKIN_ENABLE_TESTING)
   include(cmake/core_tests.cmake OPTIONAL)

@@ -97,7 +97,7 @@ struct CropParams
 struct NormalParams
 {
   std::string method = "grid";
-  double radius = 0.025;           ///< meters, for "grid" and "radius"
+  double radius = 0.02;            ///< meters, for "grid" and "radius"
   int k = 16;                      ///< neighbours, for "knn"
   int num_threads = 1;             ///< threads for "radius"/"knn" (0 = all cores)
   bool use_full_resolution_surface = false;  ///< search neighbours in the full-resolution input

@@ -27,18 +27,25 @@ struct Cell
   bool operator==(const Cell& o) const { return x == o.x && y == o.y && z == o.z; }
 };
 
+/// \brief floor() for |v| < 2^31 without a libm call (x86-64 baseline has no SSE4.1 round).
+inline int32_t floorToInt(double v)
+{
+  const int32_t t = static_cast<int32_t>(v);  // truncates towards zero
+  return t - (v < static_cast<double>(t) ? 1 : 0);
+}
+
 /// \brief Cell of a point for cell edges 1/inv; false for NaN/inf or out of the 32-bit range.
 inline bool cellOf(float px, float py, float pz, const Eigen::Vector3d& inv, Cell& c)
 {
-  const double fx = std::floor(px * inv[0]);
-  const double fy = std::floor(py * inv[1]);
-  const double fz = std::floor(pz * inv[2]);
+  const double fx = px * inv[0];
+  const double fy = py * inv[1];
+  const double fz = pz * inv[2];
   constexpr double lim = 2147483000.0;
   if (!(std::fabs(fx) < lim && std::fabs(fy) < lim && std::fabs(fz) < lim))  // also false for NaN
     return false;
-  c.x = static_cast<int32_t>(fx);
-  c.y = static_cast<int32_t>(fy);
-  c.z = static_cast<int32_t>(fz);
+  c.x = floorToInt(fx);
+  c.y = floorToInt(fy);
+  c.z = floorToInt(fz);
   return true;
 }
 

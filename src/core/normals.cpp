@@ -54,7 +54,8 @@ template <typename PointT, typename PointNT>
 void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface, const NormalParams& params,
                  pcl::PointCloud<PointNT>& out)
 {
-  thread_local detail::CellBuckets buckets;
+  thread_local detail::CellBuckets tls_buckets;
+  detail::CellBuckets& buckets = tls_buckets;
   buckets.build(surface.size(), params.radius,
                 [&](std::size_t i) { return Eigen::Vector3f(surface[i].x, surface[i].y, surface[i].z); });
   const float r2 = static_cast<float>(params.radius * params.radius);
@@ -64,7 +65,8 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   // Queries grouped by cell: the 27-cell neighbourhood is gathered once per cell into a
   // contiguous array, then every query of that cell scans it.
   const bool same = &input == &surface;
-  thread_local detail::CellBuckets query_buckets;
+  thread_local detail::CellBuckets tls_query_buckets;
+  detail::CellBuckets& query_buckets = tls_query_buckets;
   const detail::CellBuckets* qb = &buckets;
   if (!same)
   {
@@ -72,8 +74,11 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
                         [&](std::size_t i) { return Eigen::Vector3f(input[i].x, input[i].y, input[i].z); });
     qb = &query_buckets;
   }
-  thread_local std::vector<int32_t> cand;
-  thread_local std::vector<Eigen::Vector3f> cand_pos;
+  thread_local std::vector<int32_t> tls_cand;
+  std::vector<int32_t>& cand = tls_cand;
+  thread_local Eigen::ArrayXf tls_cx, tls_cy, tls_cz, tls_dx, tls_dy, tls_dz, tls_w;
+  Eigen::ArrayXf &cx = tls_cx, &cy = tls_cy, &cz = tls_cz;
+  Eigen::ArrayXf &dx = tls_dx, &dy = tls_dy, &dz = tls_dz, &w = tls_w;  // scratch, sized per cell
   for (std::size_t k = 0; k < qb->numCells(); ++k)
   {
     cand.clear();
@@ -85,27 +90,31 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
       buckets.forNeighbourCells(Eigen::Vector3f(input[first].x, input[first].y, input[first].z),
                                 [&](int j) { cand.push_back(j); });
     }
-    cand_pos.resize(cand.size());
-    for (std::size_t m = 0; m < cand.size(); ++m)
-      cand_pos[m] = Eigen::Vector3f(surface[cand[m]].x, surface[cand[m]].y, surface[cand[m]].z);
+    const Eigen::Index nc = static_cast<Eigen::Index>(cand.size());
+    cx.resize(nc), cy.resize(nc), cz.resize(nc);
+    dx.resize(nc), dy.resize(nc), dz.resize(nc), w.resize(nc);
+    for (Eigen::Index m = 0; m < nc; ++m)
+    {
+      const PointT& c = surface[cand[m]];
+      cx[m] = c.x, cy[m] = c.y, cz[m] = c.z;
+    }
     for (int32_t m = qb->start(k); m < qb->start(k + 1); ++m)
     {
       const int32_t i = qb->order()[m];
       const Eigen::Vector3f p(input[i].x, input[i].y, input[i].z);
-      // Moments relative to the query point: small numbers, float is exact enough.
-      float sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0, szz = 0;
-      int count = 0;
-      for (const Eigen::Vector3f& c : cand_pos)
-      {
-        // Branch-free: the radius test is a 0/1 weight (no mispredictions on the boundary).
-        const float dx = c.x() - p.x(), dy = c.y() - p.y(), dz = c.z() - p.z();
-        const float w = (dx * dx + dy * dy + dz * dz <= r2) ? 1.f : 0.f;
-        const float wx = w * dx, wy = w * dy, wz = w * dz;
-        sx += wx, sy += wy, sz += wz;
-        sxx += wx * dx, sxy += wx * dy, sxz += wx * dz;
-        syy += wy * dy, syz += wy * dz, szz += wz * dz;
-        count += static_cast<int>(w);
-      }
+      // Moments relative to the query point (small numbers: float is exact enough), computed
+      // branch-free over the candidate arrays so that they vectorise: the radius test is a 0/1 weight.
+      dx = cx - p.x();
+      dy = cy - p.y();
+      dz = cz - p.z();
+      w = ((dx.square() + dy.square() + dz.square()) <= r2).template cast<float>();
+      dx *= w;  // from here on dx, dy, dz are the weighted offsets (0 outside the radius)
+      dy *= w;
+      dz *= w;
+      const float sx = dx.sum(), sy = dy.sum(), sz = dz.sum();
+      const float sxx = dx.square().sum(), sxy = (dx * dy).sum(), sxz = (dx * dz).sum();
+      const float syy = dy.square().sum(), syz = (dy * dz).sum(), szz = dz.square().sum();
+      const int count = static_cast<int>(w.sum() + 0.5f);
       const Eigen::Vector3d sum(sx, sy, sz);
       Eigen::Matrix3d outer;
       outer << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;

@@ -55,9 +55,9 @@ bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& pa
   Eigen::Vector3f prior(params.axis_x, params.axis_y, params.axis_z);
   prior.normalize();
   const float cos_max = static_cast<float>(std::cos(params.auto_axis_max_angle_deg * kDegToRad));
-  // Candidate normals inside the cone around the prior, subsampled to at most ~4000.
+  // Candidate normals inside the cone around the prior, subsampled to at most ~2000.
   std::vector<Eigen::Vector3f> cand;
-  const std::size_t stride = std::max<std::size_t>(1, cloud.size() / 4000);
+  const std::size_t stride = std::max<std::size_t>(1, cloud.size() / 2000);
   for (std::size_t i = 0; i < cloud.size(); i += stride)
   {
     const PointNT& p = cloud[i];
@@ -72,7 +72,7 @@ bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& pa
     return false;
   // Mode of the normal directions: the seed with most neighbours within 8 degrees, then mean shift.
   const float cos_win = static_cast<float>(std::cos(8.0 * kDegToRad));
-  const std::size_t seed_stride = std::max<std::size_t>(1, cand.size() / 150);
+  const std::size_t seed_stride = std::max<std::size_t>(1, cand.size() / 60);
   std::size_t best = 0, best_count = 0;
   for (std::size_t s = 0; s < cand.size(); s += seed_stride)
   {

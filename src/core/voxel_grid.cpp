@@ -44,8 +44,10 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
     int count = 0;
   };
   // Thread-local scratch reused across frames: no allocation once warmed up.
-  thread_local detail::CellMap map;
-  thread_local std::vector<Acc> acc;
+  thread_local detail::CellMap tls_map;
+  detail::CellMap& map = tls_map;
+  thread_local std::vector<Acc> tls_acc;
+  std::vector<Acc>& acc = tls_acc;
   map.reset(std::min<std::size_t>(n / 8 + 64, 1u << 20));
   acc.clear();
 
