@@ -17,9 +17,10 @@ namespace detail
  * Splitting one Euclidean cluster into objects.
  *
  * 1. Crease voxels: a point whose neighbourhood (boundary_radius) holds a point across a concave
- *    crease sharper than concave_angle_deg (normals turned towards each other: stacked or touching
- *    objects), or across a fold sharper than fold_angle_deg (a cup's rim between its outside and
- *    its inside), is a boundary point.
+ *    crease sharper than concave_angle_deg (normals turned towards each other, or a neighbour at
+ *    least half the radius away rising out of the point's tangent plane by more than that angle:
+ *    stacked or touching objects), or across a fold sharper than fold_angle_deg (a cup's rim
+ *    between its outside and its inside), is a boundary point.
  * 2. The other points are grouped into connected pieces (gaps larger than the adjacency distance
  *    separate them: the crease band is such a gap).
  * 3. Boundary points join the piece they are nearest to along the cluster (breadth-first growth).
@@ -51,6 +52,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   near.build(n, R, [&](std::size_t m) { return P[m]; });
   const float cos_concave = static_cast<float>(std::cos(params.concave_angle_deg * M_PI / 180.0));
   const float cos_fold = static_cast<float>(std::cos(params.fold_angle_deg * M_PI / 180.0));
+  const float sin_concave = static_cast<float>(std::sin(params.concave_angle_deg * M_PI / 180.0));
   std::vector<uint8_t> crease(n, 0);
   for (std::size_t i = 0; i < n; ++i)
   {
@@ -71,6 +73,8 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
         found = true;
       else if (c < cos_concave && (N[i] - N[j]).dot(d) < 0.f)
         found = true;
+      else if (d.squaredNorm() >= 0.25f * R * R && -d.dot(N[i]) > sin_concave * d.norm())
+        found = true;  // the other surface rises out of this point's tangent plane: a concave crease
     });
     crease[i] = found ? 1 : 0;
   }
