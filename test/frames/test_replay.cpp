@@ -1,0 +1,503 @@
+// rostests of the frames area: generated bags (tabletop_make_bag, at build time) replayed with
+// rosbag play -clock through launch/replay.launch; the test case is chosen per .test file with
+// --gtest_filter. Every wait is bounded (wall time) and every case asserts on content.
+#include <tabletop_segmentation/ObjectArray.h>
+#include <tabletop_segmentation/params.h>
+#include <tabletop_segmentation/pipeline.h>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <gtest/gtest.h>
+#include <pcl_conversions/pcl_conversions.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace
+{
+
+struct Truth
+{
+  struct Frame
+  {
+    int index = 0;
+    ros::Time stamp;
+    bool tf = true;
+  };
+  struct Visible
+  {
+    int frame = 0;
+    uint32_t label = 0;
+    int points = 0;
+    Eigen::Vector3d centroid;
+  };
+  struct Object
+  {
+    uint32_t label = 0;
+    std::string shape;
+    Eigen::Vector3d center, dims;
+  };
+  double table_height = 0;
+  std::vector<Frame> frames;
+  std::vector<Visible> visible;
+  std::vector<Object> objects;
+
+  int frameOf(const ros::Time& stamp) const
+  {
+    for (const auto& f : frames)
+      if (f.stamp == stamp)
+        return f.index;
+    return -1;
+  }
+};
+
+Truth loadTruth(const std::string& path)
+{
+  Truth t;
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << "cannot read " << path;
+  std::string line;
+  while (std::getline(in, line))
+  {
+    std::istringstream s(line);
+    std::string kind;
+    s >> kind;
+    if (kind == "table")
+      s >> t.table_height;
+    else if (kind == "object")
+    {
+      Truth::Object o;
+      s >> o.label >> o.shape >> o.center.x() >> o.center.y() >> o.center.z() >> o.dims.x() >> o.dims.y() >> o.dims.z();
+      t.objects.push_back(o);
+    }
+    else if (kind == "frame")
+    {
+      Truth::Frame f;
+      uint32_t sec = 0, nsec = 0;
+      int tf = 0;
+      s >> f.index >> sec >> nsec >> tf;
+      f.stamp = ros::Time(sec, nsec);
+      f.tf = tf != 0;
+      t.frames.push_back(f);
+    }
+    else if (kind == "visible")
+    {
+      Truth::Visible v;
+      s >> v.frame >> v.label >> v.points >> v.centroid.x() >> v.centroid.y() >> v.centroid.z();
+      t.visible.push_back(v);
+    }
+  }
+  return t;
+}
+
+template <class M>
+class Collector
+{
+public:
+  void start(ros::NodeHandle& nh, const std::string& topic)
+  {
+    sub_ = nh.subscribe<M>(topic, 100, [this](const boost::shared_ptr<const M>& msg) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      msgs_.push_back(msg);
+    });
+  }
+  std::vector<boost::shared_ptr<const M>> get()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return msgs_;
+  }
+  std::size_t size()
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return msgs_.size();
+  }
+
+private:
+  std::mutex mutex_;
+  std::vector<boost::shared_ptr<const M>> msgs_;
+  ros::Subscriber sub_;
+};
+
+/// Latest value of every (status name, key) seen on /diagnostics.
+class Diagnostics
+{
+public:
+  void start(ros::NodeHandle& nh)
+  {
+    sub_ = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+        "/diagnostics", 100, [this](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          for (const auto& status : msg->status)
+            for (const auto& kv : status.values)
+              values_[status.name][kv.key] = kv.value;
+        });
+  }
+  /// Value of `key` in the first status whose name contains every part of `name_parts`; -1 if none.
+  long number(const std::vector<std::string>& name_parts, const std::string& key)
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& status : values_)
+    {
+      bool all = true;
+      for (const auto& part : name_parts)
+        all = all && status.first.find(part) != std::string::npos;
+      auto it = status.second.find(key);
+      if (all && it != status.second.end())
+        return std::atol(it->second.c_str());
+    }
+    return -1;
+  }
+
+private:
+  std::mutex mutex_;
+  std::map<std::string, std::map<std::string, std::string>> values_;
+  ros::Subscriber sub_;
+};
+
+bool waitFor(const std::function<bool()>& done, double wall_seconds)
+{
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(wall_seconds);
+  while (ros::ok() && ros::WallTime::now() < end)
+  {
+    if (done())
+      return true;
+    ros::WallDuration(0.02).sleep();
+  }
+  return done();
+}
+
+/// Labelled points of a ~labels cloud: per label, its points.
+std::map<uint32_t, std::vector<Eigen::Vector3d>> segments(const sensor_msgs::PointCloud2& cloud)
+{
+  std::map<uint32_t, std::vector<Eigen::Vector3d>> out;
+  if (cloud.width * cloud.height == 0)
+    return out;
+  sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z");
+  sensor_msgs::PointCloud2ConstIterator<uint32_t> label(cloud, "label");
+  for (; x != x.end(); ++x, ++y, ++z, ++label)
+    if (*label != 0 && std::isfinite(*x))
+      out[*label].emplace_back(*x, *y, *z);
+  return out;
+}
+
+Eigen::Vector3d mean(const std::vector<Eigen::Vector3d>& points)
+{
+  Eigen::Vector3d s = Eigen::Vector3d::Zero();
+  for (const auto& p : points)
+    s += p;
+  return points.empty() ? s : Eigen::Vector3d(s / static_cast<double>(points.size()));
+}
+
+std::size_t occupiedVoxels(const std::vector<Eigen::Vector3d>& points, double leaf)
+{
+  std::set<std::tuple<long, long, long>> cells;
+  for (const auto& p : points)
+    cells.emplace(std::lround(std::floor(p.x() / leaf)), std::lround(std::floor(p.y() / leaf)),
+                  std::lround(std::floor(p.z() / leaf)));
+  return cells.size();
+}
+
+/// Index of the truth object whose center is nearest (in the table plane) to `c`, or -1 beyond `max_xy`.
+int nearestObject(const Truth& truth, const Eigen::Vector3d& c, double max_xy)
+{
+  int best = -1;
+  double best_d = max_xy;
+  for (std::size_t i = 0; i < truth.objects.size(); ++i)
+  {
+    const double d = (truth.objects[i].center - c).head<2>().norm();
+    if (d < best_d)
+    {
+      best_d = d;
+      best = static_cast<int>(i);
+    }
+  }
+  return best;
+}
+
+class Replay : public ::testing::Test
+{
+protected:
+  Replay() : listener_(tf_buffer_, nh_) {}
+
+  std::string bagDir()
+  {
+    std::string dir;
+    pnh_.param<std::string>("bag_dir", dir, "");
+    return dir;
+  }
+
+  ros::NodeHandle nh_, pnh_{"~"};
+  // The test listens to /tf and /tf_static too, so that rosbag play --wait-for-subscribers starts
+  // once everyone, this test included, is connected.
+  tf2_ros::Buffer tf_buffer_;
+  tf2_ros::TransformListener listener_;
+};
+
+// Static camera, pipeline in the cloud's frame: per frame, the objects equal the offline
+// pipeline's on the very same clouds (read back from the bag).
+TEST_F(Replay, StaticCameraMatchesOffline)
+{
+  const Truth truth = loadTruth(bagDir() + "/static.truth");
+  ASSERT_GE(truth.frames.size(), 3u);
+  Collector<tabletop_segmentation::ObjectArray> objects;
+  objects.start(nh_, "/tabletop/objects");
+  ASSERT_TRUE(waitFor([&] { return objects.size() >= truth.frames.size(); }, 150.0))
+      << "got " << objects.size() << " of " << truth.frames.size() << " results";
+
+  std::map<ros::Time, sensor_msgs::PointCloud2::ConstPtr> clouds;
+  rosbag::Bag bag(bagDir() + "/static.bag");
+  for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery("/camera/depth_registered/points")))
+    if (auto pc = m.instantiate<sensor_msgs::PointCloud2>())
+      clouds[pc->header.stamp] = pc;
+  ASSERT_EQ(clouds.size(), truth.frames.size());
+
+  const tabletop::TabletopPipeline pipeline(tabletop::loadParamsYaml(TABLETOP_SOURCE_DIR "/config/tabletop.yaml"));
+  std::set<ros::Time> seen;
+  for (const auto& msg : objects.get())
+  {
+    SCOPED_TRACE("stamp " + std::to_string(msg->header.stamp.toSec()));
+    EXPECT_EQ(msg->header.frame_id, "camera_rgb_optical_frame");
+    ASSERT_TRUE(clouds.count(msg->header.stamp)) << "result for a stamp that is not in the bag";
+    EXPECT_TRUE(seen.insert(msg->header.stamp).second) << "two results for one frame";
+    pcl::PointCloud<pcl::PointXYZRGB> cloud;
+    pcl::fromROSMsg(*clouds[msg->header.stamp], cloud);
+    tabletop::PipelineResult<pcl::PointXYZRGB> offline;
+    pipeline.process(cloud, offline);
+    EXPECT_EQ(msg->status, offline.status);
+    EXPECT_GE(offline.objects.size(), 2u);  // the scene has objects: the comparison is not vacuous
+    ASSERT_EQ(msg->objects.size(), offline.objects.size());
+    for (std::size_t i = 0; i < offline.objects.size(); ++i)
+    {
+      const auto& c = msg->objects[i].centroid;
+      const Eigen::Vector3f& e = offline.objects[i].centroid;
+      EXPECT_NEAR(c.x, e.x(), 1e-3);
+      EXPECT_NEAR(c.y, e.y(), 1e-3);
+      EXPECT_NEAR(c.z, e.z(), 1e-3);
+      EXPECT_EQ(msg->objects[i].point_count, offline.objects[i].point_count);
+      EXPECT_EQ(msg->objects[i].centroid_stamped.header.frame_id, "camera_rgb_optical_frame");
+    }
+  }
+  EXPECT_EQ(seen.size(), truth.frames.size());
+}
+
+// Moving camera, pipeline in base_link: table normal = base z, centroids in the base frame,
+// and the fused cloud of 3 views covers more of each object than any single view.
+TEST_F(Replay, MovingCameraInBaseFrame)
+{
+  const Truth truth = loadTruth(bagDir() + "/moving.truth");
+  ASSERT_GE(truth.frames.size(), 6u);
+  const ros::Time last = truth.frames.back().stamp;
+  Collector<tabletop_segmentation::ObjectArray> objects, fused_objects;
+  Collector<sensor_msgs::PointCloud2> labels, fused_labels, fused_cloud;
+  objects.start(nh_, "/tabletop/objects");
+  labels.start(nh_, "/tabletop/labels");
+  fused_objects.start(nh_, "/tabletop/fused_segmentation/objects");
+  fused_labels.start(nh_, "/tabletop/fused_segmentation/labels");
+  fused_cloud.start(nh_, "/tabletop/accumulator/output");
+  auto hasStamp = [&](auto& collector, const ros::Time& stamp) {
+    for (const auto& m : collector.get())
+      if (m->header.stamp == stamp)
+        return true;
+    return false;
+  };
+  ASSERT_TRUE(waitFor(
+      [&] {
+        return objects.size() >= truth.frames.size() && labels.size() >= truth.frames.size() &&
+               hasStamp(fused_labels, last) && hasStamp(fused_objects, last) && hasStamp(fused_cloud, last);
+      },
+      150.0))
+      << "per view: " << objects.size() << " results, " << labels.size() << " label clouds; fused: "
+      << fused_objects.size() << " results, " << fused_labels.size() << " label clouds";
+
+  // Per view: frame, table, centroids against the truth of that view.
+  std::map<uint32_t, std::vector<Eigen::Vector3d>> per_object;  // truth label -> measured centroid per view
+  double worst_angle = 0, worst_error = 0;
+  int matched = 0;
+  for (const auto& msg : objects.get())
+  {
+    const int frame = truth.frameOf(msg->header.stamp);
+    SCOPED_TRACE("frame " + std::to_string(frame));
+    ASSERT_GE(frame, 0);
+    EXPECT_EQ(msg->header.frame_id, "base_link");
+    ASSERT_TRUE(msg->table.found) << msg->status;
+    const Eigen::Vector3d n(msg->table.coefficients[0], msg->table.coefficients[1], msg->table.coefficients[2]);
+    const double angle = std::acos(std::min(1.0, n.normalized().z())) * 180.0 / M_PI;
+    worst_angle = std::max(worst_angle, angle);
+    EXPECT_LT(angle, 1.0) << "table normal " << n.transpose() << " vs base z";
+    EXPECT_NEAR(-msg->table.coefficients[3] / n.norm(), truth.table_height, 0.01);
+    for (const auto& v : truth.visible)
+    {
+      if (v.frame != frame || v.points < 1500)
+        continue;  // only objects well in view
+      double best = 1e9;
+      Eigen::Vector3d best_c;
+      for (const auto& o : msg->objects)
+      {
+        EXPECT_EQ(o.centroid_stamped.header.frame_id, "base_link");
+        const Eigen::Vector3d c(o.centroid.x, o.centroid.y, o.centroid.z);
+        if ((c - v.centroid).norm() < best)
+        {
+          best = (c - v.centroid).norm();
+          best_c = c;
+        }
+      }
+      EXPECT_LT(best, 0.01) << "object " << v.label << " (" << v.points << " points): no measured centroid within 1 cm of "
+                            << v.centroid.transpose();
+      worst_error = std::max(worst_error, best);
+      per_object[v.label].push_back(best_c);
+      ++matched;
+    }
+  }
+  EXPECT_GE(matched, 6);
+  double worst_spread_error = 0;
+  for (const auto& entry : per_object)
+  {
+    double spread = 0;
+    for (const auto& a : entry.second)
+      for (const auto& b : entry.second)
+        spread = std::max(spread, (a - b).norm());
+    worst_spread_error = std::max(worst_spread_error, spread);
+    ROS_INFO("object %u: measured centroid in base_link over %zu views spreads %.4f m", entry.first,
+             entry.second.size(), spread);
+  }
+  ROS_INFO("per view: worst table normal angle %.3f deg, worst centroid error vs the view's truth %.4f m (%d matches)",
+           worst_angle, worst_error, matched);
+
+  // Fusion: the fused cloud of the last 3 views (3 viewpoints) vs each of those views.
+  const std::size_t views = truth.frames.size();
+  std::vector<std::map<uint32_t, std::vector<Eigen::Vector3d>>> single;
+  for (const auto& msg : labels.get())
+  {
+    const int frame = truth.frameOf(msg->header.stamp);
+    if (frame >= static_cast<int>(views) - 3)
+      single.push_back(segments(*msg));
+  }
+  ASSERT_EQ(single.size(), 3u);
+  std::map<uint32_t, std::vector<Eigen::Vector3d>> fused;
+  for (const auto& msg : fused_labels.get())
+    if (msg->header.stamp == last)
+    {
+      EXPECT_EQ(msg->header.frame_id, "base_link");
+      fused = segments(*msg);
+    }
+  std::size_t fused_points = 0;
+  for (const auto& msg : fused_cloud.get())
+    if (msg->header.stamp == last)
+    {
+      EXPECT_EQ(msg->header.frame_id, "base_link");
+      fused_points = msg->width * msg->height;
+    }
+  EXPECT_GT(fused_points, 10000u);
+  const double leaf = 0.005;
+  auto coverage = [&](const std::map<uint32_t, std::vector<Eigen::Vector3d>>& segs, std::size_t object) {
+    std::size_t best = 0;
+    for (const auto& s : segs)
+      if (nearestObject(truth, mean(s.second), 0.06) == static_cast<int>(object))
+        best = std::max(best, occupiedVoxels(s.second, leaf));
+    return best;
+  };
+  int revealed = 0, compared = 0;
+  for (std::size_t i = 0; i < truth.objects.size(); ++i)
+  {
+    const std::size_t f = coverage(fused, i);
+    std::size_t s = 0;
+    for (const auto& segs : single)
+      s = std::max(s, coverage(segs, i));
+    ROS_INFO("object %u: %zu occupied %.0f mm voxels in the fused cloud, at most %zu in one view", truth.objects[i].label, f,
+             leaf * 1000, s);
+    if (s == 0 && f == 0)
+      continue;
+    ++compared;
+    if (f > s)
+      ++revealed;
+  }
+  EXPECT_GE(compared, 2);
+  EXPECT_EQ(revealed, compared) << "the fused cloud should cover more of every object than any single view";
+}
+
+// Looping bag: after the clock jumps back, frames are processed again (the tf buffer was reset).
+TEST_F(Replay, LoopingBagKeepsWorking)
+{
+  Collector<tabletop_segmentation::ObjectArray> objects;
+  objects.start(nh_, "/tabletop/objects");
+  Diagnostics diagnostics;
+  diagnostics.start(nh_);
+  auto afterJump = [&]() {
+    const auto msgs = objects.get();
+    for (std::size_t j = 1; j < msgs.size(); ++j)
+      if (msgs[j]->header.stamp < msgs[j - 1]->header.stamp)
+      {
+        int good = 0;
+        for (std::size_t k = j; k < msgs.size(); ++k)
+          if (msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link")
+            ++good;
+        return good;
+      }
+    return -1;
+  };
+  ASSERT_TRUE(waitFor([&] { return afterJump() >= 4; }, 150.0))
+      << "results: " << objects.size() << ", good results after the jump: " << afterJump();
+  ASSERT_TRUE(waitFor([&] { return diagnostics.number({"transformer", ": tf"}, "tf resets (clock jumped back)") >= 1; },
+                      20.0));
+  for (const auto& msg : objects.get())
+    EXPECT_EQ(msg->header.frame_id, "base_link");
+}
+
+// Missing transforms: the first frames have no tf; they are dropped and counted, the others processed.
+TEST_F(Replay, MissingTfFramesAreDropped)
+{
+  const Truth truth = loadTruth(bagDir() + "/missing.truth");
+  std::set<ros::Time> with_tf, without_tf;
+  for (const auto& f : truth.frames)
+    (f.tf ? with_tf : without_tf).insert(f.stamp);
+  ASSERT_EQ(without_tf.size(), 2u);
+  ASSERT_GE(with_tf.size(), 3u);
+  Collector<tabletop_segmentation::ObjectArray> objects;
+  objects.start(nh_, "/tabletop/objects");
+  Diagnostics diagnostics;
+  diagnostics.start(nh_);
+  const std::vector<std::string> gate{"transformer", ": tf"};
+  ASSERT_TRUE(waitFor([&] { return objects.size() >= with_tf.size(); }, 150.0)) << "results: " << objects.size();
+  ASSERT_TRUE(waitFor([&] { return diagnostics.number(gate, "frames dropped (no transform)") >= 2 &&
+                                   diagnostics.number(gate, "frames transformed") >= static_cast<long>(with_tf.size()); },
+                      20.0));
+  EXPECT_EQ(diagnostics.number(gate, "frames dropped (no transform)"), 2);
+  EXPECT_EQ(diagnostics.number(gate, "frames transformed"), static_cast<long>(with_tf.size()));
+  std::set<ros::Time> got;
+  for (const auto& msg : objects.get())
+  {
+    EXPECT_EQ(msg->header.frame_id, "base_link");
+    EXPECT_TRUE(msg->table.found);
+    EXPECT_FALSE(msg->objects.empty());
+    EXPECT_EQ(without_tf.count(msg->header.stamp), 0u) << "a frame without tf was processed";
+    got.insert(msg->header.stamp);
+  }
+  EXPECT_EQ(got, with_tf);
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_frames_replay");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
