@@ -48,32 +48,56 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
   detail::CellMap& map = tls_map;
   thread_local std::vector<Acc> tls_acc;
   std::vector<Acc>& acc = tls_acc;
-  map.reset(std::min<std::size_t>(n / 8 + 64, 1u << 20));
+  // Sized for a typical frame (grows when needed); small enough to stay in cache.
+  map.reset(std::min<std::size_t>(n / 16 + 64, 16384));
   acc.clear();
 
   const Eigen::Vector3d inv(1.0 / params.leaf_x, 1.0 / params.leaf_y, 1.0 / params.leaf_z);
+  // Organized clouds: a point usually shares its voxel with its left or upper neighbour, so
+  // those two are checked before the hash table (most lookups never reach it).
+  const std::size_t width = (input.height > 1 && input.width > 0) ? input.width : 0;
+  thread_local std::vector<detail::Cell> tls_row_cell;
+  thread_local std::vector<int32_t> tls_row_voxel;
+  std::vector<detail::Cell>& row_cell = tls_row_cell;
+  std::vector<int32_t>& row_voxel = tls_row_voxel;
+  if (width)
+  {
+    row_cell.assign(width, detail::Cell{});
+    row_voxel.assign(width, -1);
+  }
   detail::Cell last{};
   int32_t last_voxel = -1;
   for (std::size_t i = 0; i < n; ++i)
   {
     const PointT& p = input[i];
     detail::Cell c;
+    const std::size_t col = width ? i % width : 0;
     if (!detail::cellOf(p.x, p.y, p.z, inv, c))
     {
       ++out.invalid_points;
+      if (width)
+        row_voxel[col] = -1;
+      last_voxel = -1;
       continue;
     }
     int32_t v;
-    if (last_voxel >= 0 && c == last)  // organized clouds: neighbours share a voxel most of the time
+    if (last_voxel >= 0 && c == last)
       v = last_voxel;
+    else if (width && row_voxel[col] >= 0 && c == row_cell[col])
+      v = row_voxel[col];
     else
     {
       bool inserted;
       v = map.findOrInsert(c, static_cast<int32_t>(acc.size()), inserted);
       if (inserted)
         acc.emplace_back();
-      last = c;
-      last_voxel = v;
+    }
+    last = c;
+    last_voxel = v;
+    if (width)
+    {
+      row_cell[col] = c;
+      row_voxel[col] = v;
     }
     Acc& a = acc[v];
     a.x += p.x;
