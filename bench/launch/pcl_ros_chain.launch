@@ -12,7 +12,7 @@
   <arg name="eps_angle" default="0.174533"/>  <!-- 10 deg, PlaneParams::angle_tolerance_deg -->
 
   <group ns="bench_pcl">
-    <node pkg="nodelet" type="nodelet" name="voxel" args="load pcl/VoxelGrid $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="voxel" args="load pcl_bench/VoxelGrid $(arg manager)">
       <remap from="~input" to="$(arg input)"/>
       <rosparam subst_value="true">
         leaf_size: $(arg leaf)
@@ -20,7 +20,7 @@
         min_points_per_voxel: 1
       </rosparam>
     </node>
-    <node pkg="nodelet" type="nodelet" name="passthrough" args="load pcl/PassThrough $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="passthrough" args="load pcl_bench/PassThrough $(arg manager)">
       <remap from="~input" to="voxel/output"/>
       <rosparam>
         filter_field_name: z
@@ -28,7 +28,7 @@
         filter_limit_max: 5.0
       </rosparam>
     </node>
-    <node pkg="nodelet" type="nodelet" name="normals" args="load pcl/NormalEstimationOMP $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="normals" args="load pcl_bench/NormalEstimationOMP $(arg manager)">
       <remap from="~input" to="passthrough/output"/>
       <rosparam subst_value="true">
         k_search: 0
@@ -36,7 +36,7 @@
         spatial_locator: 0
       </rosparam>
     </node>
-    <node pkg="nodelet" type="nodelet" name="plane" args="load pcl/SACSegmentationFromNormals $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="plane" args="load pcl_bench/SACSegmentationFromNormals $(arg manager)">
       <remap from="~input" to="passthrough/output"/>
       <remap from="~normals" to="normals/output"/>
       <rosparam subst_value="true">
@@ -52,25 +52,22 @@
         axis: [0.0, -1.0, 0.0]      # replaced per scene on ~axis
       </rosparam>
     </node>
-    <node pkg="nodelet" type="nodelet" name="table" args="load pcl/ExtractIndices $(arg manager)">
+    <!-- pcl_ros 1.7.5's ProjectInliers always synchronizes input + indices + model (its use_indices is a
+         TODO), so it takes the plane inliers directly; an ExtractIndices of the table before it would
+         have no consumer (a lazy nodelet without subscribers does no work), so there is none. -->
+    <node pkg="nodelet" type="nodelet" name="project" args="load pcl_bench/ProjectInliers $(arg manager)">
       <remap from="~input" to="passthrough/output"/>
       <remap from="~indices" to="plane/inliers"/>
-      <rosparam>
-        negative: false
-      </rosparam>
-    </node>
-    <node pkg="nodelet" type="nodelet" name="project" args="load pcl/ProjectInliers $(arg manager)">
-      <remap from="~input" to="table/output"/>
       <remap from="~model" to="plane/model"/>
       <rosparam>
         model_type: 0               # SACMODEL_PLANE
         copy_all_data: false
       </rosparam>
     </node>
-    <node pkg="nodelet" type="nodelet" name="hull" args="load pcl/ConvexHull2D $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="hull" args="load pcl_bench/ConvexHull2D $(arg manager)">
       <remap from="~input" to="project/output"/>
     </node>
-    <node pkg="nodelet" type="nodelet" name="prism" args="load pcl/ExtractPolygonalPrismData $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="prism" args="load pcl_bench/ExtractPolygonalPrismData $(arg manager)">
       <remap from="~input" to="passthrough/output"/>
       <remap from="~planar_hull" to="hull/output"/>
       <rosparam>
@@ -78,14 +75,14 @@
         height_max: 0.6
       </rosparam>
     </node>
-    <node pkg="nodelet" type="nodelet" name="objects" args="load pcl/ExtractIndices $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="objects" args="load pcl_bench/ExtractIndices $(arg manager)">
       <remap from="~input" to="passthrough/output"/>
       <remap from="~indices" to="prism/output"/>
       <rosparam>
         negative: false
       </rosparam>
     </node>
-    <node pkg="nodelet" type="nodelet" name="clusters" args="load pcl/EuclideanClusterExtraction $(arg manager)">
+    <node pkg="nodelet" type="nodelet" name="clusters" args="load pcl_bench/EuclideanClusterExtraction $(arg manager)">
       <remap from="~input" to="objects/output"/>
       <rosparam>
         cluster_tolerance: 0.02

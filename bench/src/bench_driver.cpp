@@ -57,20 +57,21 @@ const char* kUsage =
     "  --input TOPIC       where the clouds go (default /bench/input)\n"
     "  --result TOPIC      where results come from (default /tabletop/objects)\n"
     "  --axis TOPIC        pcl_ros: table axis topic (default /bench_pcl/plane/axis)\n"
-    "  --frames N          measured frames (default 300)\n"
+    "  --rate HZ           rate of the fixed-rate phase (default 30)\n"
+    "  --rate-frames N     frames of the fixed-rate phase, 0 = none (default 300)\n"
+    "  --max-frames N      frames of the closed-loop phase (as fast as it keeps up), 0 = none (default 300)\n"
     "  --warmup N          results to wait for before measuring (default 10)\n"
-    "  --rate HZ           fixed rate; 0 = closed loop, as fast as the system keeps up (default 0)\n"
     "  --timeout S         seconds a frame may take before it counts as dropped (default 2)\n"
-    "  --frames-out CSV    per-frame records: frame,scene,latency_ms,objects\n"
-    "  --rss-out CSV       RSS samples of the manager, every --rss-every frames (default 100)\n"
+    "  --frames-out P      per-frame records of phase X (rate, max) in P_X.csv: frame,scene,latency_ms,objects\n"
+    "  --rss-out P         RSS samples of the manager in P_X.csv, every --rss-every frames (default 100)\n"
     "  --frame-id ID       header frame_id (default camera_rgb_optical_frame)\n";
 
 struct Options
 {
   std::string system, scenes, input = "/bench/input", result = "/tabletop/objects", axis = "/bench_pcl/plane/axis";
   std::string frames_out, rss_out, frame_id = "camera_rgb_optical_frame";
-  int manager_pid = 0, frames = 300, warmup = 10, rss_every = 100;
-  double rate = 0.0, timeout = 2.0;
+  int manager_pid = 0, rate_frames = 300, max_frames = 300, warmup = 10, rss_every = 100;
+  double rate = 30.0, timeout = 2.0;
 };
 
 Options parse(const std::vector<std::string>& args)
@@ -89,7 +90,8 @@ Options parse(const std::vector<std::string>& args)
     else if (a == "--input") o.input = next();
     else if (a == "--result") o.result = next();
     else if (a == "--axis") o.axis = next();
-    else if (a == "--frames") o.frames = std::stoi(next());
+    else if (a == "--rate-frames") o.rate_frames = std::stoi(next());
+    else if (a == "--max-frames") o.max_frames = std::stoi(next());
     else if (a == "--warmup") o.warmup = std::stoi(next());
     else if (a == "--rate") o.rate = std::stod(next());
     else if (a == "--timeout") o.timeout = std::stod(next());
@@ -106,7 +108,7 @@ Options parse(const std::vector<std::string>& args)
   }
   if (o.system != "ours" && o.system != "pcl_ros") throw std::invalid_argument("--system must be ours or pcl_ros");
   if (o.scenes.empty() || o.manager_pid <= 0) throw std::invalid_argument("--scenes and --manager-pid are required");
-  if (o.frames < 1 || o.warmup < 0 || o.rate < 0 || o.timeout <= 0 || o.rss_every < 1)
+  if (o.rate_frames < 0 || o.max_frames < 0 || o.warmup < 0 || o.rate <= 0 || o.timeout <= 0 || o.rss_every < 1)
     throw std::invalid_argument("bad numbers");
   return o;
 }
@@ -193,22 +195,37 @@ public:
       std::cerr << "tabletop_bench_driver: warm-up: only " << got << " of " << o_.warmup << " results\n";
       return 1;
     }
+    // One connection for both phases: pcl_ros 1.7.5's lazy nodelets do not come back after
+    // their subscribers left and came again, so the phases share one driver.
+    if (o_.rate_frames > 0) measure("rate", o_.rate, o_.rate_frames);
+    if (o_.max_frames > 0)
+    {
+      if (o_.rate_frames > 0) std::this_thread::sleep_for(std::chrono::seconds(1));
+      measure("max", 0.0, o_.max_frames);
+    }
+    spinner.stop();
+    return 0;
+  }
+
+private:
+  /// One measured phase: rate > 0 fixed rate, else closed loop. Prints its summary line.
+  void measure(const std::string& mode, double rate, int frames)
+  {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       arrivals_.clear();
       sent_.clear();
     }
-
     std::vector<std::pair<int, long>> rss;
     const long rss_start = tabletop::bench::processStatusKb(o_.manager_pid, "VmRSS");
     const double cpu0 = tabletop::bench::processCpuSeconds(o_.manager_pid);
     const double t0 = now() + 0.02;
-    for (int k = 0; k < o_.frames && ros::ok(); ++k)
+    for (int k = 0; k < frames && ros::ok(); ++k)
     {
       const int scene = k % static_cast<int>(clouds_.size());
-      if (o_.rate > 0)
+      if (rate > 0)
       {
-        const double due = t0 + k / o_.rate;
+        const double due = t0 + k / rate;
         const double wait = due - now();
         if (wait > 0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
         send(scene);
@@ -228,7 +245,7 @@ public:
         std::lock_guard<std::mutex> lock(mutex_);
         count = arrivals_.size();
       }
-      if (count >= static_cast<std::size_t>(o_.frames)) break;
+      if (count >= static_cast<std::size_t>(frames)) break;
       if (count != last_count) last_count = count, last_change = now();
       if (now() - last_change > o_.timeout) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -243,7 +260,6 @@ public:
     const double cpu = tabletop::bench::processCpuSeconds(o_.manager_pid) - cpu0;
     const long hwm = tabletop::bench::processStatusKb(o_.manager_pid, "VmHWM");
     const long rss_end = tabletop::bench::processStatusKb(o_.manager_pid, "VmRSS");
-    spinner.stop();
 
     std::vector<tabletop::bench::FrameRecord> records;
     int dropped = 0;
@@ -261,24 +277,25 @@ public:
                            it->second.objects});
       }
     }
-    if (!o_.frames_out.empty() && !tabletop::bench::writeFrames(o_.frames_out, records))
-      throw std::runtime_error("cannot write " + o_.frames_out);
-    if (!o_.rss_out.empty())
+    const std::string frames_out = o_.frames_out.empty() ? "" : o_.frames_out + "_" + mode + ".csv";
+    const std::string rss_out = o_.rss_out.empty() ? "" : o_.rss_out + "_" + mode + ".csv";
+    if (!frames_out.empty() && !tabletop::bench::writeFrames(frames_out, records))
+      throw std::runtime_error("cannot write " + frames_out);
+    if (!rss_out.empty())
     {
-      std::FILE* f = std::fopen(o_.rss_out.c_str(), "w");
-      if (!f) throw std::runtime_error("cannot write " + o_.rss_out);
+      std::FILE* f = std::fopen(rss_out.c_str(), "w");
+      if (!f) throw std::runtime_error("cannot write " + rss_out);
       std::fprintf(f, "frame,vmrss_kb\n");
       for (const auto& s : rss) std::fprintf(f, "%d,%ld\n", s.first, s.second);
       std::fclose(f);
     }
-    std::printf("system=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld "
+    std::printf("system=%s mode=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld "
                 "rss_end_kb=%ld scenes=%zu late_messages=%d\n",
-                o_.system.c_str(), records.size(), dropped, end - t0, cpu, hwm, rss_start, rss_end, clouds_.size(),
-                late_);
-    return 0;
+                o_.system.c_str(), mode.c_str(), records.size(), dropped, end - t0, cpu, hwm, rss_start, rss_end,
+                clouds_.size(), late_);
+    std::fflush(stdout);
   }
 
-private:
   static double now() { return tabletop::bench::monotonicSeconds(); }
 
   /// Publishes frame number frame_counter_ (scene given); returns the frame number.
