@@ -52,5 +52,30 @@ install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION
 install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
-  include(${CMAKE_CURRENT_LIST_DIR}/nodelet_tests.cmake OPTIONAL)
+  find_package(rostest REQUIRED)
+  # One rostest client binary; each .test file picks its cases with --gtest_filter.
+  add_executable(test_nodelets EXCLUDE_FROM_ALL test/nodelets/test_nodelets.cpp)
+  target_include_directories(test_nodelets PRIVATE ${GTEST_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
+  target_link_libraries(test_nodelets ${GTEST_LIBRARIES} ${catkin_LIBRARIES})
+  add_dependencies(test_nodelets ${PROJECT_NAME}_generate_messages_cpp)
+  if(TARGET tests)
+    add_dependencies(tests test_nodelets tabletop_nodelets tabletop_nodes)
+  endif()
+  set(TABLETOP_ROSTEST_DEPS test_nodelets tabletop_nodelets tabletop_nodes ${PROJECT_NAME}_generate_messages)
+  foreach(t chain_composite reconfigure zero_copy two_process bad_input lazy unload)
+    if(EXISTS ${PROJECT_SOURCE_DIR}/test/nodelets/${t}.test)
+      add_rostest(test/nodelets/${t}.test DEPENDENCIES ${TABLETOP_ROSTEST_DEPS})
+    endif()
+  endforeach()
+
+  # YAML defaults == .cfg defaults/ranges == the core's parameterTable() (no ROS master needed).
+  catkin_add_gtest(test_param_consistency test/nodelets/test_param_consistency.cpp)
+  if(TARGET test_param_consistency)
+    target_include_directories(test_param_consistency PRIVATE ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+    target_link_libraries(test_param_consistency tabletop_core ${catkin_LIBRARIES} yaml-cpp)
+    target_compile_definitions(test_param_consistency PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    add_dependencies(test_param_consistency ${PROJECT_NAME}_gencfg)
+  endif()
+
+  # Offline checks of the message conversions (no master).
 endif()

@@ -55,35 +55,29 @@ void StageNodelet::onInit()
 {
   NodeletLazy::onInit();
 
+  // Everything that can be wrong with the configuration is checked before anything is started, so
+  // a refused nodelet leaves nothing behind (the manager unloads it and keeps running).
   std::string point_type;
   pnh_->param<std::string>("point_type", point_type, "auto");
   if (!parseLayoutRequest(point_type, layout_request_))
-  {
-    const std::string why =
-        pnh_->resolveName("point_type") + " = '" + point_type + "' is not one of auto, xyz, xyzrgb, xyzi";
-    NODELET_FATAL("%s", why.c_str());
-    throw InvalidParameter(why);
-  }
+    refuse(pnh_->resolveName("point_type") + " = '" + point_type + "' is not one of auto, xyz, xyzrgb, xyzi");
   pnh_->param("approximate_sync", approximate_sync_, false);
   pnh_->param("queue_size", queue_size_, 5);
   if (queue_size_ < 1)
-  {
-    const std::string why = pnh_->resolveName("queue_size") + " must be >= 1";
-    NODELET_FATAL("%s", why.c_str());
-    throw InvalidParameter(why);
-  }
+    refuse(pnh_->resolveName("queue_size") + " = " + std::to_string(queue_size_) + " must be >= 1");
   pnh_->param("debug_addresses", debug_addresses_, false);
-
   try
   {
     initParams();
   }
   catch (const std::exception& e)
   {
-    NODELET_FATAL("invalid configuration, nodelet not started: %s", e.what());
-    throw;
+    refuse(e.what());
   }
 
+  for (auto& start : starters_)
+    start();
+  starters_.clear();
   if (debug_addresses_)
     address_pub_ = pnh_->advertise<tabletop_segmentation::CloudAddress>("debug/addresses", 100);
   advertiseOutputs();
@@ -94,6 +88,17 @@ void StageNodelet::onInit()
   diagnostics_timer_ = pnh_->createTimer(ros::Duration(1.0), &StageNodelet::updateDiagnostics, this);
 
   onInitPostProcess();
+}
+
+void StageNodelet::refuse(const std::string& why)
+{
+  NODELET_FATAL("invalid configuration, nodelet not loaded: %s", why.c_str());
+  // NodeletLazy::onInit() started a wall timer on this nodelet's callback queue; the manager
+  // destroys that queue before the nodelet when init throws, so the timer must go first.
+  timer_ever_subscribed_.stop();
+  timer_ever_subscribed_ = ros::WallTimer();
+  starters_.clear();
+  throw InvalidParameter(why);
 }
 
 void StageNodelet::updateDiagnostics(const ros::TimerEvent&)

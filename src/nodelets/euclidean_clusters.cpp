@@ -116,7 +116,7 @@ private:
       if (!full)
       {
         const std::vector<ObjectInfo> objects = computeObjects(*cloud, voxel_labels, num, plane, hull);
-        out_.publish<PointNT>(msg->header, cloud, voxel_labels, objects, plane, hull, status);
+        out_.publish<PointNT>(msg->header, cloud, voxel_labels, objects, plane, hull, status, table->inlier_count);
         done = true;
         return;
       }
@@ -128,7 +128,7 @@ private:
         std::vector<uint32_t> labels;
         propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, static_cast<float>(0.5 * height_min), labels);
         const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
-        out_.publish<PointT>(msg->header, input, labels, objects, plane, hull, status);
+        out_.publish<PointT>(msg->header, input, labels, objects, plane, hull, status, table->inlier_count);
       });
     });
     if (!done)

@@ -57,7 +57,8 @@ std::size_t largestObject(const std::vector<ObjectInfo>& objects)
 }
 }  // namespace
 
-tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, const TablePlane& plane, const TableHull& hull)
+tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, const TablePlane& plane, const TableHull& hull,
+                                            long inlier_count)
 {
   tabletop_segmentation::Table t;
   t.header = header;
@@ -97,7 +98,7 @@ tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, cons
   t.axis_used.y = plane.axis_used.y();
   t.axis_used.z = plane.axis_used.z();
   t.axis_source = plane.axis_source;
-  t.inlier_count = static_cast<uint32_t>(plane.inliers.size());
+  t.inlier_count = static_cast<uint32_t>(inlier_count >= 0 ? std::size_t(inlier_count) : plane.inliers.size());
   return t;
 }
 
@@ -240,11 +241,12 @@ visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, cons
 }
 
 void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects,
-                                 const TablePlane& plane, const TableHull& hull, const std::string& status) const
+                                 const TablePlane& plane, const TableHull& hull, const std::string& status,
+                                 long inlier_count) const
 {
   auto array = boost::make_shared<tabletop_segmentation::ObjectArray>();
   array->header = header;
-  array->table = toTableMessage(header, plane, hull);
+  array->table = toTableMessage(header, plane, hull, inlier_count);
   array->status = status;
   for (const auto& o : objects)
     array->objects.push_back(toObjectMessage(header, o));
@@ -274,7 +276,8 @@ void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vect
 template <typename PointT>
 void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points,
                            const std::vector<uint32_t>& labels, const std::vector<ObjectInfo>& objects,
-                           const TablePlane& plane, const TableHull& hull, const std::string& status) const
+                           const TablePlane& plane, const TableHull& hull, const std::string& status,
+                           long inlier_count) const
 {
   auto biggest_cloud = boost::make_shared<pcl::PointCloud<PointT>>();
   if (points && !objects.empty() && biggest.getNumSubscribers() > 0)
@@ -290,7 +293,7 @@ void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<P
     wrapped.cloud = points ? AnyCloud(points) : AnyCloud(CloudConstPtr<PointT>(new pcl::PointCloud<PointT>()));
     this->labels.publish(makeLabelCloud(wrapped, labels));
   }
-  publishCommon(header, objects, plane, hull, status);
+  publishCommon(header, objects, plane, hull, status, inlier_count);
 }
 
 void FinalOutputs::publishEmpty(const std_msgs::Header& header, const std::string& status) const
@@ -301,7 +304,7 @@ void FinalOutputs::publishEmpty(const std_msgs::Header& header, const std::strin
 #define TABLETOP_INSTANTIATE_FINAL(T)                                                                                 \
   template void FinalOutputs::publish<T>(const std_msgs::Header&, const CloudConstPtr<T>&,                        \
                                          const std::vector<uint32_t>&, const std::vector<ObjectInfo>&,             \
-                                         const TablePlane&, const TableHull&, const std::string&) const;
+                                         const TablePlane&, const TableHull&, const std::string&, long) const;
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZ)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZRGB)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZI)

@@ -1,4 +1,4 @@
-// tabletop_segmentation/TableHull: ~input (the table's inlier points, TablePlane's ~output) + ~table
+// tabletop_segmentation/TableHull: ~input (the table's inlier points, TablePlane's ~output) + ~plane
 // (TablePlane's ~table), same stamp -> ~polygon (PolygonStamped), ~output (hull vertices as a cloud),
 // ~table (Table with the hull and the table frame).
 #include <tabletop_segmentation/HullConfig.h>
@@ -27,7 +27,7 @@ protected:
   }
   void subscribe() override
   {
-    sync_.start(*pnh_, "input", "table", queue_size_, approximate_sync_,
+    sync_.start(*pnh_, "input", "plane", queue_size_, approximate_sync_,
                 [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t) { onInput(c, t); });
   }
   void unsubscribe() override { sync_.stop(); }
@@ -74,10 +74,10 @@ private:
       polygon->polygon.points.push_back(q);
       vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
     }
-    auto table = boost::make_shared<tabletop_segmentation::Table>(toTableMessage(msg->header, plane, hull));
+    auto table = boost::make_shared<tabletop_segmentation::Table>(
+        toTableMessage(msg->header, plane, hull, table_in->inlier_count));
     if (plane.found && !hull.valid())
       table->found = false;  // a plane without a hull is no usable table
-    table->inlier_count = table_in->inlier_count;
 
     polygon_pub_.publish(polygon);
     auto out = makeCloudMessage<pcl::PointXYZ>(msg->header, CloudConstPtr<pcl::PointXYZ>(vertices));

@@ -1,4 +1,5 @@
-// tabletop_segmentation/VoxelGrid: ~input (PointCloud2, any layout) -> ~output (downsampled cloud).
+// tabletop_segmentation/VoxelGrid: ~input (PointCloud2, any layout) -> ~output (downsampled cloud) and
+// ~full_resolution (the input as converted once here, for the clusters stage's full-resolution labels).
 #include <tabletop_segmentation/VoxelGridConfig.h>
 #include <tabletop_segmentation/nodelets/base.h>
 #include <tabletop_segmentation/stages.h>
@@ -13,7 +14,11 @@ class VoxelGridNodelet : public StageNodelet
 {
 protected:
   void initParams() override { params_ = makeParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>("voxel_grid"); }
-  void advertiseOutputs() override { pub_ = advertiseOutput<CloudMessage>("output"); }
+  void advertiseOutputs() override
+  {
+    pub_ = advertiseOutput<CloudMessage>("output");
+    full_pub_ = advertiseOutput<CloudMessage>("full_resolution");
+  }
   void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &VoxelGridNodelet::onCloud, this); }
   void unsubscribe() override { sub_.shutdown(); }
 
@@ -37,12 +42,27 @@ private:
       out = makeCloudMessage<pcl::PointXYZ>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>());
     publishAddress(*out, false);
     pub_.publish(CloudMessageConstPtr(out));
+    if (full_pub_.getNumSubscribers() > 0)
+    {
+      if (bad)
+        full_pub_.publish(CloudMessageConstPtr(
+            makeCloudMessage<pcl::PointXYZ>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>())));
+      else if (!std::holds_alternative<std::monostate>(msg->cloud))
+        full_pub_.publish(msg);  // already typed: pass the very same message on
+      else
+      {
+        auto full = boost::make_shared<CloudMessage>();
+        full->header = msg->header;
+        full->cloud = in;
+        full_pub_.publish(CloudMessageConstPtr(full));
+      }
+    }
     timer.done(bad);
   }
 
   std::unique_ptr<ReconfigurableParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>> params_;
   ros::Subscriber sub_;
-  ros::Publisher pub_;
+  ros::Publisher pub_, full_pub_;
 };
 
 }  // namespace tabletop

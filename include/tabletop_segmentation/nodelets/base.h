@@ -99,13 +99,16 @@ protected:
     std::chrono::steady_clock::time_point start_;
   };
 
-  /// \brief Starts a reconfigurable parameter set in the namespace `ns` (relative to the private one,
-  /// "" = the private namespace itself).
+  /// \brief A reconfigurable parameter set in the namespace `ns` (relative to the private one,
+  /// "" = the private namespace itself): read and validated now (throws), its dynamic_reconfigure
+  /// server started by onInit() once every parameter of the nodelet proved valid.
   template <class P, class ConfigT>
   std::unique_ptr<ReconfigurableParams<P, ConfigT>> makeParams(const std::string& stage, const std::string& ns = "")
   {
     auto params = std::make_unique<ReconfigurableParams<P, ConfigT>>(stage, config_mutex_);
-    params->init(ns.empty() ? *pnh_ : ros::NodeHandle(*pnh_, ns));
+    params->load(ns.empty() ? *pnh_ : ros::NodeHandle(*pnh_, ns));
+    auto* raw = params.get();
+    starters_.push_back([raw] { raw->start(); });
     return params;
   }
 
@@ -117,6 +120,9 @@ protected:
 
 private:
   void updateDiagnostics(const ros::TimerEvent&);
+  [[noreturn]] void refuse(const std::string& why);
+
+  std::vector<std::function<void()>> starters_;
 
   bool debug_addresses_ = false;
   ros::Publisher address_pub_;

@@ -154,20 +154,31 @@ public:
   /// \param mutex the nodelet's mutex, shared with the server
   ReconfigurableParams(std::string stage, boost::recursive_mutex& mutex) : stage_(std::move(stage)), mutex_(mutex) {}
 
-  /// \brief Reads and validates the parameters in nh's namespace, then starts the server there.
-  /// Throws InvalidParameter (message names the parameter) before anything is started.
-  void init(const ros::NodeHandle& nh)
+  /// \brief Reads and validates the parameters in nh's namespace. Throws InvalidParameter (the
+  /// message names the parameter); nothing is started.
+  void load(const ros::NodeHandle& nh)
   {
     P p;
     readParams(nh, p);
     checkRanges(p, nh.getNamespace() + "/");
     validate(p);
-    {
-      boost::recursive_mutex::scoped_lock lock(mutex_);
-      params_ = p;
-    }
-    server_ = std::make_unique<dynamic_reconfigure::Server<ConfigT>>(mutex_, nh);
+    boost::recursive_mutex::scoped_lock lock(mutex_);
+    params_ = p;
+    nh_ = nh;
+  }
+
+  /// \brief Starts the dynamic_reconfigure server in the namespace given to load().
+  void start()
+  {
+    server_ = std::make_unique<dynamic_reconfigure::Server<ConfigT>>(mutex_, nh_);
     server_->setCallback([this](ConfigT& c, uint32_t level) { onReconfigure(c, level); });
+  }
+
+  /// \brief load() then start().
+  void init(const ros::NodeHandle& nh)
+  {
+    load(nh);
+    start();
   }
 
   /// \brief A copy of the parameters in force (taken under the lock).
@@ -221,6 +232,7 @@ private:
   ConfigT accepted_;
   bool have_accepted_ = false;
   int refused_ = 0;
+  ros::NodeHandle nh_;
   std::unique_ptr<dynamic_reconfigure::Server<ConfigT>> server_;
 };
 

@@ -20,9 +20,10 @@
 namespace tabletop
 {
 
-/// \brief Table message from the plane (and, when valid, the hull). inlier_count = plane.inliers.size().
+/// \brief Table message from the plane (and, when valid, the hull). inlier_count = plane.inliers.size(),
+/// or `inlier_count` when that is >= 0 (stages that got the plane as a message have no inlier list).
 tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, const TablePlane& plane,
-                                            const TableHull& hull);
+                                            const TableHull& hull, long inlier_count = -1);
 
 /// \brief Plane and hull back from a Table message (plane.inliers stays empty).
 void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane, TableHull& hull);
@@ -46,14 +47,14 @@ struct FinalOutputs
   template <typename PointT>
   void publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points, const std::vector<uint32_t>& labels,
                const std::vector<ObjectInfo>& objects, const TablePlane& plane, const TableHull& hull,
-               const std::string& status) const;
+               const std::string& status, long inlier_count = -1) const;
 
   /// \brief Empty result for a frame whose input was unusable.
   void publishEmpty(const std_msgs::Header& header, const std::string& status) const;
 
 private:
   void publishCommon(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects, const TablePlane& plane,
-                     const TableHull& hull, const std::string& status) const;
+                     const TableHull& hull, const std::string& status, long inlier_count) const;
 };
 
 /// \brief The PointCloud2 of `points` with a uint32 "label" field appended (labels.size() must be

@@ -1,0 +1,16 @@
+<!-- One CropBox nodelet (crop box / passthrough), loaded into an existing manager. Compose your own chain from these.
+     Its parameters are read from its private namespace (~, i.e. <ns>/crop/...). -->
+<launch>
+  <arg name="manager"/>                       <!-- nodelet manager to load into -->
+  <arg name="name" default="crop"/>
+  <arg name="lazy" default="true"/>           <!-- false: process even without listeners -->
+  <arg name="approximate_sync" default="false"/>
+  <arg name="debug_addresses" default="false"/>
+  <arg name="input"/>
+  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="load tabletop_segmentation/CropBox $(arg manager)" output="screen">
+    <param name="lazy" value="$(arg lazy)"/>
+    <param name="approximate_sync" value="$(arg approximate_sync)"/>
+    <param name="debug_addresses" value="$(arg debug_addresses)"/>
+    <remap from="~input" to="$(arg input)"/>
+  </node>
+</launch>

@@ -1,0 +1,18 @@
+<!-- One TableHull nodelet (table hull), loaded into an existing manager. Compose your own chain from these.
+     Its parameters are read from its private namespace (~, i.e. <ns>/hull/...). -->
+<launch>
+  <arg name="manager"/>                       <!-- nodelet manager to load into -->
+  <arg name="name" default="hull"/>
+  <arg name="lazy" default="true"/>           <!-- false: process even without listeners -->
+  <arg name="approximate_sync" default="false"/>
+  <arg name="debug_addresses" default="false"/>
+  <arg name="input"/>                         <!-- the table points: the plane stage's output -->
+  <arg name="plane"/>                         <!-- the plane stage's table -->
+  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="load tabletop_segmentation/TableHull $(arg manager)" output="screen">
+    <param name="lazy" value="$(arg lazy)"/>
+    <param name="approximate_sync" value="$(arg approximate_sync)"/>
+    <param name="debug_addresses" value="$(arg debug_addresses)"/>
+    <remap from="~input" to="$(arg input)"/>
+    <remap from="~plane" to="$(arg plane)"/>
+  </node>
+</launch>

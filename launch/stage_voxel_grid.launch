@@ -1,0 +1,18 @@
+<!-- One VoxelGrid nodelet (voxel grid), loaded into an existing manager. Compose your own chain from these.
+     Its parameters are read from its private namespace (~, i.e. <ns>/voxel_grid/...). -->
+<launch>
+  <arg name="manager"/>                       <!-- nodelet manager to load into -->
+  <arg name="name" default="voxel_grid"/>
+  <arg name="lazy" default="true"/>           <!-- false: process even without listeners -->
+  <arg name="approximate_sync" default="false"/>
+  <arg name="debug_addresses" default="false"/>
+  <arg name="input"/>                         <!-- PointCloud2 topic (xyz, xyzrgb or xyzi) -->
+  <arg name="point_type" default="auto"/>     <!-- auto | xyz | xyzrgb | xyzi -->
+  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="load tabletop_segmentation/VoxelGrid $(arg manager)" output="screen">
+    <param name="lazy" value="$(arg lazy)"/>
+    <param name="approximate_sync" value="$(arg approximate_sync)"/>
+    <param name="debug_addresses" value="$(arg debug_addresses)"/>
+    <param name="point_type" value="$(arg point_type)"/>
+    <remap from="~input" to="$(arg input)"/>
+  </node>
+</launch>
