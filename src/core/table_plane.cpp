@@ -49,13 +49,15 @@ bool fitPlane(const std::vector<Eigen::Vector3f>& pts, const Eigen::Vector3f& up
 
 }  // namespace
 
-template <typename PointNT>
-bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& params, Eigen::Vector3f& axis)
+namespace
 {
-  Eigen::Vector3f prior(params.axis_x, params.axis_y, params.axis_z);
-  prior.normalize();
-  const float cos_max = static_cast<float>(std::cos(params.auto_axis_max_angle_deg * kDegToRad));
-  // Candidate normals inside the cone around the prior, subsampled to at most ~2000.
+
+/// Dominant normal direction among the (subsampled) normals within the cone around `prior`, and
+/// how many normals support it (within 8 degrees). False if the cone holds too few normals.
+template <typename PointNT>
+bool dominantNormal(const pcl::PointCloud<PointNT>& cloud, const Eigen::Vector3f& prior, float cos_max,
+                    Eigen::Vector3f& axis, std::size_t& support)
+{
   std::vector<Eigen::Vector3f> cand;
   const std::size_t stride = std::max<std::size_t>(1, cloud.size() / 2000);
   for (std::size_t i = 0; i < cloud.size(); i += stride)
@@ -64,13 +66,12 @@ bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& pa
     if (!validNormalPoint(p))
       continue;
     const Eigen::Vector3f n(p.normal_x, p.normal_y, p.normal_z);
-    // Normals face the sensor; a supporting surface seen from above faces "up".
     if (n.dot(prior) >= cos_max)
       cand.push_back(n);
   }
   if (cand.size() < 10)
     return false;
-  // Mode of the normal directions: the seed with most neighbours within 8 degrees, then mean shift.
+  // The seed with most neighbours within 8 degrees, then mean shift.
   const float cos_win = static_cast<float>(std::cos(8.0 * kDegToRad));
   const std::size_t seed_stride = std::max<std::size_t>(1, cand.size() / 60);
   std::size_t best = 0, best_count = 0;
@@ -93,7 +94,31 @@ bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& pa
       break;
     a = sum.normalized();
   }
+  support = 0;
+  for (const auto& n : cand)
+    support += n.dot(a) >= cos_win;
   axis = a;
+  return true;
+}
+
+}  // namespace
+
+template <typename PointNT>
+bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& params, Eigen::Vector3f& axis)
+{
+  Eigen::Vector3f prior(params.axis_x, params.axis_y, params.axis_z);
+  prior.normalize();
+  const float cos_max = static_cast<float>(std::cos(params.auto_axis_max_angle_deg * kDegToRad));
+  // Normals face the sensor, and a supporting surface seen from above faces it too: its normal
+  // lies in the cone around the prior "up". A camera mounted upside down (or a cloud stored with
+  // y up) flips the prior, so the opposite cone is tried as well and the better-supported wins.
+  Eigen::Vector3f a1, a2;
+  std::size_t s1 = 0, s2 = 0;
+  const bool ok1 = dominantNormal(cloud, prior, cos_max, a1, s1);
+  const bool ok2 = dominantNormal(cloud, Eigen::Vector3f(-prior), cos_max, a2, s2);
+  if (!ok1 && !ok2)
+    return false;
+  axis = (ok1 && (!ok2 || s1 >= s2)) ? a1 : a2;
   return true;
 }
 

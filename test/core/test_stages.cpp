@@ -264,3 +264,22 @@ TEST(Clusters, SeparatesBlobsAndFiltersBySize)
   p.max_cluster_size = 120;
   EXPECT_EQ(tabletop::clusterObjects(c, {}, p).size(), 1u);
 }
+
+TEST(TablePlane, UpsideDownCameraIsHandledByTheAutoAxis)
+{
+  // The same scene stored with y up (camera rotated 180 degrees about its optical x axis, as some
+  // PCD files are): the prior camera -y now points into the table, the opposite cone finds it.
+  auto scene = tabletop_test::render(tabletop_test::tableFrame(40.f), {{0.f, 0.f, 0.1f, 0.1f, 0.15f}}, 0.002f);
+  for (auto& p : scene.cloud)
+    p.y = -p.y, p.z = -p.z;
+  const Eigen::Vector3f up(scene.up.x(), -scene.up.y(), -scene.up.z());
+  tabletop::VoxelGridResult<pcl::PointXYZRGB> v;
+  tabletop::voxelGrid(scene.cloud, tabletop::VoxelGridParams(), v);
+  CloudN n;
+  tabletop::estimateNormals(v.cloud, tabletop::NormalParams(), n);
+  const tabletop::TablePlane t = tabletop::segmentTablePlane(n, tabletop::PlaneParams());
+  ASSERT_TRUE(t.found) << t.reason;
+  EXPECT_EQ(t.axis_source, "estimated");
+  EXPECT_LT(angleDeg(t.coefficients.head<3>(), up), 1.0);
+  EXPECT_GT(t.coefficients.head<3>().dot(up), 0.f);
+}
