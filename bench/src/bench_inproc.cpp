@@ -286,11 +286,14 @@ int main(int argc, char** argv)
         pcl::copyPointCloud(typed, *cloud);
         return 0;
       });
-      tabletop::PipelineResult<PointT> r;
-      pipeline.process(*cloud, r);
       Eigen::Vector3f axis(static_cast<float>(params.plane.axis_x), static_cast<float>(params.plane.axis_y),
                            static_cast<float>(params.plane.axis_z));
-      if (r.plane.axis_used.norm() > 0.5f) axis = r.plane.axis_used.normalized();
+      if (o.system == "pcl")
+      {
+        tabletop::PipelineResult<PointT> r;
+        pipeline.process(*cloud, r);
+        if (r.plane.axis_used.norm() > 0.5f) axis = r.plane.axis_used.normalized();
+      }
       axes.push_back(axis);
       scenes.push_back(cloud);
     }
