@@ -38,7 +38,7 @@
 
   <param name="/use_sim_time" value="true"/>
   <node if="$(arg play)" pkg="rosbag" type="play" name="player" output="screen"
-        args="--clock -r $(arg rate) $(arg loop_flag) $(arg wait_flag) $(arg bag)"/>
+        args="--clock -q -r $(arg rate) $(arg loop_flag) $(arg wait_flag) $(arg bag)"/>
 
   <include file="$(find tabletop_segmentation)/launch/tabletop.launch">
     <arg name="ns" value="$(arg ns)"/>

@@ -72,12 +72,13 @@ void TransformGate::init(const ros::NodeHandle& nh, const std::string& name, con
     target_frame_.erase(0, 1);  // tf2 frame ids have no leading slash
   timeout_s_ = timeout_s;
   buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(cache_time_s));
-  ros::NodeHandle tf_nh(nh, "/");
+  ros::NodeHandle tf_nh(nh);
   tf_nh.setCallbackQueue(&tf_queue_);
+  // Absolute names: tf is global whatever namespace the nodelet runs in.
   tf_sub_ = tf_nh.subscribe<tf2_msgs::TFMessage>(
-      "tf", 100, boost::bind(&TransformGate::onTf, this, boost::placeholders::_1, false));
+      "/tf", 100, boost::bind(&TransformGate::onTf, this, boost::placeholders::_1, false));
   tf_static_sub_ = tf_nh.subscribe<tf2_msgs::TFMessage>(
-      "tf_static", 100, boost::bind(&TransformGate::onTf, this, boost::placeholders::_1, true));
+      "/tf_static", 100, boost::bind(&TransformGate::onTf, this, boost::placeholders::_1, true));
   tf_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &tf_queue_);
   tf_spinner_->start();
 }

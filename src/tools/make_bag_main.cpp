@@ -387,7 +387,10 @@ int main(int argc, char** argv)
           if (p.label < tabletop::scene::kFirstObjectLabel || !std::isfinite(p.x))
             continue;
           const Eigen::Vector3f b = camera.pose_in_base * Eigen::Vector3f(p.x, p.y, p.z);
-          auto& s = sums[p.label];
+          auto it = sums.find(p.label);
+          if (it == sums.end())
+            it = sums.emplace(p.label, std::make_pair(Eigen::Vector3d::Zero().eval(), 0)).first;  // Eigen does not zero-initialize
+          auto& s = it->second;
           s.first += b.cast<double>();
           ++s.second;
         }

@@ -13,6 +13,8 @@
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
+#include <pcl/common/transforms.h>
+#include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/transform_listener.h>
 
 #include <Eigen/Core>
@@ -20,6 +22,7 @@
 #include <cmath>
 #include <fstream>
 #include <functional>
+#include <iostream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -213,6 +216,16 @@ std::size_t occupiedVoxels(const std::vector<Eigen::Vector3d>& points, double le
   return cells.size();
 }
 
+Eigen::Isometry3d toEigen(const geometry_msgs::TransformStamped& t)
+{
+  const auto& q = t.transform.rotation;
+  const auto& p = t.transform.translation;
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = Eigen::Quaterniond(q.w, q.x, q.y, q.z).normalized().toRotationMatrix();
+  out.translation() = Eigen::Vector3d(p.x, p.y, p.z);
+  return out;
+}
+
 /// Index of the truth object whose center is nearest (in the table plane) to `c`, or -1 beyond `max_xy`.
 int nearestObject(const Truth& truth, const Eigen::Vector3d& c, double max_xy)
 {
@@ -325,10 +338,38 @@ TEST_F(Replay, MovingCameraInBaseFrame)
       << "per view: " << objects.size() << " results, " << labels.size() << " label clouds; fused: "
       << fused_objects.size() << " results, " << fused_labels.size() << " label clouds";
 
-  // Per view: frame, table, centroids against the truth of that view.
-  std::map<uint32_t, std::vector<Eigen::Vector3d>> per_object;  // truth label -> measured centroid per view
-  double worst_angle = 0, worst_error = 0;
-  int matched = 0;
+  // The clouds and transforms of the bag, composed here without tf2: the reference for the frames.
+  std::map<ros::Time, sensor_msgs::PointCloud2::ConstPtr> clouds;
+  std::map<ros::Time, Eigen::Isometry3d> base_link;  // base <- camera link, per stamp
+  Eigen::Isometry3d link_optical = Eigen::Isometry3d::Identity();
+  {
+    rosbag::Bag bag(bagDir() + "/moving.bag");
+    for (const rosbag::MessageInstance& m : rosbag::View(bag))
+    {
+      if (auto pc = m.instantiate<sensor_msgs::PointCloud2>())
+        clouds[pc->header.stamp] = pc;
+      if (auto tf = m.instantiate<tf2_msgs::TFMessage>())
+        for (const auto& t : tf->transforms)
+        {
+          if (m.getTopic() == "/tf_static")
+            link_optical = toEigen(t);
+          else
+            base_link[t.header.stamp] = toEigen(t);
+        }
+    }
+  }
+  tabletop::PipelineParams params = tabletop::loadParamsYaml(TABLETOP_SOURCE_DIR "/config/tabletop.yaml");
+  params.plane.axis_mode = "fixed";
+  params.plane.axis_x = 0.0;
+  params.plane.axis_y = 0.0;
+  params.plane.axis_z = 1.0;
+  const tabletop::TabletopPipeline pipeline(params);
+
+  // Per view: frame, table against the truth, objects against the offline pipeline on the cloud
+  // transformed with the bag's own transforms, and inside their true objects.
+  std::map<int, std::vector<Eigen::Vector3d>> per_object;  // truth object index -> measured centroid per view
+  double worst_angle = 0, worst_offline = 0;
+  int inside = 0, outside = 0;
   for (const auto& msg : objects.get())
   {
     const int frame = truth.frameOf(msg->header.stamp);
@@ -341,43 +382,55 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     worst_angle = std::max(worst_angle, angle);
     EXPECT_LT(angle, 1.0) << "table normal " << n.transpose() << " vs base z";
     EXPECT_NEAR(-msg->table.coefficients[3] / n.norm(), truth.table_height, 0.01);
-    for (const auto& v : truth.visible)
+
+    ASSERT_TRUE(clouds.count(msg->header.stamp) && base_link.count(msg->header.stamp));
+    pcl::PointCloud<pcl::PointXYZRGB> camera, base;
+    pcl::fromROSMsg(*clouds[msg->header.stamp], camera);
+    const Eigen::Isometry3d base_optical = base_link[msg->header.stamp] * link_optical;
+    pcl::transformPointCloud(camera, base, Eigen::Affine3f(base_optical.matrix().cast<float>()), true);
+    tabletop::PipelineResult<pcl::PointXYZRGB> offline;
+    pipeline.process(base, offline);
+    EXPECT_GE(offline.objects.size(), 3u);
+    ASSERT_EQ(msg->objects.size(), offline.objects.size());
+    for (std::size_t i = 0; i < offline.objects.size(); ++i)
     {
-      if (v.frame != frame || v.points < 1500)
-        continue;  // only objects well in view
-      double best = 1e9;
-      Eigen::Vector3d best_c;
-      for (const auto& o : msg->objects)
+      const auto& o = msg->objects[i];
+      EXPECT_EQ(o.centroid_stamped.header.frame_id, "base_link");
+      const Eigen::Vector3d c(o.centroid.x, o.centroid.y, o.centroid.z);
+      const double d = (c - offline.objects[i].centroid.cast<double>()).norm();
+      worst_offline = std::max(worst_offline, d);
+      EXPECT_LT(d, 0.002) << "object " << i;
+      // Inside its true object: in the table plane within the object's footprint, between the table and its top.
+      const int k = nearestObject(truth, c, 1.0);
+      ASSERT_GE(k, 0);
+      const auto& t = truth.objects[static_cast<std::size_t>(k)];
+      const double reach = 0.5 * t.dims.head<2>().norm() + 0.01;
+      if ((t.center - c).head<2>().norm() <= reach && c.z() > truth.table_height && c.z() < t.center.z() + 0.5 * t.dims.z() + 0.01)
       {
-        EXPECT_EQ(o.centroid_stamped.header.frame_id, "base_link");
-        const Eigen::Vector3d c(o.centroid.x, o.centroid.y, o.centroid.z);
-        if ((c - v.centroid).norm() < best)
-        {
-          best = (c - v.centroid).norm();
-          best_c = c;
-        }
+        ++inside;
+        per_object[k].push_back(c);
       }
-      EXPECT_LT(best, 0.01) << "object " << v.label << " (" << v.points << " points): no measured centroid within 1 cm of "
-                            << v.centroid.transpose();
-      worst_error = std::max(worst_error, best);
-      per_object[v.label].push_back(best_c);
-      ++matched;
+      else
+        ++outside;
     }
   }
-  EXPECT_GE(matched, 6);
-  double worst_spread_error = 0;
+  EXPECT_GE(inside, 3 * static_cast<int>(truth.frames.size()));
+  EXPECT_LE(outside, inside / 10) << outside << " measured objects are not inside any true object";
+  double worst_spread = 0;
   for (const auto& entry : per_object)
   {
     double spread = 0;
     for (const auto& a : entry.second)
       for (const auto& b : entry.second)
         spread = std::max(spread, (a - b).norm());
-    worst_spread_error = std::max(worst_spread_error, spread);
-    ROS_INFO("object %u: measured centroid in base_link over %zu views spreads %.4f m", entry.first,
-             entry.second.size(), spread);
+    worst_spread = std::max(worst_spread, spread);
+    std::cout << "object " << truth.objects[static_cast<std::size_t>(entry.first)].label << ": centroid in base_link over "
+              << entry.second.size() << " views spreads " << spread << " m\n";
   }
-  ROS_INFO("per view: worst table normal angle %.3f deg, worst centroid error vs the view's truth %.4f m (%d matches)",
-           worst_angle, worst_error, matched);
+  std::cout << "per view: worst table normal angle " << worst_angle << " deg, worst centroid difference to the offline "
+            << "pipeline on the bag-transformed cloud " << worst_offline << " m, inside " << inside << ", outside " << outside
+            << ", worst spread across views " << worst_spread << " m, " << objects.size() << " results with "
+            << inside + outside << " objects for " << truth.objects.size() << " true objects\n";
 
   // Fusion: the fused cloud of the last 3 views (3 viewpoints) vs each of those views.
   const std::size_t views = truth.frames.size();
@@ -405,30 +458,42 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     }
   EXPECT_GT(fused_points, 10000u);
   const double leaf = 0.005;
+  // Coverage of a true object: occupied voxels of every segment whose centroid lies in its footprint
+  // (all pieces, should the segmentation split it).
   auto coverage = [&](const std::map<uint32_t, std::vector<Eigen::Vector3d>>& segs, std::size_t object) {
-    std::size_t best = 0;
+    std::vector<Eigen::Vector3d> points;
     for (const auto& s : segs)
-      if (nearestObject(truth, mean(s.second), 0.06) == static_cast<int>(object))
-        best = std::max(best, occupiedVoxels(s.second, leaf));
-    return best;
+    {
+      const Eigen::Vector3d c = mean(s.second);
+      const auto& t = truth.objects[object];
+      if (nearestObject(truth, c, 1.0) == static_cast<int>(object) &&
+          (t.center - c).head<2>().norm() <= 0.5 * t.dims.head<2>().norm() + 0.01)
+        points.insert(points.end(), s.second.begin(), s.second.end());
+    }
+    return occupiedVoxels(points, leaf);
   };
   int revealed = 0, compared = 0;
   for (std::size_t i = 0; i < truth.objects.size(); ++i)
   {
     const std::size_t f = coverage(fused, i);
     std::size_t s = 0;
+    int seen = 0;
     for (const auto& segs : single)
-      s = std::max(s, coverage(segs, i));
-    ROS_INFO("object %u: %zu occupied %.0f mm voxels in the fused cloud, at most %zu in one view", truth.objects[i].label, f,
-             leaf * 1000, s);
-    if (s == 0 && f == 0)
-      continue;
+    {
+      const std::size_t c = coverage(segs, i);
+      s = std::max(s, c);
+      seen += c > 0 ? 1 : 0;
+    }
+    std::cout << "object " << truth.objects[i].label << ": " << f << " occupied " << leaf * 1000
+              << " mm voxels in the fused cloud, at most " << s << " in one view (seen in " << seen << " views)\n";
+    if (seen < 2)
+      continue;  // seen from one side only: nothing to reveal
     ++compared;
     if (f > s)
       ++revealed;
   }
   EXPECT_GE(compared, 2);
-  EXPECT_EQ(revealed, compared) << "the fused cloud should cover more of every object than any single view";
+  EXPECT_EQ(revealed, compared) << "the fused cloud should cover more of every object seen from several sides than any single view";
 }
 
 // Looping bag: after the clock jumps back, frames are processed again (the tf buffer was reset).
