@@ -14,6 +14,8 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <pcl/common/transforms.h>
+#include <std_srvs/Empty.h>
+#include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/transform_listener.h>
 
@@ -494,6 +496,22 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   }
   EXPECT_GE(compared, 2);
   EXPECT_EQ(revealed, compared) << "the fused cloud should cover more of every object seen from several sides than any single view";
+
+  // Services: ~publish republishes the fusion of the last 3 views; after ~reset it is empty.
+  std_srvs::Trigger publish;
+  const std::size_t before = fused_cloud.size();
+  ASSERT_TRUE(ros::service::call("/tabletop/accumulator/publish", publish));
+  EXPECT_TRUE(publish.response.success);
+  EXPECT_NE(publish.response.message.find("from 3 view(s)"), std::string::npos) << publish.response.message;
+  ASSERT_TRUE(waitFor([&] { return fused_cloud.size() > before; }, 20.0));
+  EXPECT_EQ(fused_cloud.get().back()->width * fused_cloud.get().back()->height, fused_points);
+  std_srvs::Empty reset;
+  ASSERT_TRUE(ros::service::call("/tabletop/accumulator/reset", reset));
+  ASSERT_TRUE(ros::service::call("/tabletop/accumulator/publish", publish));
+  EXPECT_FALSE(publish.response.success);
+  ASSERT_TRUE(waitFor([&] { return fused_cloud.size() > before + 1; }, 20.0));
+  EXPECT_EQ(fused_cloud.get().back()->width * fused_cloud.get().back()->height, 0u);
+  EXPECT_EQ(fused_cloud.get().back()->header.frame_id, "base_link");
 }
 
 // Looping bag: after the clock jumps back, frames are processed again (the tf buffer was reset).
