@@ -100,14 +100,12 @@ template <typename PointT>
 void ViewFusion<PointT>::setParams(const FusionParams& params)
 {
   const std::string why = checkFusionParams(params);
-  if (!why.empty())
-    throw std::invalid_argument("fusion: " + why);
-  const bool keep = params.leaf_size == params_.leaf_size &&
-                    (params.max_views == params_.max_views ||
-                     (params_.max_views > 0 && params.max_views > params_.max_views));
+  if (!why.empty()) throw std::invalid_argument("fusion: " + why);
+  const bool keep =
+      params.leaf_size == params_.leaf_size &&
+      (params.max_views == params_.max_views || (params_.max_views > 0 && params.max_views > params_.max_views));
   params_ = params;
-  if (!keep)
-    reset();
+  if (!keep) reset();
 }
 
 template <typename PointT>
@@ -119,11 +117,9 @@ std::size_t ViewFusion<PointT>::addView(const pcl::PointCloud<PointT>& view)
   std::size_t used = 0;
   for (const PointT& p : view.points)
   {
-    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      continue;
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
     const double fx = std::floor(p.x * inv), fy = std::floor(p.y * inv), fz = std::floor(p.z * inv);
-    if (std::abs(fx) >= kHalfRange || std::abs(fy) >= kHalfRange || std::abs(fz) >= kHalfRange)
-      continue;
+    if (std::abs(fx) >= kHalfRange || std::abs(fy) >= kHalfRange || std::abs(fz) >= kHalfRange) continue;
     const auto ix = static_cast<uint64_t>(static_cast<int64_t>(fx) + kHalfRange);
     const auto iy = static_cast<uint64_t>(static_cast<int64_t>(fy) + kHalfRange);
     const auto iz = static_cast<uint64_t>(static_cast<int64_t>(fz) + kHalfRange);
@@ -138,8 +134,7 @@ std::size_t ViewFusion<PointT>::addView(const pcl::PointCloud<PointT>& view)
       s.g = p.g;
       s.b = p.b;
     }
-    if constexpr (hasIntensity<PointT>())
-      s.intensity = p.intensity;
+    if constexpr (hasIntensity<PointT>()) s.intensity = p.intensity;
     s.count = 1;
     sums.push_back(s);
     ++used;
@@ -196,11 +191,9 @@ void ViewFusion<PointT>::fused(pcl::PointCloud<PointT>& out) const
   else
   {
     std::size_t total = 0;
-    for (const auto& v : views_)
-      total += v.size();
+    for (const auto& v : views_) total += v.size();
     merged.reserve(total);
-    for (const auto& v : views_)
-      merged.insert(merged.end(), v.begin(), v.end());
+    for (const auto& v : views_) merged.insert(merged.end(), v.begin(), v.end());
     sortAndReduce(merged);
   }
   out.clear();
@@ -219,8 +212,7 @@ void ViewFusion<PointT>::fused(pcl::PointCloud<PointT>& out) const
       p.b = static_cast<uint8_t>(std::lround(s.b / n));
       p.a = 255;
     }
-    if constexpr (hasIntensity<PointT>())
-      p.intensity = static_cast<float>(s.intensity / n);
+    if constexpr (hasIntensity<PointT>()) p.intensity = static_cast<float>(s.intensity / n);
     out.push_back(p);
   }
   out.width = static_cast<uint32_t>(out.size());

@@ -10,21 +10,20 @@
 //   (tabletop::ViewFusion) of the last ~max_views views (0 = all since the last reset), each
 //   transformed into ~fixed_frame first. Services ~reset (std_srvs/Empty) and ~publish
 //   (std_srvs/Trigger: publish the fused cloud now). Not lazy: it accumulates without listeners.
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <nodelet/nodelet.h>
+#include <nodelet_topic_tools/nodelet_lazy.h>
+#include <ros/ros.h>
+#include <std_srvs/Empty.h>
+#include <std_srvs/Trigger.h>
 #include <tabletop_segmentation/fusion.h>
 #include <tabletop_segmentation/nodelets/cloud.h>
 #include <tabletop_segmentation/nodelets/frames.h>
 
-#include <diagnostic_updater/diagnostic_updater.h>
-#include <nodelet/nodelet.h>
-#include <nodelet_topic_tools/nodelet_lazy.h>
-#include <pluginlib/class_list_macros.hpp>
-#include <ros/ros.h>
-#include <std_srvs/Empty.h>
-#include <std_srvs/Trigger.h>
-
 #include <boost/make_shared.hpp>
 #include <memory>
 #include <mutex>
+#include <pluginlib/class_list_macros.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -64,11 +63,9 @@ protected:
     {
       layout_ = readLayout(*pnh_, getName());
       pnh_->param("queue_size", queue_size_, queue_size_);
-      if (queue_size_ < 1)
-        throw std::invalid_argument("~queue_size must be >= 1");
+      if (queue_size_ < 1) throw std::invalid_argument("~queue_size must be >= 1");
       gate_.init(*nh_, *pnh_, getName());
-      if (gate_.targetFrame().empty())
-        throw std::invalid_argument("~target_frame is required");
+      if (gate_.targetFrame().empty()) throw std::invalid_argument("~target_frame is required");
     }
     catch (const std::exception& e)
     {
@@ -79,24 +76,19 @@ protected:
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
     updater_->setHardwareID("none");
     updater_->add("tf", &gate_, &TransformGate::report);
-    diagnostics_timer_ = pnh_->createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) {
-      updater_->force_update();
-    });
+    diagnostics_timer_ =
+        pnh_->createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->force_update(); });
     onInitPostProcess();
   }
 
-  void subscribe() override
-  {
-    sub_ = pnh_->subscribe("input", queue_size_, &CloudTransformerNodelet::onCloud, this);
-  }
+  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &CloudTransformerNodelet::onCloud, this); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
   void onCloud(const CloudMessageConstPtr& msg)
   {
     CloudMessageConstPtr out = gate_.apply(msg, layout_);
-    if (out)
-      pub_.publish(out);
+    if (out) pub_.publish(out);
   }
 
   TransformGate gate_;
@@ -137,12 +129,9 @@ private:
       pnh.param("min_views", min_views_, 1);
       pnh.param("publish_every_view", publish_every_view_, true);
       pnh.param("queue_size", queue_size_, queue_size_);
-      if (fixed_frame.empty())
-        throw std::invalid_argument("~fixed_frame must not be empty");
-      if (min_views_ < 1)
-        throw std::invalid_argument("~min_views must be >= 1");
-      if (queue_size_ < 1)
-        throw std::invalid_argument("~queue_size must be >= 1");
+      if (fixed_frame.empty()) throw std::invalid_argument("~fixed_frame must not be empty");
+      if (min_views_ < 1) throw std::invalid_argument("~min_views must be >= 1");
+      if (queue_size_ < 1) throw std::invalid_argument("~queue_size must be >= 1");
       xyz_.setParams(params);
       xyzrgb_.setParams(params);
       xyzi_.setParams(params);
@@ -153,11 +142,13 @@ private:
       NODELET_FATAL_STREAM(getName() << ": " << e.what() << "; the nodelet does nothing");
       return;
     }
-    gate_.onReset([this]() {
-      std::lock_guard<std::mutex> lock(mutex_);
-      clearLocked();
-      NODELET_WARN_STREAM(getName() << ": clock jumped back: accumulated views cleared");
-    });
+    gate_.onReset(
+        [this]()
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          clearLocked();
+          NODELET_WARN_STREAM(getName() << ": clock jumped back: accumulated views cleared");
+        });
     pub_ = pnh.advertise<CloudMessage>("output", 1);
     reset_srv_ = pnh.advertiseService("reset", &CloudAccumulatorNodelet::onReset, this);
     publish_srv_ = pnh.advertiseService("publish", &CloudAccumulatorNodelet::onPublish, this);
@@ -165,17 +156,15 @@ private:
     updater_->setHardwareID("none");
     updater_->add("tf", &gate_, &TransformGate::report);
     updater_->add("fusion", this, &CloudAccumulatorNodelet::report);
-    diagnostics_timer_ = pnh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) {
-      updater_->force_update();
-    });
+    diagnostics_timer_ =
+        pnh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->force_update(); });
     sub_ = pnh.subscribe("input", queue_size_, &CloudAccumulatorNodelet::onCloud, this);
   }
 
   void onCloud(const CloudMessageConstPtr& msg)
   {
     CloudMessageConstPtr view = gate_.apply(msg, layout_);
-    if (!view)
-      return;  // dropped by the gate (warned, counted)
+    if (!view) return;  // dropped by the gate (warned, counted)
     AnyCloud cloud;
     const std::string why = resolveCloud(*view, layout_, cloud);
     if (!why.empty())
@@ -204,24 +193,23 @@ private:
     else
       xyzi_.addView(*std::get<CloudConstPtr<pcl::PointXYZI>>(cloud));
     ++views_received_;
-    if (publish_every_view_ && viewCountLocked() >= static_cast<std::size_t>(min_views_))
-      publishLocked();
+    if (publish_every_view_ && viewCountLocked() >= static_cast<std::size_t>(min_views_)) publishLocked();
   }
 
   static int typeIndex(const AnyCloud& cloud)
   {
-    if (std::holds_alternative<CloudConstPtr<pcl::PointXYZ>>(cloud))
-      return 0;
-    if (std::holds_alternative<CloudConstPtr<pcl::PointXYZRGB>>(cloud))
-      return 1;
-    if (std::holds_alternative<CloudConstPtr<pcl::PointXYZI>>(cloud))
-      return 2;
+    if (std::holds_alternative<CloudConstPtr<pcl::PointXYZ>>(cloud)) return 0;
+    if (std::holds_alternative<CloudConstPtr<pcl::PointXYZRGB>>(cloud)) return 1;
+    if (std::holds_alternative<CloudConstPtr<pcl::PointXYZI>>(cloud)) return 2;
     return -1;
   }
 
   std::size_t viewCountLocked() const
   {
-    return active_type_ == 0 ? xyz_.viewCount() : active_type_ == 1 ? xyzrgb_.viewCount() : active_type_ == 2 ? xyzi_.viewCount() : 0;
+    return active_type_ == 0   ? xyz_.viewCount()
+           : active_type_ == 1 ? xyzrgb_.viewCount()
+           : active_type_ == 2 ? xyzi_.viewCount()
+                               : 0;
   }
 
   template <typename PointT>

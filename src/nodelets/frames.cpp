@@ -1,8 +1,7 @@
 // TransformGate: tf2 frame handling shared by the nodelets that need frames (see frames.h).
-#include <tabletop_segmentation/nodelets/frames.h>
-
 #include <pcl/common/transforms.h>
 #include <pcl/type_traits.h>
+#include <tabletop_segmentation/nodelets/frames.h>
 #include <tf2/exceptions.h>
 #include <tf2_eigen/tf2_eigen.h>
 
@@ -20,7 +19,8 @@ AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& trans
 {
   const Eigen::Affine3f affine(transform.matrix().cast<float>());
   return std::visit(
-      [&](const auto& c) -> AnyCloud {
+      [&](const auto& c) -> AnyCloud
+      {
         using C = std::decay_t<decltype(c)>;
         if constexpr (std::is_same_v<C, std::monostate>)
           return std::monostate{};
@@ -28,8 +28,7 @@ AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& trans
         {
           using PointT = typename std::remove_const_t<typename C::element_type>::PointType;
           auto out = boost::make_shared<pcl::PointCloud<PointT>>();
-          if (!c)
-            return CloudConstPtr<PointT>(out);
+          if (!c) return CloudConstPtr<PointT>(out);
           if constexpr (pcl::traits::has_normal_v<PointT>)
             pcl::transformPointCloudWithNormals(*c, *out, affine, true);
           else
@@ -42,8 +41,7 @@ AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& trans
 
 TransformGate::~TransformGate()
 {
-  if (tf_spinner_)
-    tf_spinner_->stop();
+  if (tf_spinner_) tf_spinner_->stop();
   tf_sub_.shutdown();
   tf_static_sub_.shutdown();
 }
@@ -94,8 +92,8 @@ void TransformGate::onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_stati
     }
     catch (const tf2::TransformException& e)
     {
-      ROS_WARN_STREAM_THROTTLE(5.0, name_ << ": ignoring transform " << t.header.frame_id << " -> " << t.child_frame_id
-                                          << ": " << e.what());
+      ROS_WARN_STREAM_THROTTLE(
+          5.0, name_ << ": ignoring transform " << t.header.frame_id << " -> " << t.child_frame_id << ": " << e.what());
       continue;
     }
     if (is_static)
@@ -124,23 +122,20 @@ bool TransformGate::checkClock()
     callbacks = reset_callbacks_;
   }
   resetBuffer(from, now);
-  for (auto& cb : callbacks)
-    cb();
+  for (auto& cb : callbacks) cb();
   return true;
 }
 
 void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
 {
-  if (!buffer_)
-    return;
+  if (!buffer_) return;
   buffer_->clear();
   std::map<std::string, geometry_msgs::TransformStamped> statics;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     statics = statics_;
   }
-  for (const auto& entry : statics)
-    buffer_->setTransform(entry.second, "tf (kept static)", true);
+  for (const auto& entry : statics) buffer_->setTransform(entry.second, "tf (kept static)", true);
   ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << to << " (" << std::fixed
                         << std::setprecision(3) << (from - to).toSec() << " s): tf buffer reset, " << statics.size()
                         << " static transform(s) kept");
@@ -157,8 +152,7 @@ bool TransformGate::lookup(const std::string& target, const std::string& source,
 {
   if (!buffer_)
   {
-    if (why)
-      *why = "TransformGate not initialized";
+    if (why) *why = "TransformGate not initialized";
     return false;
   }
   const tf2::BufferCore& core = *buffer_;
@@ -168,8 +162,7 @@ bool TransformGate::lookup(const std::string& target, const std::string& source,
   {
     if (ros::WallTime::now() >= deadline || !ros::ok())
     {
-      if (why)
-        *why = error;
+      if (why) *why = error;
       return false;
     }
     error.clear();
@@ -181,8 +174,7 @@ bool TransformGate::lookup(const std::string& target, const std::string& source,
   }
   catch (const tf2::TransformException& e)
   {
-    if (why)
-      *why = e.what();
+    if (why) *why = e.what();
     return false;
   }
   return true;
@@ -210,7 +202,8 @@ void TransformGate::drop(const std::string& why)
   if (warn)
   {
     if (suppressed > 0)
-      ROS_WARN_STREAM(name_ << ": " << why << " (and " << suppressed << " more frame(s) dropped since the last warning)");
+      ROS_WARN_STREAM(name_ << ": " << why << " (and " << suppressed
+                            << " more frame(s) dropped since the last warning)");
     else
       ROS_WARN_STREAM(name_ << ": " << why);
   }
@@ -219,11 +212,9 @@ void TransformGate::drop(const std::string& why)
 CloudMessageConstPtr TransformGate::apply(const CloudMessageConstPtr& msg, const LayoutRequest& layout)
 {
   checkClock();
-  if (!msg)
-    return msg;
+  if (!msg) return msg;
   std::string source = msg->header.frame_id;
-  if (!source.empty() && source[0] == '/')
-    source.erase(0, 1);
+  if (!source.empty() && source[0] == '/') source.erase(0, 1);
   if (target_frame_.empty() || source == target_frame_)
   {
     std::lock_guard<std::mutex> lock(mutex_);

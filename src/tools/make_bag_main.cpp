@@ -9,16 +9,15 @@
 //   visible <index> <label> <points> <x y z>                (mean of the label's valid points, base frame)
 //   object <label> <shape> <x y z> <dx dy dz>               (solid's center in the base frame, dimensions)
 //   table <height> <size_x> <size_y>
-#include <tabletop_segmentation/scene_generator.h>
-
 #include <geometry_msgs/TransformStamped.h>
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl_conversions/pcl_conversions.h>
-#include <rosbag/bag.h>
 #include <ros/time.h>
+#include <rosbag/bag.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <tabletop_segmentation/scene_generator.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <Eigen/Geometry>
@@ -87,8 +86,7 @@ double toNumber(const std::string& flag, const std::string& text)
   {
     std::size_t used = 0;
     const double v = std::stod(text, &used);
-    if (used != text.size() || !std::isfinite(v))
-      throw std::invalid_argument(text);
+    if (used != text.size() || !std::isfinite(v)) throw std::invalid_argument(text);
     return v;
   }
   catch (const std::exception&)
@@ -111,9 +109,9 @@ Options parse(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc)
-        fail(a + " needs a value");
+    auto value = [&]() -> std::string
+    {
+      if (i + 1 >= argc) fail(a + " needs a value");
       return argv[++i];
     };
     if (a == "-h" || a == "--help")
@@ -144,14 +142,12 @@ Options parse(int argc, char** argv)
     else if (a == "--rate")
     {
       o.rate = toNumber(a, value());
-      if (!(o.rate > 0.0 && o.rate <= 1000.0))
-        fail("--rate must be in (0, 1000] Hz");
+      if (!(o.rate > 0.0 && o.rate <= 1000.0)) fail("--rate must be in (0, 1000] Hz");
     }
     else if (a == "--start")
     {
       o.start = toNumber(a, value());
-      if (!(o.start >= 1.0 && o.start < 4e9))
-        fail("--start must be in [1, 4e9) s");
+      if (!(o.start >= 1.0 && o.start < 4e9)) fail("--start must be in [1, 4e9) s");
     }
     else if (a == "--topic")
       o.topic = value();
@@ -164,11 +160,9 @@ Options parse(int argc, char** argv)
       std::istringstream in(value());
       float v[7];
       for (float& x : v)
-        if (!(in >> x))
-          fail("--camera-pose expects \"x y z qx qy qz qw\"");
+        if (!(in >> x)) fail("--camera-pose expects \"x y z qx qy qz qw\"");
       Eigen::Quaternionf q(v[6], v[3], v[4], v[5]);
-      if (!(q.norm() > 1e-6f))
-        fail("--camera-pose: the quaternion is zero");
+      if (!(q.norm() > 1e-6f)) fail("--camera-pose: the quaternion is zero");
       o.pose = Eigen::Translation3f(v[0], v[1], v[2]) * q.normalized();
       o.have_pose = true;
     }
@@ -183,18 +177,13 @@ Options parse(int argc, char** argv)
     else
       fail("unknown option '" + a + "' (see --help)");
   }
-  if (o.out.empty())
-    fail("--out FILE.bag is required (see --help)");
+  if (o.out.empty()) fail("--out FILE.bag is required (see --help)");
   if (o.base.empty() || o.camera_frame.empty() || o.topic.empty())
     fail("--base-frame, --camera-frame and --topic must not be empty");
-  if (o.base == o.camera_frame)
-    fail("--base-frame and --camera-frame must differ");
-  if (!o.pcd_dir.empty() && o.camera_mode == "moving")
-    fail("--camera moving needs generated scenes (no --pcd-dir)");
-  if (!o.pcd_dir.empty() && !o.truth.empty())
-    fail("--truth needs generated scenes (no --pcd-dir)");
-  if (o.static_tf && o.camera_mode == "moving")
-    fail("--static-tf is for a static camera");
+  if (o.base == o.camera_frame) fail("--base-frame and --camera-frame must differ");
+  if (!o.pcd_dir.empty() && o.camera_mode == "moving") fail("--camera moving needs generated scenes (no --pcd-dir)");
+  if (!o.pcd_dir.empty() && !o.truth.empty()) fail("--truth needs generated scenes (no --pcd-dir)");
+  if (o.static_tf && o.camera_mode == "moving") fail("--static-tf is for a static camera");
   return o;
 }
 
@@ -239,8 +228,8 @@ geometry_msgs::TransformStamped toTransform(const Eigen::Isometry3f& pose, const
 Eigen::Isometry3f defaultPcdPose()
 {
   // Optical frame 1 m above the base, looking along base x, pitched 45 degrees down.
-  const Eigen::Isometry3f link = Eigen::Translation3f(0, 0, 1.0f) *
-                                 Eigen::AngleAxisf(static_cast<float>(M_PI / 4), Eigen::Vector3f::UnitY());
+  const Eigen::Isometry3f link =
+      Eigen::Translation3f(0, 0, 1.0f) * Eigen::AngleAxisf(static_cast<float>(M_PI / 4), Eigen::Vector3f::UnitY());
   return link * opticalInLink();
 }
 
@@ -256,13 +245,10 @@ int main(int argc, char** argv)
   {
     std::error_code ec;
     for (const auto& entry : std::filesystem::directory_iterator(o.pcd_dir, ec))
-      if (entry.path().extension() == ".pcd")
-        pcds.push_back(entry.path().string());
-    if (ec)
-      fail("cannot read the folder '" + o.pcd_dir + "': " + ec.message());
+      if (entry.path().extension() == ".pcd") pcds.push_back(entry.path().string());
+    if (ec) fail("cannot read the folder '" + o.pcd_dir + "': " + ec.message());
     std::sort(pcds.begin(), pcds.end());
-    if (pcds.empty())
-      fail("no .pcd file in '" + o.pcd_dir + "'");
+    if (pcds.empty()) fail("no .pcd file in '" + o.pcd_dir + "'");
   }
   const int frames = pcds.empty() ? o.frames : static_cast<int>(pcds.size());
 
@@ -296,8 +282,7 @@ int main(int argc, char** argv)
   try
   {
     bag.open(o.out, rosbag::bagmode::Write);
-    if (o.compress)
-      bag.setCompression(rosbag::compression::LZ4);
+    if (o.compress) bag.setCompression(rosbag::compression::LZ4);
   }
   catch (const std::exception& e)
   {
@@ -307,8 +292,7 @@ int main(int argc, char** argv)
   if (!o.truth.empty())
   {
     truth.open(o.truth);
-    if (!truth)
-      fail("cannot write '" + o.truth + "'");
+    if (!truth) fail("cannot write '" + o.truth + "'");
     truth << std::fixed;
     truth.precision(6);
     truth << "table " << world.table_height << " " << world.table_size.x() << " " << world.table_size.y() << "\n";
@@ -333,16 +317,16 @@ int main(int argc, char** argv)
 
   // /tf_static: link -> optical (and, with --static-tf, base -> link), once, before the first cloud.
   const Eigen::Isometry3f optical_in_link = opticalInLink();
-  auto cameraLink = [&](int i) {
-    const Eigen::Isometry3f optical_in_base =
-        pcds.empty() ? cameras[static_cast<std::size_t>(i) % cameras.size()].pose_in_base
-                     : (o.have_pose ? o.pose : defaultPcdPose());
+  auto cameraLink = [&](int i)
+  {
+    const Eigen::Isometry3f optical_in_base = pcds.empty()
+                                                  ? cameras[static_cast<std::size_t>(i) % cameras.size()].pose_in_base
+                                                  : (o.have_pose ? o.pose : defaultPcdPose());
     return Eigen::Isometry3f(optical_in_base * optical_in_link.inverse());
   };
   tf2_msgs::TFMessage statics;
   statics.transforms.push_back(toTransform(optical_in_link, link, o.camera_frame, start));
-  if (o.static_tf)
-    statics.transforms.push_back(toTransform(cameraLink(0), o.base, link, start));
+  if (o.static_tf) statics.transforms.push_back(toTransform(cameraLink(0), o.base, link, start));
   const ros::Duration lead(std::min(0.01, 0.25 / o.rate));
   bag.write("/tf_static", start - lead - lead, statics, latched);
 
@@ -384,12 +368,12 @@ int main(int argc, char** argv)
         std::map<uint32_t, std::pair<Eigen::Vector3d, int>> sums;
         for (const auto& p : scene.cloud.points)
         {
-          if (p.label < tabletop::scene::kFirstObjectLabel || !std::isfinite(p.x))
-            continue;
+          if (p.label < tabletop::scene::kFirstObjectLabel || !std::isfinite(p.x)) continue;
           const Eigen::Vector3f b = camera.pose_in_base * Eigen::Vector3f(p.x, p.y, p.z);
           auto it = sums.find(p.label);
           if (it == sums.end())
-            it = sums.emplace(p.label, std::make_pair(Eigen::Vector3d::Zero().eval(), 0)).first;  // Eigen does not zero-initialize
+            it = sums.emplace(p.label, std::make_pair(Eigen::Vector3d::Zero().eval(), 0))
+                     .first;  // Eigen does not zero-initialize
           auto& s = it->second;
           s.first += b.cast<double>();
           ++s.second;
@@ -416,7 +400,8 @@ int main(int argc, char** argv)
   }
   bag.close();
   std::cout << "wrote " << o.out << ": " << frames << " clouds on " << o.topic << " at " << o.rate << " Hz, "
-            << (o.camera_mode == "moving" ? std::to_string(cameras.size()) + " viewpoints" : std::string("static camera"))
+            << (o.camera_mode == "moving" ? std::to_string(cameras.size()) + " viewpoints"
+                                          : std::string("static camera"))
             << ", frames " << o.base << " -> " << link << " -> " << o.camera_frame << "\n";
   return 0;
 }

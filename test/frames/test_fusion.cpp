@@ -1,7 +1,6 @@
 // Unit tests of tabletop::ViewFusion (no ROS master).
-#include <tabletop_segmentation/fusion.h>
-
 #include <gtest/gtest.h>
+#include <tabletop_segmentation/fusion.h>
 
 #include <cmath>
 #include <limits>
@@ -38,7 +37,8 @@ std::set<std::tuple<long, long, long>> voxelsOf(const pcl::PointCloud<pcl::Point
 {
   std::set<std::tuple<long, long, long>> s;
   for (const auto& p : c)
-    s.emplace(std::lround(std::floor(p.x / leaf)), std::lround(std::floor(p.y / leaf)), std::lround(std::floor(p.z / leaf)));
+    s.emplace(std::lround(std::floor(p.x / leaf)), std::lround(std::floor(p.y / leaf)),
+              std::lround(std::floor(p.z / leaf)));
   return s;
 }
 
@@ -72,8 +72,7 @@ TEST(Fusion, EmptyAndAllNanViews)
   EXPECT_TRUE(out.empty());
   EXPECT_EQ(f.addView(pcl::PointCloud<pcl::PointXYZRGB>()), 0u);
   pcl::PointCloud<pcl::PointXYZRGB> nan(4, 3);
-  for (auto& p : nan)
-    p.x = p.y = p.z = std::numeric_limits<float>::quiet_NaN();
+  for (auto& p : nan) p.x = p.y = p.z = std::numeric_limits<float>::quiet_NaN();
   EXPECT_EQ(f.addView(nan), 0u);
   EXPECT_EQ(f.viewCount(), 2u);
   f.fused(out);
@@ -88,8 +87,7 @@ TEST(Fusion, SameViewTwiceDoesNotPileUp)
   pcl::PointCloud<pcl::PointXYZRGB> once, many;
   f.addView(view);
   f.fused(once);
-  for (int i = 0; i < 9; ++i)
-    f.addView(view);
+  for (int i = 0; i < 9; ++i) f.addView(view);
   f.fused(many);
   EXPECT_EQ(f.viewCount(), 10u);
   EXPECT_EQ(f.pointCount(), 16000u);
@@ -160,8 +158,7 @@ TEST(Fusion, ViewsFromDifferentSidesAreUnited)
   f.fused(both);
   EXPECT_EQ(both.size(), 2 * one.size());
   int low = 0, high = 0;
-  for (const auto& p : both)
-    (p.z < 0.1f ? low : high)++;
+  for (const auto& p : both) (p.z < 0.1f ? low : high)++;
   EXPECT_EQ(low, high);
 }
 
@@ -196,16 +193,14 @@ TEST(Fusion, AllSinceResetAndParameterChanges)
   ViewFusion<pcl::PointXYZ> f(params(0.01, 0));
   pcl::PointCloud<pcl::PointXYZ> c;
   c.push_back(pcl::PointXYZ(0.05f, 0.05f, 0.05f));
-  for (int i = 0; i < 20; ++i)
-    f.addView(c);
+  for (int i = 0; i < 20; ++i) f.addView(c);
   EXPECT_EQ(f.viewCount(), 20u);
   f.setParams(params(0.01, 0));  // unchanged: keeps the views
   EXPECT_EQ(f.viewCount(), 20u);
   f.setParams(params(0.02, 0));  // a new grid drops them
   EXPECT_EQ(f.viewCount(), 0u);
   f.setParams(params(0.02, 3));
-  for (int i = 0; i < 3; ++i)
-    f.addView(c);
+  for (int i = 0; i < 3; ++i) f.addView(c);
   f.setParams(params(0.02, 5));  // a larger window keeps them
   EXPECT_EQ(f.viewCount(), 3u);
   f.setParams(params(0.02, 2));  // a smaller one drops them

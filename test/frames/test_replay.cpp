@@ -1,21 +1,20 @@
 // rostests of the frames area: generated bags (tabletop_make_bag, at build time) replayed with
 // rosbag play -clock through launch/replay.launch; the test case is chosen per .test file with
 // --gtest_filter. Every wait is bounded (wall time) and every case asserts on content.
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <gtest/gtest.h>
+#include <pcl/common/transforms.h>
+#include <pcl_conversions/pcl_conversions.h>
+#include <ros/ros.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
+#include <std_srvs/Empty.h>
+#include <std_srvs/Trigger.h>
 #include <tabletop_segmentation/ObjectArray.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
-
-#include <diagnostic_msgs/DiagnosticArray.h>
-#include <gtest/gtest.h>
-#include <pcl_conversions/pcl_conversions.h>
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
-#include <ros/ros.h>
-#include <sensor_msgs/PointCloud2.h>
-#include <sensor_msgs/point_cloud2_iterator.h>
-#include <pcl/common/transforms.h>
-#include <std_srvs/Empty.h>
-#include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/transform_listener.h>
 
@@ -66,8 +65,7 @@ struct Truth
   int frameOf(const ros::Time& stamp) const
   {
     for (const auto& f : frames)
-      if (f.stamp == stamp)
-        return f.index;
+      if (f.stamp == stamp) return f.index;
     return -1;
   }
 };
@@ -117,10 +115,12 @@ class Collector
 public:
   void start(ros::NodeHandle& nh, const std::string& topic)
   {
-    sub_ = nh.subscribe<M>(topic, 100, [this](const boost::shared_ptr<const M>& msg) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      msgs_.push_back(msg);
-    });
+    sub_ = nh.subscribe<M>(topic, 100,
+                           [this](const boost::shared_ptr<const M>& msg)
+                           {
+                             std::lock_guard<std::mutex> lock(mutex_);
+                             msgs_.push_back(msg);
+                           });
   }
   std::vector<boost::shared_ptr<const M>> get()
   {
@@ -145,13 +145,14 @@ class Diagnostics
 public:
   void start(ros::NodeHandle& nh)
   {
-    sub_ = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
-        "/diagnostics", 100, [this](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
-          std::lock_guard<std::mutex> lock(mutex_);
-          for (const auto& status : msg->status)
-            for (const auto& kv : status.values)
-              values_[status.name][kv.key] = kv.value;
-        });
+    sub_ = nh.subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 100,
+                                                          [this](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg)
+                                                          {
+                                                            std::lock_guard<std::mutex> lock(mutex_);
+                                                            for (const auto& status : msg->status)
+                                                              for (const auto& kv : status.values)
+                                                                values_[status.name][kv.key] = kv.value;
+                                                          });
   }
   /// Value of `key` in the first status whose name contains every part of `name_parts`; -1 if none.
   long number(const std::vector<std::string>& name_parts, const std::string& key)
@@ -160,11 +161,9 @@ public:
     for (const auto& status : values_)
     {
       bool all = true;
-      for (const auto& part : name_parts)
-        all = all && status.first.find(part) != std::string::npos;
+      for (const auto& part : name_parts) all = all && status.first.find(part) != std::string::npos;
       auto it = status.second.find(key);
-      if (all && it != status.second.end())
-        return std::atol(it->second.c_str());
+      if (all && it != status.second.end()) return std::atol(it->second.c_str());
     }
     return -1;
   }
@@ -180,8 +179,7 @@ bool waitFor(const std::function<bool()>& done, double wall_seconds)
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(wall_seconds);
   while (ros::ok() && ros::WallTime::now() < end)
   {
-    if (done())
-      return true;
+    if (done()) return true;
     ros::WallDuration(0.02).sleep();
   }
   return done();
@@ -191,21 +189,18 @@ bool waitFor(const std::function<bool()>& done, double wall_seconds)
 std::map<uint32_t, std::vector<Eigen::Vector3d>> segments(const sensor_msgs::PointCloud2& cloud)
 {
   std::map<uint32_t, std::vector<Eigen::Vector3d>> out;
-  if (cloud.width * cloud.height == 0)
-    return out;
+  if (cloud.width * cloud.height == 0) return out;
   sensor_msgs::PointCloud2ConstIterator<float> x(cloud, "x"), y(cloud, "y"), z(cloud, "z");
   sensor_msgs::PointCloud2ConstIterator<uint32_t> label(cloud, "label");
   for (; x != x.end(); ++x, ++y, ++z, ++label)
-    if (*label != 0 && std::isfinite(*x))
-      out[*label].emplace_back(*x, *y, *z);
+    if (*label != 0 && std::isfinite(*x)) out[*label].emplace_back(*x, *y, *z);
   return out;
 }
 
 Eigen::Vector3d mean(const std::vector<Eigen::Vector3d>& points)
 {
   Eigen::Vector3d s = Eigen::Vector3d::Zero();
-  for (const auto& p : points)
-    s += p;
+  for (const auto& p : points) s += p;
   return points.empty() ? s : Eigen::Vector3d(s / static_cast<double>(points.size()));
 }
 
@@ -278,8 +273,7 @@ TEST_F(Replay, StaticCameraMatchesOffline)
   std::map<ros::Time, sensor_msgs::PointCloud2::ConstPtr> clouds;
   rosbag::Bag bag(bagDir() + "/static.bag");
   for (const rosbag::MessageInstance& m : rosbag::View(bag, rosbag::TopicQuery("/camera/depth_registered/points")))
-    if (auto pc = m.instantiate<sensor_msgs::PointCloud2>())
-      clouds[pc->header.stamp] = pc;
+    if (auto pc = m.instantiate<sensor_msgs::PointCloud2>()) clouds[pc->header.stamp] = pc;
   ASSERT_EQ(clouds.size(), truth.frames.size());
 
   const tabletop::TabletopPipeline pipeline(tabletop::loadParamsYaml(TABLETOP_SOURCE_DIR "/config/tabletop.yaml"));
@@ -325,20 +319,21 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   fused_objects.start(nh_, "/tabletop/fused_segmentation/objects");
   fused_labels.start(nh_, "/tabletop/fused_segmentation/labels");
   fused_cloud.start(nh_, "/tabletop/accumulator/output");
-  auto hasStamp = [&](auto& collector, const ros::Time& stamp) {
+  auto hasStamp = [&](auto& collector, const ros::Time& stamp)
+  {
     for (const auto& m : collector.get())
-      if (m->header.stamp == stamp)
-        return true;
+      if (m->header.stamp == stamp) return true;
     return false;
   };
   ASSERT_TRUE(waitFor(
-      [&] {
+      [&]
+      {
         return objects.size() >= truth.frames.size() && labels.size() >= truth.frames.size() &&
                hasStamp(fused_labels, last) && hasStamp(fused_objects, last) && hasStamp(fused_cloud, last);
       },
       150.0))
-      << "per view: " << objects.size() << " results, " << labels.size() << " label clouds; fused: "
-      << fused_objects.size() << " results, " << fused_labels.size() << " label clouds";
+      << "per view: " << objects.size() << " results, " << labels.size()
+      << " label clouds; fused: " << fused_objects.size() << " results, " << fused_labels.size() << " label clouds";
 
   // The clouds and transforms of the bag, composed here without tf2: the reference for the frames.
   std::map<ros::Time, sensor_msgs::PointCloud2::ConstPtr> clouds;
@@ -348,8 +343,7 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     rosbag::Bag bag(bagDir() + "/moving.bag");
     for (const rosbag::MessageInstance& m : rosbag::View(bag))
     {
-      if (auto pc = m.instantiate<sensor_msgs::PointCloud2>())
-        clouds[pc->header.stamp] = pc;
+      if (auto pc = m.instantiate<sensor_msgs::PointCloud2>()) clouds[pc->header.stamp] = pc;
       if (auto tf = m.instantiate<tf2_msgs::TFMessage>())
         for (const auto& t : tf->transforms)
         {
@@ -407,7 +401,8 @@ TEST_F(Replay, MovingCameraInBaseFrame)
       ASSERT_GE(k, 0);
       const auto& t = truth.objects[static_cast<std::size_t>(k)];
       const double reach = 0.5 * t.dims.head<2>().norm() + 0.01;
-      if ((t.center - c).head<2>().norm() <= reach && c.z() > truth.table_height && c.z() < t.center.z() + 0.5 * t.dims.z() + 0.01)
+      if ((t.center - c).head<2>().norm() <= reach && c.z() > truth.table_height &&
+          c.z() < t.center.z() + 0.5 * t.dims.z() + 0.01)
       {
         ++inside;
         per_object[k].push_back(c);
@@ -423,15 +418,14 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   {
     double spread = 0;
     for (const auto& a : entry.second)
-      for (const auto& b : entry.second)
-        spread = std::max(spread, (a - b).norm());
+      for (const auto& b : entry.second) spread = std::max(spread, (a - b).norm());
     worst_spread = std::max(worst_spread, spread);
-    std::cout << "object " << truth.objects[static_cast<std::size_t>(entry.first)].label << ": centroid in base_link over "
-              << entry.second.size() << " views spreads " << spread << " m\n";
+    std::cout << "object " << truth.objects[static_cast<std::size_t>(entry.first)].label
+              << ": centroid in base_link over " << entry.second.size() << " views spreads " << spread << " m\n";
   }
   std::cout << "per view: worst table normal angle " << worst_angle << " deg, worst centroid difference to the offline "
-            << "pipeline on the bag-transformed cloud " << worst_offline << " m, inside " << inside << ", outside " << outside
-            << ", worst spread across views " << worst_spread << " m, " << objects.size() << " results with "
+            << "pipeline on the bag-transformed cloud " << worst_offline << " m, inside " << inside << ", outside "
+            << outside << ", worst spread across views " << worst_spread << " m, " << objects.size() << " results with "
             << inside + outside << " objects for " << truth.objects.size() << " true objects\n";
 
   // Fusion: the fused cloud of the last 3 views (3 viewpoints) vs each of those views.
@@ -440,8 +434,7 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   for (const auto& msg : labels.get())
   {
     const int frame = truth.frameOf(msg->header.stamp);
-    if (frame >= static_cast<int>(views) - 3)
-      single.push_back(segments(*msg));
+    if (frame >= static_cast<int>(views) - 3) single.push_back(segments(*msg));
   }
   ASSERT_EQ(single.size(), 3u);
   std::map<uint32_t, std::vector<Eigen::Vector3d>> fused;
@@ -462,7 +455,8 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   const double leaf = 0.005;
   // Coverage of a true object: occupied voxels of every segment whose centroid lies in its footprint
   // (all pieces, should the segmentation split it).
-  auto coverage = [&](const std::map<uint32_t, std::vector<Eigen::Vector3d>>& segs, std::size_t object) {
+  auto coverage = [&](const std::map<uint32_t, std::vector<Eigen::Vector3d>>& segs, std::size_t object)
+  {
     std::vector<Eigen::Vector3d> points;
     for (const auto& s : segs)
     {
@@ -488,14 +482,13 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     }
     std::cout << "object " << truth.objects[i].label << ": " << f << " occupied " << leaf * 1000
               << " mm voxels in the fused cloud, at most " << s << " in one view (seen in " << seen << " views)\n";
-    if (seen < 2)
-      continue;  // seen from one side only: nothing to reveal
+    if (seen < 2) continue;  // seen from one side only: nothing to reveal
     ++compared;
-    if (f > s)
-      ++revealed;
+    if (f > s) ++revealed;
   }
   EXPECT_GE(compared, 2);
-  EXPECT_EQ(revealed, compared) << "the fused cloud should cover more of every object seen from several sides than any single view";
+  EXPECT_EQ(revealed, compared)
+      << "the fused cloud should cover more of every object seen from several sides than any single view";
 
   // Services: ~publish republishes the fusion of the last 3 views; after ~reset it is empty.
   std_srvs::Trigger publish;
@@ -521,25 +514,27 @@ TEST_F(Replay, LoopingBagKeepsWorking)
   objects.start(nh_, "/tabletop/objects");
   Diagnostics diagnostics;
   diagnostics.start(nh_);
-  auto afterJump = [&]() {
+  auto afterJump = [&]()
+  {
     const auto msgs = objects.get();
     for (std::size_t j = 1; j < msgs.size(); ++j)
       if (msgs[j]->header.stamp < msgs[j - 1]->header.stamp)
       {
         int good = 0;
         for (std::size_t k = j; k < msgs.size(); ++k)
-          if (msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link")
-            ++good;
+          if (msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link") ++good;
         return good;
       }
     return -1;
   };
   ASSERT_TRUE(waitFor([&] { return afterJump() >= 4; }, 150.0))
       << "results: " << objects.size() << ", good results after the jump: " << afterJump();
-  ASSERT_TRUE(waitFor([&] { return diagnostics.number({"transformer", ": tf"}, "tf resets (clock jumped back)") >= 1; },
-                      20.0));
-  for (const auto& msg : objects.get())
-    EXPECT_EQ(msg->header.frame_id, "base_link");
+  ASSERT_TRUE(waitFor(
+      [&] {
+        return diagnostics.number({"transformer", ": tf"}, "tf resets (clock jumped back)") >= 1;
+      },
+      20.0));
+  for (const auto& msg : objects.get()) EXPECT_EQ(msg->header.frame_id, "base_link");
 }
 
 // Missing transforms: the first frames have no tf; they are dropped and counted, the others processed.
@@ -547,8 +542,7 @@ TEST_F(Replay, MissingTfFramesAreDropped)
 {
   const Truth truth = loadTruth(bagDir() + "/missing.truth");
   std::set<ros::Time> with_tf, without_tf;
-  for (const auto& f : truth.frames)
-    (f.tf ? with_tf : without_tf).insert(f.stamp);
+  for (const auto& f : truth.frames) (f.tf ? with_tf : without_tf).insert(f.stamp);
   ASSERT_EQ(without_tf.size(), 2u);
   ASSERT_GE(with_tf.size(), 3u);
   Collector<tabletop_segmentation::ObjectArray> objects;
@@ -557,9 +551,13 @@ TEST_F(Replay, MissingTfFramesAreDropped)
   diagnostics.start(nh_);
   const std::vector<std::string> gate{"transformer", ": tf"};
   ASSERT_TRUE(waitFor([&] { return objects.size() >= with_tf.size(); }, 150.0)) << "results: " << objects.size();
-  ASSERT_TRUE(waitFor([&] { return diagnostics.number(gate, "frames dropped (no transform)") >= 2 &&
-                                   diagnostics.number(gate, "frames transformed") >= static_cast<long>(with_tf.size()); },
-                      20.0));
+  ASSERT_TRUE(waitFor(
+      [&]
+      {
+        return diagnostics.number(gate, "frames dropped (no transform)") >= 2 &&
+               diagnostics.number(gate, "frames transformed") >= static_cast<long>(with_tf.size());
+      },
+      20.0));
   EXPECT_EQ(diagnostics.number(gate, "frames dropped (no transform)"), 2);
   EXPECT_EQ(diagnostics.number(gate, "frames transformed"), static_cast<long>(with_tf.size()));
   std::set<ros::Time> got;

@@ -28,12 +28,11 @@
  */
 #pragma once
 
-#include <tabletop_segmentation/nodelets/cloud.h>
-
 #include <diagnostic_updater/DiagnosticStatusWrapper.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
+#include <tabletop_segmentation/nodelets/cloud.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/buffer.h>
 
@@ -81,8 +80,8 @@ public:
 
   /// \brief The transform taking points from `source` to `target` at `stamp`, waiting at most the
   /// gate's timeout. On failure returns false and, when `why` is given, tf's reason.
-  bool lookup(const std::string& target, const std::string& source, const ros::Time& stamp,
-              Eigen::Isometry3d& out, std::string* why = nullptr);
+  bool lookup(const std::string& target, const std::string& source, const ros::Time& stamp, Eigen::Isometry3d& out,
+              std::string* why = nullptr);
 
   /// \brief Counts a dropped frame and warns (throttled) with `why`; for callers that drop frames
   /// for frame reasons of their own.
@@ -117,7 +116,7 @@ private:
   std::unique_ptr<ros::AsyncSpinner> tf_spinner_;
   ros::Subscriber tf_sub_, tf_static_sub_;
 
-  mutable std::mutex mutex_;  // guards everything below
+  mutable std::mutex mutex_;                                        // guards everything below
   std::map<std::string, geometry_msgs::TransformStamped> statics_;  // by child frame
   std::vector<std::function<void()>> reset_callbacks_;
   ros::Time last_now_;
