@@ -29,6 +29,7 @@
 #include <condition_variable>
 #include <csignal>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -859,6 +860,73 @@ TEST(Unload, WhileDataFlowsAndCleanStop)
     EXPECT_NE(out.find("leaf_x"), std::string::npos) << "the refusal must name the parameter:\n" << out;
   }
   std::remove(log.c_str());
+}
+
+// ---------------------------------------------------------------------------------------------
+// CloudFileSource: a PCD file -> the pipeline; a missing file is refused at start-up.
+namespace
+{
+/// Writes the cloud's x y z rgb as an ASCII PCD (organized, NaN kept; rgb as packed UINT32).
+void writeAsciiPcd(const sensor_msgs::PointCloud2& c, const std::string& path)
+{
+  std::ofstream f(path);
+  f << "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\n"
+    << "WIDTH " << c.width << "\nHEIGHT " << c.height << "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS "
+    << std::size_t(c.width) * c.height << "\nDATA ascii\n";
+  f.precision(9);
+  for (std::size_t i = 0; i < std::size_t(c.width) * c.height; ++i)
+  {
+    float v[3];
+    uint32_t rgb;
+    std::memcpy(v, &c.data[i * c.point_step], 12);
+    std::memcpy(&rgb, &c.data[i * c.point_step + 16], 4);
+    for (int k = 0; k < 3; ++k)
+    {
+      if (std::isnan(v[k]))
+        f << "nan";
+      else
+        f << v[k];
+      f << ' ';
+    }
+    f << rgb << '\n';
+  }
+}
+}  // namespace
+
+TEST(FileSource, FileToPipeline)
+{
+  ros::NodeHandle nh;
+  const std::string path = "/tmp/tabletop_file_source_" + std::to_string(getpid()) + ".pcd";
+  writeAsciiPcd(truth().cloud, path);
+  Collector<ObjectArray> objects(nh, "/fs/objects");
+  ros::param::set("/fs/cloud_file_source/file", path);
+  ros::param::set("/fs/cloud_file_source/rate", 2.0);
+  ASSERT_TRUE(ros::service::waitForService("/fs/manager/load_nodelet", ros::Duration(30.0)));
+  nodelet::NodeletLoad load;
+  load.request.name = "/fs/cloud_file_source";
+  load.request.type = "tabletop_segmentation/CloudFileSource";
+  ASSERT_TRUE(ros::service::call("/fs/manager/load_nodelet", load));
+  ASSERT_TRUE(load.response.success);
+
+  auto a = objects.waitMatch([](const ObjectArray& m) { return !m.objects.empty(); }, 60.0);
+  ASSERT_TRUE(a) << "no objects from the file";
+  ObjectArray copy = *a;
+  EXPECT_GT(copy.header.stamp.toSec(), 0.0);
+  copy.header.stamp = kStamp;
+  for (auto& o : copy.objects)
+    o.centroid_stamped.header.stamp = kStamp;
+  checkObjects(copy, {0, 1, 2}, "from the PCD file");
+
+  ros::param::set("/fs/missing_source/file", "/nonexistent/scene.pcd");
+  nodelet::NodeletLoad bad;
+  bad.request.name = "/fs/missing_source";
+  bad.request.type = "tabletop_segmentation/CloudFileSource";
+  const bool called = ros::service::call("/fs/manager/load_nodelet", bad);
+  EXPECT_FALSE(called && bad.response.success) << "a missing file must be refused";
+  nodelet::NodeletList list;
+  ASSERT_TRUE(ros::service::call("/fs/manager/list", list)) << "the manager must survive";
+  EXPECT_EQ(std::count(list.response.nodelets.begin(), list.response.nodelets.end(), "/fs/missing_source"), 0);
+  std::remove(path.c_str());
 }
 
 int main(int argc, char** argv)
