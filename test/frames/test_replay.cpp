@@ -363,7 +363,28 @@ TEST_F(Replay, MovingCameraInBaseFrame)
 
   // Per view: frame, table against the truth, objects against the offline pipeline on the cloud
   // transformed with the bag's own transforms, and inside their true objects.
-  std::map<int, std::vector<Eigen::Vector3d>> per_object;  // truth object index -> measured centroid per view
+  // Per true object, the centroid of everything the pipeline found inside it (all pieces, point-weighted).
+  auto objectCentroids = [&](const tabletop_segmentation::ObjectArray& msg)
+  {
+    std::map<int, std::pair<Eigen::Vector3d, double>> sums;
+    for (const auto& o : msg.objects)
+    {
+      const Eigen::Vector3d c(o.centroid.x, o.centroid.y, o.centroid.z);
+      const int k = nearestObject(truth, c, 1.0);
+      if (k < 0) continue;
+      const auto& t = truth.objects[static_cast<std::size_t>(k)];
+      if ((t.center - c).head<2>().norm() > 0.5 * t.dims.head<2>().norm() + 0.01) continue;
+      auto it = sums.find(k);
+      if (it == sums.end()) it = sums.emplace(k, std::make_pair(Eigen::Vector3d::Zero().eval(), 0.0)).first;
+      it->second.first += c * static_cast<double>(o.point_count);
+      it->second.second += o.point_count;
+    }
+    std::map<int, Eigen::Vector3d> out;
+    for (const auto& entry : sums)
+      if (entry.second.second > 0) out[entry.first] = entry.second.first / entry.second.second;
+    return out;
+  };
+  std::map<int, std::vector<Eigen::Vector3d>> per_object;  // truth object index -> its measured centroid per view
   double worst_angle = 0, worst_offline = 0;
   int inside = 0, outside = 0;
   for (const auto& msg : objects.get())
@@ -403,13 +424,11 @@ TEST_F(Replay, MovingCameraInBaseFrame)
       const double reach = 0.5 * t.dims.head<2>().norm() + 0.01;
       if ((t.center - c).head<2>().norm() <= reach && c.z() > truth.table_height &&
           c.z() < t.center.z() + 0.5 * t.dims.z() + 0.01)
-      {
         ++inside;
-        per_object[k].push_back(c);
-      }
       else
         ++outside;
     }
+    for (const auto& entry : objectCentroids(*msg)) per_object[entry.first].push_back(entry.second);
   }
   EXPECT_GE(inside, 3 * static_cast<int>(truth.frames.size()));
   EXPECT_LE(outside, inside / 10) << outside << " measured objects are not inside any true object";
@@ -489,6 +508,32 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   EXPECT_GE(compared, 2);
   EXPECT_EQ(revealed, compared)
       << "the fused cloud should cover more of every object seen from several sides than any single view";
+
+  // Once every side is fused, an object's centroid no longer depends on the view: the fused results
+  // of frames 2..5 (each the last 3 viewpoints) agree within 1 cm.
+  std::map<int, std::vector<Eigen::Vector3d>> fused_centroids;
+  int fused_results = 0;
+  for (const auto& msg : fused_objects.get())
+  {
+    const int frame = truth.frameOf(msg->header.stamp);
+    if (frame < 2) continue;  // fewer than 3 views fused yet
+    EXPECT_EQ(msg->header.frame_id, "base_link");
+    ++fused_results;
+    for (const auto& entry : objectCentroids(*msg)) fused_centroids[entry.first].push_back(entry.second);
+  }
+  EXPECT_GE(fused_results, 3);
+  for (const auto& entry : fused_centroids)
+  {
+    double spread = 0;
+    for (const auto& a : entry.second)
+      for (const auto& b : entry.second) spread = std::max(spread, (a - b).norm());
+    std::cout << "object " << truth.objects[static_cast<std::size_t>(entry.first)].label << ": fused centroid over "
+              << entry.second.size() << " fused results spreads " << spread << " m\n";
+    EXPECT_EQ(entry.second.size(), static_cast<std::size_t>(fused_results))
+        << "object " << truth.objects[static_cast<std::size_t>(entry.first)].label << " missing from a fused result";
+    EXPECT_LT(spread, 0.01) << "object " << truth.objects[static_cast<std::size_t>(entry.first)].label;
+  }
+  EXPECT_EQ(fused_centroids.size(), truth.objects.size());
 
   // Services: ~publish republishes the fusion of the last 3 views; after ~reset it is empty.
   std_srvs::Trigger publish;
