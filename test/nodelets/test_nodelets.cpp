@@ -820,15 +820,15 @@ TEST(Unload, WhileDataFlowsAndCleanStop)
     if (HasFatalFailure())
       return;
 
-    // Frames keep flowing (20 Hz) while the stages are unloaded one by one, last stage first... and
-    // the first stage too, so data is in flight everywhere.
+    // Frames keep flowing (20 Hz) while the stages are unloaded one by one, middle stages while the
+    // entry stages still feed them, the entry stage last.
     int sec = 5000;
     ros::WallTimer feeder = nh.createWallTimer(ros::WallDuration(0.05), [&](const ros::WallTimerEvent&) {
       pub.publish(truth().cloud, ros::Time(++sec, 0));
     });
     const ros::Time before(sec + 3, 0);
     ASSERT_TRUE(objects.front()->waitFor(before, 30.0)) << "frames do not flow";
-    for (const char* s : {"voxel_grid", "clusters", "normals", "prism", "crop", "hull", "plane"})
+    for (const char* s : {"clusters", "normals", "hull", "prism", "plane", "crop", "voxel_grid"})
     {
       nodelet::NodeletUnload srv;
       srv.request.name = std::string("/child/") + s;
