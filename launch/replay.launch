@@ -21,6 +21,7 @@
   <arg name="input" default="/camera/depth_registered/points"/>
   <arg name="target_frame" default="base_link"/>  <!-- "" = the cloud's own frame (plane axis estimated) -->
   <arg name="tf_timeout" default="0.3"/>       <!-- wall seconds to wait for a transform -->
+  <arg name="tf_cache_time" default="30.0"/>   <!-- seconds of tf history each buffer keeps -->
   <arg name="up_x" default="0.0"/>
   <arg name="up_y" default="0.0"/>
   <arg name="up_z" default="1.0"/>
@@ -53,6 +54,7 @@
           args="load tabletop_segmentation/CloudTransformer /$(arg ns)/manager">
       <param name="target_frame" value="$(arg target_frame)"/>
       <param name="tf_timeout" value="$(arg tf_timeout)"/>
+      <param name="tf_cache_time" value="$(arg tf_cache_time)"/>
       <param name="lazy" value="$(arg lazy)"/>
       <remap from="~input" to="$(arg input)"/>
     </node>
@@ -68,6 +70,7 @@
             args="load tabletop_segmentation/CloudAccumulator /$(arg ns)/manager">
         <param name="fixed_frame" value="$(eval target_frame if target_frame != '' else 'base_link')"/>
         <param name="tf_timeout" value="$(arg tf_timeout)"/>
+        <param name="tf_cache_time" value="$(arg tf_cache_time)"/>
         <param name="max_views" value="$(arg max_views)"/>
         <param name="leaf_size" value="$(arg leaf_size)"/>
         <remap from="~input" to="$(arg input)"/>

@@ -96,10 +96,14 @@ void TransformGate::onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_stati
           5.0, name_ << ": ignoring transform " << t.header.frame_id << " -> " << t.child_frame_id << ": " << e.what());
       continue;
     }
+    std::lock_guard<std::mutex> lock(mutex_);
     if (is_static)
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
       statics_[t.child_frame_id] = t;
+    else
+    {
+      const ros::WallTime now = ros::WallTime::now();
+      recent_.emplace_back(now, t);
+      while (!recent_.empty() && (now - recent_.front().first).toSec() > 2.0) recent_.pop_front();
     }
   }
 }
@@ -131,14 +135,31 @@ void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
   if (!buffer_) return;
   buffer_->clear();
   std::map<std::string, geometry_msgs::TransformStamped> statics;
+  std::vector<geometry_msgs::TransformStamped> kept;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     statics = statics_;
+    // The jump is noticed when this process sees the new clock, which may come after the first
+    // transforms of the new time line: keep the recent ones stamped nearer the new time than the old.
+    const ros::Time middle = to + ros::Duration((from - to).toSec() / 2.0);
+    for (const auto& entry : recent_)
+      if (entry.second.header.stamp <= middle) kept.push_back(entry.second);
+    recent_.clear();
   }
   for (const auto& entry : statics) buffer_->setTransform(entry.second, "tf (kept static)", true);
+  for (const auto& t : kept)
+  {
+    try
+    {
+      buffer_->setTransform(t, "tf (new time line)", false);
+    }
+    catch (const tf2::TransformException&)
+    {
+    }
+  }
   ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << to << " (" << std::fixed
                         << std::setprecision(3) << (from - to).toSec() << " s): tf buffer reset, " << statics.size()
-                        << " static transform(s) kept");
+                        << " static transform(s) kept, " << kept.size() << " transform(s) of the new time line kept");
 }
 
 void TransformGate::onReset(std::function<void()> callback)

@@ -49,6 +49,7 @@ Scenes:
 Timing and frames:
   --rate HZ            clouds per second (default 2)
   --start SEC          stamp of the first cloud, seconds (default 1000)
+  --lead-in SEC        the bag starts (with /tf_static) SEC before the first cloud (default 1)
   --topic NAME         cloud topic (default /camera/depth_registered/points)
   --base-frame NAME    (default base_link)
   --camera-frame NAME  optical frame of the clouds (default camera_rgb_optical_frame); its parent
@@ -68,7 +69,7 @@ struct Options
                                    camera_frame = "camera_rgb_optical_frame", camera_mode = "static";
   uint32_t seed = 1;
   int frames = 6, views = 3, missing_first = 0;
-  double rate = 2.0, start = 1000.0;
+  double rate = 2.0, start = 1000.0, lead_in = 1.0;
   bool simple = false, noise = true, static_tf = false, compress = false;
   bool have_pose = false;
   Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();
@@ -148,6 +149,11 @@ Options parse(int argc, char** argv)
     {
       o.start = toNumber(a, value());
       if (!(o.start >= 1.0 && o.start < 4e9)) fail("--start must be in [1, 4e9) s");
+    }
+    else if (a == "--lead-in")
+    {
+      o.lead_in = toNumber(a, value());
+      if (!(o.lead_in >= 0.0 && o.lead_in <= 60.0)) fail("--lead-in must be in [0, 60] s");
     }
     else if (a == "--topic")
       o.topic = value();
@@ -328,7 +334,9 @@ int main(int argc, char** argv)
   statics.transforms.push_back(toTransform(optical_in_link, link, o.camera_frame, start));
   if (o.static_tf) statics.transforms.push_back(toTransform(cameraLink(0), o.base, link, start));
   const ros::Duration lead(std::min(0.01, 0.25 / o.rate));
-  bag.write("/tf_static", start - lead - lead, statics, latched);
+  // The bag starts --lead-in seconds before the first cloud (with /tf_static), as a recording that
+  // was started before the camera: listeners that connect late still get every cloud.
+  bag.write("/tf_static", start - lead - ros::Duration(o.lead_in), statics, latched);
 
   for (int i = 0; i < frames; ++i)
   {

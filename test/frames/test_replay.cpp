@@ -213,6 +213,14 @@ std::size_t occupiedVoxels(const std::vector<Eigen::Vector3d>& points, double le
   return cells.size();
 }
 
+template <class C>
+std::string stampsOf(C& collector)
+{
+  std::ostringstream out;
+  for (const auto& m : collector.get()) out << m->header.stamp << " ";
+  return out.str();
+}
+
 Eigen::Isometry3d toEigen(const geometry_msgs::TransformStamped& t)
 {
   const auto& q = t.transform.rotation;
@@ -332,7 +340,7 @@ TEST_F(Replay, MovingCameraInBaseFrame)
                hasStamp(fused_labels, last) && hasStamp(fused_objects, last) && hasStamp(fused_cloud, last);
       },
       150.0))
-      << "per view: " << objects.size() << " results, " << labels.size()
+      << "per view: " << objects.size() << " results (" << stampsOf(objects) << "), " << labels.size()
       << " label clouds; fused: " << fused_objects.size() << " results, " << fused_labels.size() << " label clouds";
 
   // The clouds and transforms of the bag, composed here without tf2: the reference for the frames.
@@ -555,25 +563,29 @@ TEST_F(Replay, MovingCameraInBaseFrame)
 // Looping bag: after the clock jumps back, frames are processed again (the tf buffer was reset).
 TEST_F(Replay, LoopingBagKeepsWorking)
 {
+  const Truth truth = loadTruth(bagDir() + "/moving.truth");
+  const int per_loop = static_cast<int>(truth.frames.size());
+  ASSERT_GE(per_loop, 4);
   Collector<tabletop_segmentation::ObjectArray> objects;
   objects.start(nh_, "/tabletop/objects");
   Diagnostics diagnostics;
   diagnostics.start(nh_);
-  auto afterJump = [&]()
+  // Good results in the first loop after the first jump back (up to the next jump). At most the
+  // frame that races the jump (its transform arriving before the clock) may be lost.
+  auto secondLoop = [&]()
   {
     const auto msgs = objects.get();
-    for (std::size_t j = 1; j < msgs.size(); ++j)
-      if (msgs[j]->header.stamp < msgs[j - 1]->header.stamp)
-      {
-        int good = 0;
-        for (std::size_t k = j; k < msgs.size(); ++k)
-          if (msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link") ++good;
-        return good;
-      }
-    return -1;
+    std::size_t j = 1;
+    while (j < msgs.size() && !(msgs[j]->header.stamp < msgs[j - 1]->header.stamp)) ++j;
+    if (j >= msgs.size()) return -1;
+    int good = 0;
+    for (std::size_t k = j; k < msgs.size() && (k == j || !(msgs[k]->header.stamp < msgs[k - 1]->header.stamp)); ++k)
+      if (msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link") ++good;
+    return good;
   };
-  ASSERT_TRUE(waitFor([&] { return afterJump() >= 4; }, 150.0))
-      << "results: " << objects.size() << ", good results after the jump: " << afterJump();
+  ASSERT_TRUE(waitFor([&] { return secondLoop() >= per_loop - 1; }, 60.0))
+      << "results: " << objects.size() << ", good results in the loop after the jump: " << secondLoop() << " of "
+      << per_loop;
   ASSERT_TRUE(waitFor(
       [&] {
         return diagnostics.number({"transformer", ": tf"}, "tf resets (clock jumped back)") >= 1;

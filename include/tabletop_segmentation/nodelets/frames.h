@@ -17,7 +17,9 @@
  * stamp and tf's reason.
  *
  * Clock jumps: when ros::Time::now() goes backwards (a looping bag with use_sim_time), the buffer
- * is cleared (static transforms are kept: they are re-inserted), a warning says so, the reset is
+ * is cleared (static transforms are kept: they are re-inserted, and so are the dynamic ones received
+ * in the last 2 s that are stamped nearer the new time than the old one: they belong to the new time
+ * line but may arrive before this process sees the new clock), a warning says so, the reset is
  * counted and every callback given to onReset() runs (e.g. to clear synchronizers or accumulated
  * views). Frames after the jump are processed as soon as their transforms arrive.
  *
@@ -38,6 +40,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -116,8 +119,9 @@ private:
   std::unique_ptr<ros::AsyncSpinner> tf_spinner_;
   ros::Subscriber tf_sub_, tf_static_sub_;
 
-  mutable std::mutex mutex_;                                        // guards everything below
-  std::map<std::string, geometry_msgs::TransformStamped> statics_;  // by child frame
+  mutable std::mutex mutex_;                                                      // guards everything below
+  std::map<std::string, geometry_msgs::TransformStamped> statics_;                // by child frame
+  std::deque<std::pair<ros::WallTime, geometry_msgs::TransformStamped>> recent_;  // dynamic, last 2 s (wall)
   std::vector<std::function<void()>> reset_callbacks_;
   ros::Time last_now_;
   uint64_t transformed_ = 0, passed_ = 0, dropped_ = 0, resets_ = 0;
