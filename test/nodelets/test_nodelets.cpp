@@ -51,16 +51,29 @@ ros::Time stampOf(const M& m)
   return m.header.stamp;
 }
 template <>
+ros::Time stampOf(const dynamic_reconfigure::Config&)
+{
+  return ros::Time();
+}
+template <>
 ros::Time stampOf(const visualization_msgs::MarkerArray& m)
 {
   return m.markers.empty() ? ros::Time() : m.markers.front().header.stamp;
 }
 
+/// Anything that can tell whether a frame with a stamp reached it (for the warm-up).
+struct Seen
+{
+  virtual ~Seen() = default;
+  virtual bool seen(const ros::Time& stamp, double timeout) = 0;
+};
+
 /// Collects the messages of one topic; waitFor() blocks (with a timeout) until one with the stamp arrived.
 template <class M>
-class Collector
+class Collector : public Seen
 {
 public:
+  bool seen(const ros::Time& stamp, double timeout) override { return waitFor(stamp, timeout) != nullptr; }
   Collector(ros::NodeHandle& nh, const std::string& topic) : topic_(topic)
   {
     sub_ = nh.subscribe(topic, 100, &Collector::callback, this);
@@ -172,22 +185,40 @@ std::string inputTopic()
   return t;
 }
 
-/// Publishes warm-up frames (stamps 1, 2, ...) until every prefix answered one: from then on the
-/// chain is connected end to end and each further frame must give exactly one result.
-void warmUp(ScenePublisher& pub, std::vector<std::unique_ptr<Collector<ObjectArray>>>& objects,
-            const sensor_msgs::PointCloud2& cloud)
+/// Publishes warm-up frames (stamps 1001, 1002, ...) until every watched topic got one: from then on
+/// the pipelines are connected end to end (and so are the test's own subscriptions), and each
+/// further frame must give exactly one result on each.
+void warmUpAll(ScenePublisher& pub, const std::vector<Seen*>& watched, const sensor_msgs::PointCloud2& cloud)
 {
   for (int attempt = 1; attempt <= 30; ++attempt)
   {
     const ros::Time stamp(1000 + attempt, 0);
     pub.publish(cloud, stamp);
     bool all = true;
-    for (auto& c : objects)
-      all = all && c->waitFor(stamp, 2.0) != nullptr;
+    for (Seen* c : watched)
+      all = all && c->seen(stamp, 2.0);
     if (all)
       return;
   }
   FAIL() << "the pipelines never answered a warm-up frame";
+}
+
+template <class... Lists>
+void warmUp(ScenePublisher& pub, const sensor_msgs::PointCloud2& cloud, Lists&... lists)
+{
+  std::vector<Seen*> watched;
+  auto add = [&](auto& list) {
+    for (auto& c : list)
+      watched.push_back(c.get());
+  };
+  (add(lists), ...);
+  warmUpAll(pub, watched, cloud);
+}
+
+void warmUp(ScenePublisher& pub, std::vector<std::unique_ptr<Collector<ObjectArray>>>& objects,
+            const sensor_msgs::PointCloud2& cloud)
+{
+  warmUp(pub, cloud, objects);
 }
 
 struct Truth
@@ -344,7 +375,8 @@ TEST(Scene, ChainAndComposite)
     tables.emplace_back(new Collector<tabletop_segmentation::Table>(nh, base + "/hull/table"));
   }
   ASSERT_TRUE(pub.waitSubscribers(1, 30.0));
-  warmUp(pub, objects, truth().cloud);
+  warmUp(pub, truth().cloud, objects, labels, biggest, centroids, biggest_centroid, markers, clouds, indices, models,
+         polygons, tables);
   if (HasFatalFailure())
     return;
 
@@ -619,7 +651,7 @@ TEST(BadInput, EmptyResultsAndRecovery)
     tables.emplace_back(new Collector<tabletop_segmentation::Table>(nh, base + "/hull/table"));
   }
   ASSERT_TRUE(pub.waitSubscribers(1, 30.0));
-  warmUp(pub, objects, truth().cloud);
+  warmUp(pub, truth().cloud, objects, clouds, tables);
   if (HasFatalFailure())
     return;
 
