@@ -35,7 +35,7 @@ AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& trans
             pcl::transformPointCloud(*c, *out, affine, true);
           // PCL copies the viewpoint unchanged; move it too, so that normals are still turned
           // towards the sensor (the crease refinement and the up-axis estimate depend on it).
-          out->sensor_origin_.head<3>() = affine * c->sensor_origin_.template head<3>();
+          out->sensor_origin_.template head<3>() = affine * c->sensor_origin_.template head<3>();
           out->sensor_orientation_ = Eigen::Quaternionf(affine.rotation()) * c->sensor_orientation_;
           return CloudConstPtr<PointT>(out);
         }
