@@ -14,6 +14,7 @@ add_library(tabletop_nodelets
   src/nodelets/euclidean_clusters.cpp
   src/nodelets/tabletop_segmentation.cpp
   src/nodelets/cloud_file_source.cpp
+  src/nodelets/frames.cpp
 )
 target_include_directories(tabletop_nodelets PUBLIC include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
 target_link_libraries(tabletop_nodelets PUBLIC tabletop_core ${catkin_LIBRARIES})

@@ -32,8 +32,11 @@
   <arg name="ns" default="tabletop"/>
   <arg name="lazy" default="true"/>
   <arg name="rviz" default="false"/>
+  <arg name="gate" default="transformer"/>     <!-- transformer: a CloudTransformer nodelet in front of the
+                                                    pipeline; composite: the composite's own ~target_frame -->
 
-  <arg name="transform" value="$(eval target_frame != '')"/>
+  <arg name="transform" value="$(eval target_frame != '' and gate == 'transformer')"/>
+  <arg name="robot_frame" value="$(eval target_frame != '')"/>
   <arg name="loop_flag" value="$(eval '-l' if str(loop).lower() in ('true', '1') else '')"/>
   <arg name="wait_flag" value="$(eval '--wait-for-subscribers' if str(wait_for_subscribers).lower() in ('true', '1') else '')"/>
 
@@ -46,7 +49,7 @@
     <arg name="composite" value="true"/>
     <arg name="config" value="$(arg config)"/>
     <arg name="lazy" value="$(arg lazy)"/>
-    <arg name="input" value="$(eval 'transformer/output' if target_frame != '' else input)"/>
+    <arg name="input" value="$(eval 'transformer/output' if (target_frame != '' and gate == 'transformer') else input)"/>
   </include>
 
   <group ns="$(arg ns)">
@@ -58,7 +61,9 @@
       <param name="lazy" value="$(arg lazy)"/>
       <remap from="~input" to="$(arg input)"/>
     </node>
-    <group if="$(arg transform)">
+    <param if="$(eval target_frame != '' and gate == 'composite')" name="segmentation/target_frame" value="$(arg target_frame)"/>
+    <param if="$(eval target_frame != '' and gate == 'composite')" name="segmentation/tf_timeout" value="$(arg tf_timeout)"/>
+    <group if="$(arg robot_frame)">
       <param name="segmentation/plane/axis_mode" value="fixed"/>
       <param name="segmentation/plane/axis_x" value="$(arg up_x)"/>
       <param name="segmentation/plane/axis_y" value="$(arg up_y)"/>

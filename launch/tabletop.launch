@@ -19,6 +19,12 @@
     <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else manager)"/>
     <node if="$(eval manager == '')" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen">
       <param name="num_worker_threads" value="$(arg manager_threads)"/>
+      <!-- glibc returns every buffer over 128 KiB to the kernel on free, so each 640x480 frame's
+           buffers are paged in again (measured, bench/: 75 % of the chain's CPU). Keeping them mapped
+           costs ~100 MB of address space and makes the chain 4x cheaper than pcl_ros's. -->
+      <env name="MALLOC_MMAP_THRESHOLD_" value="536870912"/>
+      <env name="MALLOC_TRIM_THRESHOLD_" value="536870912"/>
+      <env name="MALLOC_TOP_PAD_" value="67108864"/>
     </node>
 
     <group unless="$(arg composite)">

@@ -85,6 +85,7 @@ void StageNodelet::onInit()
   updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
   updater_->setHardwareID("none");
   updater_->add("frames", &stats_, &FrameStats::report);
+  addDiagnostics(*updater_);
   diagnostics_timer_ = pnh_->createTimer(ros::Duration(1.0), &StageNodelet::updateDiagnostics, this);
 
   onInitPostProcess();

@@ -12,6 +12,7 @@
 #include <tabletop_segmentation/PrismConfig.h>
 #include <tabletop_segmentation/VoxelGridConfig.h>
 #include <tabletop_segmentation/nodelets/base.h>
+#include <tabletop_segmentation/nodelets/frames.h>
 #include <tabletop_segmentation/nodelets/results.h>
 #include <tabletop_segmentation/pipeline.h>
 
@@ -33,6 +34,13 @@ class TabletopSegmentationNodelet : public StageNodelet
 protected:
   void initParams() override
   {
+    std::string target_frame;
+    pnh_->param<std::string>("target_frame", target_frame, "");
+    if (!target_frame.empty())
+    {
+      frames_.init(*nh_, *pnh_, getName());  // throws std::invalid_argument for a bad ~tf_timeout
+      use_frames_ = true;
+    }
     voxel_grid_ = makeParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>("voxel_grid", "voxel_grid");
     crop_ = makeParams<CropParams, tabletop_segmentation::CropConfig>("crop", "crop");
     normals_ = makeParams<NormalParams, tabletop_segmentation::NormalsConfig>("normals", "normals");
@@ -83,8 +91,13 @@ private:
     return p;
   }
 
-  void onCloud(const CloudMessageConstPtr& msg)
+  void onCloud(const CloudMessageConstPtr& in_msg)
   {
+    // ~target_frame: the cloud is moved into it with tf2 at its stamp (bounded wait), or the
+    // frame is dropped and counted (warning throttled) when there is no transform.
+    const CloudMessageConstPtr msg = use_frames_ ? frames_.apply(in_msg, layout_request_) : in_msg;
+    if (!msg)
+      return;
     FrameTimer timer(stats_);
     publishAddress(*msg, true);
     PipelineParams params = currentParams();
@@ -205,6 +218,15 @@ private:
   FinalOutputs out_;
   ros::Publisher voxel_pub_, crop_pub_, normals_pub_, plane_output_pub_, plane_inliers_pub_, plane_model_pub_,
       plane_table_pub_, hull_output_pub_, hull_polygon_pub_, hull_table_pub_, prism_output_pub_, prism_indices_pub_;
+
+  TransformGate frames_;     ///< ~target_frame (unused when empty)
+  bool use_frames_ = false;
+
+  void addDiagnostics(diagnostic_updater::Updater& updater) override
+  {
+    if (use_frames_)
+      updater.add("tf", &frames_, &TransformGate::report);
+  }
 };
 
 }  // namespace tabletop

@@ -413,6 +413,8 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     pcl::fromROSMsg(*clouds[msg->header.stamp], camera);
     const Eigen::Isometry3d base_optical = base_link[msg->header.stamp] * link_optical;
     pcl::transformPointCloud(camera, base, Eigen::Affine3f(base_optical.matrix().cast<float>()), true);
+    // The viewpoint moves with the cloud (as the pipeline's transform does): normals face the camera.
+    base.sensor_origin_.head<3>() = base_optical.translation().cast<float>();
     tabletop::PipelineResult<pcl::PointXYZRGB> offline;
     pipeline.process(base, offline);
     EXPECT_GE(offline.objects.size(), 3u);

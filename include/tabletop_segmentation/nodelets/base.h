@@ -64,6 +64,8 @@ protected:
   virtual void initParams() = 0;
   /// \brief Advertises the stage's outputs with advertiseOutput<T>().
   virtual void advertiseOutputs() = 0;
+  /// \brief Lets a stage add its own diagnostics tasks (called once, after the base's).
+  virtual void addDiagnostics(diagnostic_updater::Updater& /*updater*/) {}
 
   /// \brief A lazy publisher in the private namespace.
   template <class M>
