@@ -54,6 +54,11 @@ struct LoadedCloud
 /// x, y, z fields.
 LoadedCloud loadCloud(const std::string& path);
 
+/// \brief For a tool's main(): keeps large per-frame buffers mapped between frames (glibc would
+/// return them to the kernel and fault them in again; measured in bench/: 23 -> 15 ms median per
+/// mOSD frame). Process-wide, so it is the program's choice, never the core's.
+void keepLargeBuffersMapped();
+
 /// \brief Converts an in-memory PCLPointCloud2 the same way loadCloud does (path is only recorded).
 /// Throws CloudIoError when x/y/z are missing or the blob is inconsistent.
 LoadedCloud cloudFromBlob(const pcl::PCLPointCloud2& blob, const std::string& path = "");

@@ -53,12 +53,7 @@ protected:
 
   void advertiseOutputs() override
   {
-    out_.objects = advertiseOutput<tabletop_segmentation::ObjectArray>("objects");
-    out_.biggest = advertiseOutput<CloudMessage>("biggest");
-    out_.labels = advertiseOutput<sensor_msgs::PointCloud2>("labels");
-    out_.centroids = advertiseOutput<geometry_msgs::PoseArray>("centroids");
-    out_.biggest_centroid = advertiseOutput<geometry_msgs::PointStamped>("biggest_centroid");
-    out_.markers = advertiseOutput<visualization_msgs::MarkerArray>("markers");
+    out_ = advertiseFinalOutputs();
     voxel_pub_ = advertiseOutput<CloudMessage>("voxel_grid/output");
     crop_pub_ = advertiseOutput<CloudMessage>("crop/output");
     normals_pub_ = advertiseOutput<CloudMessage>("normals/output");

@@ -1,4 +1,3 @@
-#include <malloc.h>
 // tabletop_eval: runs the pipeline on every labelled PCD of a directory and prints accuracy and timing.
 #include <tabletop_segmentation/cloud_io.h>
 #include <tabletop_segmentation/eval.h>
@@ -95,11 +94,7 @@ std::string csvReport(const tabletop::EvalReport& rep)
 
 int main(int argc, char** argv)
 {
-  // Keep large per-frame buffers mapped between frames (glibc would return and re-fault them:
-  // measured in bench/, 23 -> 15 ms median per mOSD frame). Process-wide, so set here, not in the core.
-  mallopt(M_MMAP_THRESHOLD, 512 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  mallopt(M_TOP_PAD, 64 << 20);
+  tabletop::keepLargeBuffersMapped();
   std::string dir, config, csv;
   std::size_t limit = 0;
   bool verbose = false;

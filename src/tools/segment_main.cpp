@@ -1,4 +1,3 @@
-#include <malloc.h>
 // tabletop_segment: runs the tabletop pipeline on .pcd / .ply files and writes per-point labels.
 #include <sys/stat.h>
 #include <tabletop_segmentation/cloud_io.h>
@@ -214,11 +213,7 @@ bool ensureDirectory(const std::string& dir, const char* what)
 
 int main(int argc, char** argv)
 {
-  // Keep large per-frame buffers mapped between frames (glibc would return and re-fault them:
-  // measured in bench/, 23 -> 15 ms median per mOSD frame). Process-wide, so set here, not in the core.
-  mallopt(M_MMAP_THRESHOLD, 512 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  mallopt(M_TOP_PAD, 64 << 20);
+  tabletop::keepLargeBuffersMapped();
   Options opt;
   for (int i = 1; i < argc; ++i)
   {

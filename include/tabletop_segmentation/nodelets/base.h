@@ -13,6 +13,11 @@
 
 #include <tabletop_segmentation/nodelets/cloud.h>
 #include <tabletop_segmentation/nodelets/params_ros.h>
+#include <tabletop_segmentation/nodelets/results.h>
+
+#include <geometry_msgs/PointStamped.h>
+#include <geometry_msgs/PoseArray.h>
+#include <sensor_msgs/PointCloud2.h>
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <message_filters/subscriber.h>
@@ -72,6 +77,20 @@ protected:
   ros::Publisher advertiseOutput(const std::string& topic, bool latch = false)
   {
     return advertise<M>(*pnh_, topic, 1, latch);
+  }
+
+  /// \brief The six final outputs (~objects, ~biggest, ~labels, ~centroids, ~biggest_centroid,
+  /// ~markers), as the clusters stage and the composite both publish them.
+  FinalOutputs advertiseFinalOutputs()
+  {
+    FinalOutputs out;
+    out.objects = advertiseOutput<tabletop_segmentation::ObjectArray>("objects");
+    out.biggest = advertiseOutput<CloudMessage>("biggest");
+    out.labels = advertiseOutput<sensor_msgs::PointCloud2>("labels");
+    out.centroids = advertiseOutput<geometry_msgs::PoseArray>("centroids");
+    out.biggest_centroid = advertiseOutput<geometry_msgs::PointStamped>("biggest_centroid");
+    out.markers = advertiseOutput<visualization_msgs::MarkerArray>("markers");
+    return out;
   }
 
   /// \brief Typed cloud of an incoming message (see resolveCloud). On failure: warns (throttled)
