@@ -12,6 +12,7 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#include <tabletop_segmentation/malloc_tuning.h>
 #include <tabletop_segmentation/point_types.h>
 
 #include <cstdint>
@@ -53,11 +54,6 @@ struct LoadedCloud
 /// missing, unreadable, empty or malformed file, a file that is not a point cloud, or one without
 /// x, y, z fields.
 LoadedCloud loadCloud(const std::string& path);
-
-/// \brief For a tool's main(): keeps large per-frame buffers mapped between frames (glibc would
-/// return them to the kernel and fault them in again; measured in bench/: 23 -> 15 ms median per
-/// mOSD frame). Process-wide, so it is the program's choice, never the core's.
-void keepLargeBuffersMapped();
 
 /// \brief Converts an in-memory PCLPointCloud2 the same way loadCloud does (path is only recorded).
 /// Throws CloudIoError when x/y/z are missing or the blob is inconsistent.

@@ -1,6 +1,7 @@
 #include <tabletop_segmentation/nodelets/base.h>
 
 #include <tabletop_segmentation/CloudAddress.h>
+#include <tabletop_segmentation/malloc_tuning.h>
 
 #include <map>
 
@@ -66,6 +67,18 @@ void StageNodelet::onInit()
   if (queue_size_ < 1)
     refuse(pnh_->resolveName("queue_size") + " = " + std::to_string(queue_size_) + " must be >= 1");
   pnh_->param("debug_addresses", debug_addresses_, false);
+  bool keep_mapped = true;
+  pnh_->param("keep_buffers_mapped", keep_mapped, true);
+  if (keep_mapped)
+  {
+    // Once per process (the manager), whoever of our nodelets loads first: see malloc_tuning.h.
+    static std::once_flag once;
+    std::call_once(once, [this] {
+      keepLargeBuffersMapped();
+      NODELET_INFO("keeping large buffers mapped in this manager (glibc mmap/trim thresholds raised; "
+                   "~keep_buffers_mapped:=false to keep glibc's defaults)");
+    });
+  }
   try
   {
     initParams();

@@ -1,4 +1,3 @@
-#include <malloc.h>
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/conversions.h>
@@ -504,13 +503,6 @@ void writeTextAtomic(const std::string& path, const std::string& text)
   ::umask(mask);
   ::chmod(tmp.c_str(), 0666 & ~mask);
   commitTemp(tmp, path);
-}
-
-void keepLargeBuffersMapped()
-{
-  mallopt(M_MMAP_THRESHOLD, 512 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  mallopt(M_TOP_PAD, 64 << 20);
 }
 
 }  // namespace tabletop
