@@ -18,6 +18,8 @@ add_library(tabletop_nodelets
 )
 target_include_directories(tabletop_nodelets PUBLIC include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
 target_link_libraries(tabletop_nodelets PUBLIC tabletop_core ${catkin_LIBRARIES})
+# An unresolved template instance must fail the build, not the manager at the first frame that needs it.
+target_link_options(tabletop_nodelets PRIVATE -Wl,--no-undefined)
 add_dependencies(tabletop_nodelets ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
 
 # Every nodelet also runs as its own node.
@@ -79,4 +81,8 @@ if(CATKIN_ENABLE_TESTING)
   endif()
 
   # Offline checks of the message conversions (no master).
+  catkin_add_gtest(test_cloud_message test/nodelets/test_cloud_message.cpp)
+  if(TARGET test_cloud_message)
+    target_link_libraries(test_cloud_message tabletop_nodelets gtest_main)
+  endif()
 endif()

@@ -178,14 +178,25 @@ void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineRes
 #define TABLETOP_INSTANTIATE(T)                                                                                   \
   template void TabletopPipeline::process<T>(const pcl::PointCloud<T>&, PipelineResult<T>&) const;              \
   template void propagateLabels<T>(const pcl::PointCloud<T>&, const std::vector<int>&, const std::vector<uint32_t>&, \
-                                   const TablePlane&, float, std::vector<uint32_t>&);                           \
-  template void propagateLabelsByGrid<T, WithNormal<T>::type>(                                                  \
-      const pcl::PointCloud<T>&, const pcl::PointCloud<WithNormal<T>::type>&, const std::vector<uint32_t>&,     \
-      const VoxelGridParams&, const TablePlane&, float, std::vector<uint32_t>&);                                \
-  template void propagateLabelsByGrid<T, T>(const pcl::PointCloud<T>&, const pcl::PointCloud<T>&,               \
-                                            const std::vector<uint32_t>&, const VoxelGridParams&,               \
-                                            const TablePlane&, float, std::vector<uint32_t>&);
+                                   const TablePlane&, float, std::vector<uint32_t>&);
 TABLETOP_FOR_INPUT_TYPES(TABLETOP_INSTANTIATE)
 #undef TABLETOP_INSTANTIATE
+
+// Every full-resolution type with every voxel type: the clusters nodelet may get its labelled voxels
+// from another normal estimator (e.g. PointNormal voxels for an XYZRGB input).
+#define TABLETOP_INSTANTIATE_GRID(T, V)                                                                           \
+  template void propagateLabelsByGrid<T, V>(const pcl::PointCloud<T>&, const pcl::PointCloud<V>&,               \
+                                            const std::vector<uint32_t>&, const VoxelGridParams&,               \
+                                            const TablePlane&, float, std::vector<uint32_t>&);
+#define TABLETOP_INSTANTIATE_GRID_XYZ(V) TABLETOP_INSTANTIATE_GRID(pcl::PointXYZ, V)
+#define TABLETOP_INSTANTIATE_GRID_XYZRGB(V) TABLETOP_INSTANTIATE_GRID(pcl::PointXYZRGB, V)
+#define TABLETOP_INSTANTIATE_GRID_XYZI(V) TABLETOP_INSTANTIATE_GRID(pcl::PointXYZI, V)
+TABLETOP_FOR_ALL_TYPES(TABLETOP_INSTANTIATE_GRID_XYZ)
+TABLETOP_FOR_ALL_TYPES(TABLETOP_INSTANTIATE_GRID_XYZRGB)
+TABLETOP_FOR_ALL_TYPES(TABLETOP_INSTANTIATE_GRID_XYZI)
+#undef TABLETOP_INSTANTIATE_GRID_XYZ
+#undef TABLETOP_INSTANTIATE_GRID_XYZRGB
+#undef TABLETOP_INSTANTIATE_GRID_XYZI
+#undef TABLETOP_INSTANTIATE_GRID
 
 }  // namespace tabletop

@@ -6,6 +6,7 @@
 #include <sensor_msgs/point_cloud2_iterator.h>
 
 #include <algorithm>
+#include <cstring>
 #include <sstream>
 
 namespace tabletop
@@ -47,11 +48,42 @@ uint32_t fieldSize(uint8_t datatype)
   }
 }
 
+// The PointCloud2's bytes straight into the typed cloud: one copy. (pcl::fromROSMsg first copies
+// the whole message into a pcl::PCLPointCloud2 and then converts that: a second 10 MB copy and
+// allocation per 640x480 frame.) The field matching is PCL's own (createMapping: same names, rgb
+// for rgba, adjacent fields coalesced); checkPointCloud2() has already bounded every offset.
 template <typename PointT>
 std::string convert(const sensor_msgs::PointCloud2& raw, AnyCloud& out)
 {
+  std::vector<pcl::PCLPointField> fields;
+  pcl_conversions::toPCL(raw.fields, fields);
+  pcl::MsgFieldMap map;
+  pcl::createMapping<PointT>(fields, map);
+
   auto cloud = boost::make_shared<pcl::PointCloud<PointT>>();
-  pcl::fromROSMsg(raw, *cloud);
+  pcl_conversions::toPCL(raw.header, cloud->header);
+  cloud->resize(std::size_t(raw.width) * raw.height);
+  cloud->width = raw.width;
+  cloud->height = raw.height;
+  cloud->is_dense = raw.is_dense != 0;
+  auto* dst = reinterpret_cast<uint8_t*>(cloud->points.data());
+  const uint8_t* data = raw.data.data();
+  for (uint32_t row = 0; row < raw.height; ++row)
+  {
+    const uint8_t* src = data + std::size_t(row) * raw.row_step;
+    if (map.size() == 1)  // the usual case: x y z (and rgb) in one run of bytes
+    {
+      const pcl::detail::FieldMapping m = map[0];
+      for (uint32_t col = 0; col < raw.width; ++col, src += raw.point_step, dst += sizeof(PointT))
+        std::memcpy(dst + m.struct_offset, src + m.serialized_offset, m.size);
+    }
+    else
+    {
+      for (uint32_t col = 0; col < raw.width; ++col, src += raw.point_step, dst += sizeof(PointT))
+        for (const auto& m : map)
+          std::memcpy(dst + m.struct_offset, src + m.serialized_offset, m.size);
+    }
+  }
   out = CloudConstPtr<PointT>(cloud);
   return "";
 }

@@ -1,0 +1,27 @@
+/**
+ * \file malloc_tuning.h
+ * \brief keepLargeBuffersMapped(): keeps large per-frame buffers mapped between frames.
+ *
+ * glibc returns every freed block above its mmap threshold (128 KiB at start, raised dynamically
+ * only up to the largest block freed so far, per arena) to the kernel, so each 640x480 frame's
+ * buffers are mapped and page-faulted in again on the next frame. Measured in bench/: that was
+ * 75 % of the nodelet chain's CPU, and 23 -> 15 ms median per mOSD frame for the core.
+ * Process-wide, so it is the program's choice (a tool's main(), or a nodelet's
+ * ~keep_buffers_mapped), never the core library's. Costs ~100 MB of address space that stays
+ * mapped after a peak.
+ */
+#pragma once
+
+#include <malloc.h>
+
+namespace tabletop
+{
+
+inline void keepLargeBuffersMapped()
+{
+  mallopt(M_MMAP_THRESHOLD, 512 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  mallopt(M_TOP_PAD, 64 << 20);
+}
+
+}  // namespace tabletop

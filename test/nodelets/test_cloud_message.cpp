@@ -1,0 +1,239 @@
+// Offline checks of CloudMessage's PointCloud2 decoding (no master): the one-copy decoder gives
+// exactly what pcl::fromROSMsg gives, for PCL's own layouts and for foreign ones (other field
+// order, padding inside points and at row ends, rgba, normals), through the wire format too.
+#include <tabletop_segmentation/nodelets/cloud.h>
+
+#include <gtest/gtest.h>
+#include <pcl_conversions/pcl_conversions.h>
+#include <ros/serialization.h>
+
+#include <cstring>
+#include <random>
+
+namespace
+{
+using tabletop::AnyCloud;
+using tabletop::CloudConstPtr;
+using tabletop::CloudMessage;
+using tabletop::LayoutRequest;
+
+std_msgs::Header header()
+{
+  std_msgs::Header h;
+  h.frame_id = "camera_rgb_optical_frame";
+  h.stamp = ros::Time(1797133225, 408474291);
+  h.seq = 7;
+  return h;
+}
+
+template <typename PointT>
+pcl::PointCloud<PointT> organized(uint32_t width, uint32_t height, unsigned seed)
+{
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  pcl::PointCloud<PointT> c(width, height);
+  for (auto& p : c.points)
+  {
+    p.x = u(rng);
+    p.y = u(rng);
+    p.z = 1.f + u(rng);
+    if constexpr (pcl::traits::has_color_v<PointT>)
+      p.rgba = static_cast<uint32_t>(rng());
+    if constexpr (pcl::traits::has_intensity_v<PointT>)
+      p.intensity = u(rng);
+    if constexpr (pcl::traits::has_normal_v<PointT>)
+    {
+      p.normal_x = u(rng);
+      p.normal_y = u(rng);
+      p.normal_z = u(rng);
+      p.curvature = u(rng);
+    }
+  }
+  c.points[3].x = c.points[3].y = c.points[3].z = std::numeric_limits<float>::quiet_NaN();
+  c.is_dense = false;
+  return c;
+}
+
+CloudMessage rawMessage(const sensor_msgs::PointCloud2& msg)
+{
+  CloudMessage m;
+  m.header = msg.header;
+  m.raw = boost::make_shared<sensor_msgs::PointCloud2>(msg);
+  return m;
+}
+
+template <typename PointT>
+CloudConstPtr<PointT> decode(const sensor_msgs::PointCloud2& msg, const std::string& request = "auto")
+{
+  LayoutRequest r;
+  EXPECT_TRUE(tabletop::parseLayoutRequest(request, r));
+  AnyCloud out;
+  const std::string why = tabletop::resolveCloud(rawMessage(msg), r, out);
+  EXPECT_EQ(why, "");
+  EXPECT_TRUE(std::holds_alternative<CloudConstPtr<PointT>>(out)) << "decoded as " << tabletop::describe(out);
+  if (!std::holds_alternative<CloudConstPtr<PointT>>(out))
+    return nullptr;
+  return std::get<CloudConstPtr<PointT>>(out);
+}
+
+// Byte for byte, each field of the point type (NaN == NaN through the bytes).
+template <typename PointT>
+void expectSame(const pcl::PointCloud<PointT>& a, const pcl::PointCloud<PointT>& b, bool headers = true)
+{
+  ASSERT_EQ(a.width, b.width);
+  ASSERT_EQ(a.height, b.height);
+  EXPECT_EQ(a.is_dense, b.is_dense);
+  if (headers)
+  {
+    EXPECT_EQ(a.header.stamp, b.header.stamp);
+    EXPECT_EQ(a.header.frame_id, b.header.frame_id);
+  }
+  for (std::size_t i = 0; i < a.size(); ++i)
+  {
+    ASSERT_EQ(std::memcmp(a[i].data, b[i].data, 3 * sizeof(float)), 0) << "xyz of point " << i;
+    if constexpr (pcl::traits::has_color_v<PointT>)
+      ASSERT_EQ(a[i].rgba, b[i].rgba) << "point " << i;
+    if constexpr (pcl::traits::has_intensity_v<PointT>)
+      ASSERT_EQ(a[i].intensity, b[i].intensity) << "point " << i;
+    if constexpr (pcl::traits::has_normal_v<PointT>)
+    {
+      ASSERT_EQ(std::memcmp(a[i].normal, b[i].normal, 3 * sizeof(float)), 0) << "normal of point " << i;
+      ASSERT_EQ(a[i].curvature, b[i].curvature) << "point " << i;
+    }
+  }
+}
+
+template <typename PointT>
+void roundTrip(const std::string& request = "auto")
+{
+  auto truth = organized<PointT>(64, 48, 1);
+  sensor_msgs::PointCloud2 msg;
+  pcl::toROSMsg(truth, msg);
+  msg.header = header();
+  pcl::PointCloud<PointT> reference;
+  pcl::fromROSMsg(msg, reference);
+  auto got = decode<PointT>(msg, request);
+  ASSERT_TRUE(got);
+  expectSame(reference, *got);
+  expectSame(truth, *got, false);  // toROSMsg/decode keeps every value
+  EXPECT_EQ(got->header.frame_id, "camera_rgb_optical_frame");
+}
+
+TEST(CloudMessageDecode, PclLayoutsEqualFromROSMsg)
+{
+  roundTrip<pcl::PointXYZ>();
+  roundTrip<pcl::PointXYZRGB>();
+  roundTrip<pcl::PointXYZI>();
+  roundTrip<pcl::PointNormal>();
+  roundTrip<pcl::PointXYZRGBNormal>();
+  roundTrip<pcl::PointXYZINormal>();
+}
+
+// A driver's own layout: rgba first, then z y x in reverse order, a 4-byte gap, 28-byte points and
+// 12 bytes of padding after each row.
+sensor_msgs::PointCloud2 foreignLayout(const pcl::PointCloud<pcl::PointXYZRGB>& truth)
+{
+  sensor_msgs::PointCloud2 msg;
+  msg.header = header();
+  msg.width = truth.width;
+  msg.height = truth.height;
+  auto field = [](const char* name, uint32_t offset, uint8_t type) {
+    sensor_msgs::PointField f;
+    f.name = name;
+    f.offset = offset;
+    f.datatype = type;
+    f.count = 1;
+    return f;
+  };
+  msg.fields = {field("rgba", 0, sensor_msgs::PointField::UINT32), field("z", 8, sensor_msgs::PointField::FLOAT32),
+                field("y", 12, sensor_msgs::PointField::FLOAT32), field("x", 16, sensor_msgs::PointField::FLOAT32),
+                field("label", 20, sensor_msgs::PointField::UINT32)};
+  msg.point_step = 28;
+  msg.row_step = msg.width * msg.point_step + 12;
+  msg.is_dense = false;
+  msg.data.assign(std::size_t(msg.row_step) * msg.height, 0xAB);
+  for (uint32_t r = 0; r < msg.height; ++r)
+    for (uint32_t c = 0; c < msg.width; ++c)
+    {
+      const auto& p = truth.at(c, r);
+      uint8_t* d = msg.data.data() + std::size_t(r) * msg.row_step + std::size_t(c) * msg.point_step;
+      std::memcpy(d + 0, &p.rgba, 4);
+      std::memcpy(d + 8, &p.z, 4);
+      std::memcpy(d + 12, &p.y, 4);
+      std::memcpy(d + 16, &p.x, 4);
+      const uint32_t label = r * msg.width + c;
+      std::memcpy(d + 20, &label, 4);
+    }
+  return msg;
+}
+
+TEST(CloudMessageDecode, ForeignLayoutWithPadding)
+{
+  const auto truth = organized<pcl::PointXYZRGB>(33, 17, 2);
+  const auto msg = foreignLayout(truth);
+  auto got = decode<pcl::PointXYZRGB>(msg);
+  ASSERT_TRUE(got);
+  pcl::PointCloud<pcl::PointXYZRGB> reference;
+  pcl::fromROSMsg(msg, reference);
+  expectSame(reference, *got);
+  expectSame(truth, *got, false);
+  EXPECT_EQ(got->width, 33u);
+  EXPECT_EQ(got->height, 17u);
+
+  // point_type xyz on the same bytes: only the coordinates.
+  auto xyz = decode<pcl::PointXYZ>(msg, "xyz");
+  ASSERT_TRUE(xyz);
+  for (std::size_t i = 0; i < truth.size(); ++i)
+    ASSERT_EQ(std::memcmp((*xyz)[i].data, truth[i].data, 12), 0) << "point " << i;
+}
+
+// Through ros::serialization, as a PointCloud2 from another process arrives.
+TEST(CloudMessageDecode, FromTheWire)
+{
+  const auto truth = organized<pcl::PointXYZRGB>(40, 30, 3);
+  const auto msg = foreignLayout(truth);
+  const uint32_t length = ros::serialization::serializationLength(msg);
+  boost::shared_array<uint8_t> buffer(new uint8_t[length]);
+  ros::serialization::OStream out(buffer.get(), length);
+  ros::serialization::serialize(out, msg);
+
+  CloudMessage m;
+  ros::serialization::IStream in(buffer.get(), length);
+  ros::serialization::deserialize(in, m);
+  ASSERT_EQ(m.error, "");
+  EXPECT_EQ(m.header.stamp, header().stamp);
+  AnyCloud cloud;
+  ASSERT_EQ(tabletop::resolveCloud(m, LayoutRequest(), cloud), "");
+  ASSERT_TRUE(std::holds_alternative<CloudConstPtr<pcl::PointXYZRGB>>(cloud));
+  expectSame(truth, *std::get<CloudConstPtr<pcl::PointXYZRGB>>(cloud), false);
+
+  // Cut short: the stage gets the frame with the reason, nothing throws.
+  CloudMessage cut;
+  ros::serialization::IStream short_in(buffer.get(), length / 2);
+  ros::serialization::deserialize(short_in, cut);
+  EXPECT_NE(cut.error.find("truncated"), std::string::npos) << cut.error;
+  EXPECT_EQ(cut.header.stamp, header().stamp);
+}
+
+TEST(CloudMessageDecode, RefusesInconsistentLayouts)
+{
+  const auto truth = organized<pcl::PointXYZRGB>(8, 4, 4);
+  auto msg = foreignLayout(truth);
+  AnyCloud out;
+  auto bad = msg;
+  bad.point_step = 16;  // the x field ends at 20
+  bad.row_step = bad.width * bad.point_step;
+  EXPECT_NE(tabletop::resolveCloud(rawMessage(bad), LayoutRequest(), out).find("point_step"), std::string::npos);
+  bad = msg;
+  bad.data.resize(bad.data.size() - 1);
+  EXPECT_NE(tabletop::resolveCloud(rawMessage(bad), LayoutRequest(), out).find("data has"), std::string::npos);
+  bad = msg;
+  bad.row_step = bad.width * bad.point_step - 1;
+  EXPECT_NE(tabletop::resolveCloud(rawMessage(bad), LayoutRequest(), out).find("row_step"), std::string::npos);
+  bad = msg;
+  bad.fields[1].name = "w";
+  EXPECT_NE(tabletop::resolveCloud(rawMessage(bad), LayoutRequest(), out).find("no 'z'"), std::string::npos);
+  EXPECT_TRUE(std::holds_alternative<std::monostate>(out));
+}
+
+}  // namespace
