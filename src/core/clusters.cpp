@@ -86,8 +86,8 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
   if (members.empty())
     return out;
 
-  thread_local detail::CellBuckets tls_buckets;
-  detail::CellBuckets& buckets = tls_buckets;
+  struct BucketsTag;
+  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
   buckets.build(members.size(), params.tolerance, [&](std::size_t m) {
     const PointNT& p = cloud[members[m]];
     return Eigen::Vector3f(p.x, p.y, p.z);

@@ -54,8 +54,8 @@ template <typename PointT, typename PointNT>
 void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface, const NormalParams& params,
                  pcl::PointCloud<PointNT>& out)
 {
-  thread_local detail::CellBuckets tls_buckets;
-  detail::CellBuckets& buckets = tls_buckets;
+  struct BucketsTag;
+  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
   buckets.build(surface.size(), params.radius,
                 [&](std::size_t i) { return Eigen::Vector3f(surface[i].x, surface[i].y, surface[i].z); });
   const float r2 = static_cast<float>(params.radius * params.radius);
@@ -65,8 +65,8 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   // Queries grouped by cell: the 27-cell neighbourhood is gathered once per cell into a
   // contiguous array, then every query of that cell scans it.
   const bool same = &input == &surface;
-  thread_local detail::CellBuckets tls_query_buckets;
-  detail::CellBuckets& query_buckets = tls_query_buckets;
+  struct QueryBucketsTag;
+  detail::CellBuckets& query_buckets = detail::threadScratch<detail::CellBuckets, QueryBucketsTag>();
   const detail::CellBuckets* qb = &buckets;
   if (!same)
   {
@@ -74,11 +74,16 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
                         [&](std::size_t i) { return Eigen::Vector3f(input[i].x, input[i].y, input[i].z); });
     qb = &query_buckets;
   }
-  thread_local std::vector<int32_t> tls_cand;
-  std::vector<int32_t>& cand = tls_cand;
-  thread_local Eigen::ArrayXf tls_cx, tls_cy, tls_cz, tls_dx, tls_dy, tls_dz, tls_w;
-  Eigen::ArrayXf &cx = tls_cx, &cy = tls_cy, &cz = tls_cz;
-  Eigen::ArrayXf &dx = tls_dx, &dy = tls_dy, &dz = tls_dz, &w = tls_w;  // scratch, sized per cell
+  struct CandTag;
+  std::vector<int32_t>& cand = detail::threadScratch<std::vector<int32_t>, CandTag>();
+  struct Arrays
+  {
+    Eigen::ArrayXf cx, cy, cz, dx, dy, dz, w;
+  };
+  struct ArraysTag;
+  Arrays& arrays = detail::threadScratch<Arrays, ArraysTag>();
+  Eigen::ArrayXf &cx = arrays.cx, &cy = arrays.cy, &cz = arrays.cz;
+  Eigen::ArrayXf &dx = arrays.dx, &dy = arrays.dy, &dz = arrays.dz, &w = arrays.w;  // scratch, sized per cell
   for (std::size_t k = 0; k < qb->numCells(); ++k)
   {
     cand.clear();

@@ -47,8 +47,8 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
 
   // 1. crease points
   const float R = static_cast<float>(params.boundary_radius);
-  thread_local CellBuckets tls_near;
-  CellBuckets& near = tls_near;
+  struct NearTag;
+  CellBuckets& near = detail::threadScratch<CellBuckets, NearTag>();
   near.build(n, R, [&](std::size_t m) { return P[m]; });
   const float cos_concave = static_cast<float>(std::cos(params.concave_angle_deg * M_PI / 180.0));
   const float cos_fold = static_cast<float>(std::cos(params.fold_angle_deg * M_PI / 180.0));
@@ -81,8 +81,8 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
 
   // 2. pieces of non-crease points
   const float adj = std::min(static_cast<float>(params.tolerance), 0.75f * R);
-  thread_local CellBuckets tls_adjacent;
-  CellBuckets& adjacent = tls_adjacent;
+  struct AdjacentTag;
+  CellBuckets& adjacent = detail::threadScratch<CellBuckets, AdjacentTag>();
   adjacent.build(n, adj, [&](std::size_t m) { return P[m]; });
   const float adj2 = adj * adj;
   UnionFind uf(n);
@@ -116,8 +116,8 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
 
   // 3. crease points join the nearest piece (breadth-first over the cluster's own adjacency)
   const float tol2 = static_cast<float>(params.tolerance * params.tolerance);
-  thread_local CellBuckets tls_linked;
-  CellBuckets& linked = tls_linked;
+  struct LinkedTag;
+  CellBuckets& linked = detail::threadScratch<CellBuckets, LinkedTag>();
   linked.build(n, params.tolerance, [&](std::size_t m) { return P[m]; });
   std::deque<int> queue;
   for (std::size_t i = 0; i < n; ++i)

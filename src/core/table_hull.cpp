@@ -23,8 +23,49 @@ static float cross2(const Eigen::Vector2f& o, const Eigen::Vector2f& a, const Ei
   return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
 }
 
+namespace
+{
+// Akl-Toussaint: the points that are extreme along 8 directions (45 degrees apart) are hull vertices
+// in counter-clockwise order; whatever lies strictly inside their octagon cannot be a hull vertex.
+// For a table (tens of thousands of points) that drops nearly all of them before the sort.
+void dropInterior(std::vector<Eigen::Vector2f>& pts)
+{
+  if (pts.size() < 64)
+    return;
+  static const float d[8][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}, {-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
+  std::size_t best[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  float score[8];
+  for (int k = 0; k < 8; ++k)
+    score[k] = d[k][0] * pts[0].x() + d[k][1] * pts[0].y();
+  for (std::size_t i = 1; i < pts.size(); ++i)
+    for (int k = 0; k < 8; ++k)
+    {
+      const float v = d[k][0] * pts[i].x() + d[k][1] * pts[i].y();
+      if (v > score[k])
+        score[k] = v, best[k] = i;
+    }
+  std::vector<Eigen::Vector2f> octagon;
+  for (std::size_t k : best)
+    if (octagon.empty() || pts[k] != octagon.back())
+      octagon.push_back(pts[k]);
+  while (octagon.size() > 1 && octagon.front() == octagon.back())
+    octagon.pop_back();
+  if (octagon.size() < 3)
+    return;
+  const std::size_t m = octagon.size();
+  auto inside = [&](const Eigen::Vector2f& p) {
+    for (std::size_t e = 0; e < m; ++e)
+      if (cross2(octagon[e], octagon[(e + 1) % m], p) <= 0)
+        return false;
+    return true;
+  };
+  pts.erase(std::remove_if(pts.begin(), pts.end(), inside), pts.end());
+}
+}  // namespace
+
 std::vector<Eigen::Vector2f> convexHull2d(std::vector<Eigen::Vector2f> pts)
 {
+  dropInterior(pts);
   std::sort(pts.begin(), pts.end(), [](const Eigen::Vector2f& a, const Eigen::Vector2f& b) {
     return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
   });

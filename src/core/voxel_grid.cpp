@@ -44,10 +44,10 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
     int count = 0;
   };
   // Thread-local scratch reused across frames: no allocation once warmed up.
-  thread_local detail::CellMap tls_map;
-  detail::CellMap& map = tls_map;
-  thread_local std::vector<Acc> tls_acc;
-  std::vector<Acc>& acc = tls_acc;
+  struct MapTag;
+  detail::CellMap& map = detail::threadScratch<detail::CellMap, MapTag>();
+  struct AccTag;
+  std::vector<Acc>& acc = detail::threadScratch<std::vector<Acc>, AccTag>();
   // Sized for a typical frame (grows when needed); small enough to stay in cache.
   map.reset(std::min<std::size_t>(n / 16 + 64, 16384));
   acc.clear();
@@ -56,10 +56,10 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
   // Organized clouds: a point usually shares its voxel with its left or upper neighbour, so
   // those two are checked before the hash table (most lookups never reach it).
   const std::size_t width = (input.height > 1 && input.width > 0) ? input.width : 0;
-  thread_local std::vector<detail::Cell> tls_row_cell;
-  thread_local std::vector<int32_t> tls_row_voxel;
-  std::vector<detail::Cell>& row_cell = tls_row_cell;
-  std::vector<int32_t>& row_voxel = tls_row_voxel;
+  struct RowCellTag;
+  struct RowVoxelTag;
+  std::vector<detail::Cell>& row_cell = detail::threadScratch<std::vector<detail::Cell>, RowCellTag>();
+  std::vector<int32_t>& row_voxel = detail::threadScratch<std::vector<int32_t>, RowVoxelTag>();
   if (width)
   {
     row_cell.assign(width, detail::Cell{});
@@ -67,11 +67,11 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
   }
   detail::Cell last{};
   int32_t last_voxel = -1;
-  for (std::size_t i = 0; i < n; ++i)
+  std::size_t col = 0;  // i % width, without a division per point
+  for (std::size_t i = 0; i < n; ++i, col = (width && col + 1 == width) ? 0 : col + 1)
   {
     const PointT& p = input[i];
     detail::Cell c;
-    const std::size_t col = width ? i % width : 0;
     if (!detail::cellOf(p.x, p.y, p.z, inv, c))
     {
       ++out.invalid_points;

@@ -2,10 +2,13 @@
 #include <tabletop_segmentation/stages.h>
 
 #include "synthetic.h"
+#include "../../src/core/geometry2d.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 #include <limits>
 
 namespace
@@ -282,4 +285,69 @@ TEST(TablePlane, UpsideDownCameraIsHandledByTheAutoAxis)
   EXPECT_EQ(t.axis_source, "estimated");
   EXPECT_LT(angleDeg(t.coefficients.head<3>(), up), 1.0);
   EXPECT_GT(t.coefficients.head<3>().dot(up), 0.f);
+}
+
+// The 2D hull (table outline, object footprints) against gift wrapping written here, on sets with
+// and without the interior-point pre-filter (>= 64 points), collinear edges and duplicates.
+namespace hull_check
+{
+float cross(const Eigen::Vector2f& o, const Eigen::Vector2f& a, const Eigen::Vector2f& b)
+{
+  return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
+}
+
+// Jarvis march: strict hull vertices (collinear points on an edge are skipped), counter-clockwise.
+std::vector<Eigen::Vector2f> giftWrap(const std::vector<Eigen::Vector2f>& pts)
+{
+  std::size_t start = 0;
+  for (std::size_t i = 1; i < pts.size(); ++i)
+    if (pts[i].x() < pts[start].x() || (pts[i].x() == pts[start].x() && pts[i].y() < pts[start].y()))
+      start = i;
+  std::vector<Eigen::Vector2f> hull;
+  Eigen::Vector2f cur = pts[start];
+  do
+  {
+    hull.push_back(cur);
+    Eigen::Vector2f next = pts[0] == cur ? pts[1 % pts.size()] : pts[0];
+    for (const auto& p : pts)
+    {
+      if (p == cur)
+        continue;
+      const float c = cross(cur, next, p);
+      if (c < 0 || (c == 0 && (p - cur).squaredNorm() > (next - cur).squaredNorm()))
+        next = p;
+    }
+    cur = next;
+  } while (cur != hull.front() && hull.size() <= pts.size());
+  return hull;
+}
+}  // namespace hull_check
+
+TEST(ConvexHull2d, EqualsGiftWrapping)
+{
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  for (int trial = 0; trial < 60; ++trial)
+  {
+    const int n = trial < 20 ? 5 + trial * 3 : 100 + trial * 97;
+    std::vector<Eigen::Vector2f> pts;
+    for (int i = 0; i < n; ++i)
+    {
+      Eigen::Vector2f p(u(rng), u(rng));
+      if (trial % 3 == 1 && p.norm() > 1.f)
+        continue;  // a disk: many hull vertices
+      if (trial % 3 == 2)
+        p = Eigen::Vector2f(std::round(p.x() * 8.f) / 8.f, std::round(p.y() * 4.f) / 4.f);  // a lattice: collinear + duplicates
+      pts.push_back(p);
+    }
+    const auto expected = hull_check::giftWrap(pts);
+    const auto got = tabletop::detail::convexHull2d(pts);
+    ASSERT_EQ(got.size(), expected.size()) << "trial " << trial << ", " << pts.size() << " points";
+    // Same vertices in the same cyclic counter-clockwise order.
+    const auto first = std::find(got.begin(), got.end(), expected.front());
+    ASSERT_NE(first, got.end()) << "trial " << trial;
+    const std::size_t off = static_cast<std::size_t>(first - got.begin());
+    for (std::size_t i = 0; i < expected.size(); ++i)
+      ASSERT_EQ(got[(off + i) % got.size()], expected[i]) << "trial " << trial << " vertex " << i;
+  }
 }
