@@ -67,8 +67,9 @@ void StageNodelet::onInit()
   if (queue_size_ < 1)
     refuse(pnh_->resolveName("queue_size") + " = " + std::to_string(queue_size_) + " must be >= 1");
   pnh_->param("debug_addresses", debug_addresses_, false);
-  bool keep_mapped = true;
-  pnh_->param("keep_buffers_mapped", keep_mapped, true);
+  bool keep_mapped = true;  // the namespace's keep_buffers_mapped (one switch for the chain), then ~keep_buffers_mapped
+  nh_->param("keep_buffers_mapped", keep_mapped, true);
+  pnh_->param("keep_buffers_mapped", keep_mapped, keep_mapped);
   if (keep_mapped)
   {
     // Once per process (the manager), whoever of our nodelets loads first: see malloc_tuning.h.

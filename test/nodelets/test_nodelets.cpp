@@ -526,7 +526,12 @@ TEST(ZeroCopy, SameObjectAcrossStages)
   for (const char* s : {"voxel_grid", "crop", "normals", "plane", "hull", "prism", "clusters"})
     addr[s].reset(new Collector<tabletop_segmentation::CloudAddress>(nh, p + "/" + s + "/debug/addresses"));
   ASSERT_TRUE(pub.waitSubscribers(1, 30.0));
-  warmUp(pub, objects, truth().cloud);
+  // Warm up until every address topic has delivered a frame too: the test's subscriptions to the
+  // seven debug topics connect asynchronously, and the measured frame is published only once.
+  std::vector<Seen*> watched{objects[0].get()};
+  for (auto& entry : addr)
+    watched.push_back(entry.second.get());
+  warmUpAll(pub, watched, truth().cloud);
   if (HasFatalFailure())
     return;
   pub.publish(truth().cloud, kStamp);
