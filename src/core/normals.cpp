@@ -9,6 +9,10 @@
 
 #include <limits>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace tabletop
 {
 namespace
@@ -84,6 +88,9 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   Arrays& arrays = detail::threadScratch<Arrays, ArraysTag>();
   Eigen::ArrayXf &cx = arrays.cx, &cy = arrays.cy, &cz = arrays.cz;
   Eigen::ArrayXf &dx = arrays.dx, &dy = arrays.dy, &dz = arrays.dz, &w = arrays.w;  // scratch, sized per cell
+#if defined(__SSE2__)
+  (void)dx, (void)dy, (void)dz, (void)w;
+#endif
   for (std::size_t k = 0; k < qb->numCells(); ++k)
   {
     cand.clear();
@@ -96,6 +103,18 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
                                 [&](int j) { cand.push_back(j); });
     }
     const Eigen::Index nc = static_cast<Eigen::Index>(cand.size());
+#if defined(__SSE2__)
+    // Padded to whole SSE packets with far-away points (outside any radius, so weight 0).
+    const Eigen::Index np = (nc + 3) & ~Eigen::Index(3);
+    cx.resize(np), cy.resize(np), cz.resize(np);
+    for (Eigen::Index m = 0; m < nc; ++m)
+    {
+      const PointT& c = surface[cand[m]];
+      cx[m] = c.x, cy[m] = c.y, cz[m] = c.z;
+    }
+    for (Eigen::Index m = nc; m < np; ++m)
+      cx[m] = cy[m] = cz[m] = 1e30f;
+#else
     cx.resize(nc), cy.resize(nc), cz.resize(nc);
     dx.resize(nc), dy.resize(nc), dz.resize(nc), w.resize(nc);
     for (Eigen::Index m = 0; m < nc; ++m)
@@ -103,12 +122,51 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
       const PointT& c = surface[cand[m]];
       cx[m] = c.x, cy[m] = c.y, cz[m] = c.z;
     }
+#endif
     for (int32_t m = qb->start(k); m < qb->start(k + 1); ++m)
     {
       const int32_t i = qb->order()[m];
       const Eigen::Vector3f p(input[i].x, input[i].y, input[i].z);
-      // Moments relative to the query point (small numbers: float is exact enough), computed
-      // branch-free over the candidate arrays so that they vectorise: the radius test is a 0/1 weight.
+      // Moments relative to the query point (small numbers: float is exact enough); the radius
+      // test is a 0/1 weight, so the loop has no branch.
+#if defined(__SSE2__)
+      // One pass over the candidates with all ten sums in registers (Eigen's expressions below
+      // make one pass per sum: measured 1.6x more instructions for this stage).
+      const __m128 qx = _mm_set1_ps(p.x()), qy = _mm_set1_ps(p.y()), qz = _mm_set1_ps(p.z());
+      const __m128 radius2 = _mm_set1_ps(r2), one = _mm_set1_ps(1.f);
+      __m128 ax = _mm_setzero_ps(), ay = ax, az = ax, axx = ax, axy = ax, axz = ax, ayy = ax, ayz = ax, azz = ax,
+             an = ax;
+      for (Eigen::Index j = 0; j < np; j += 4)
+      {
+        __m128 ex = _mm_sub_ps(_mm_loadu_ps(&cx[j]), qx);
+        __m128 ey = _mm_sub_ps(_mm_loadu_ps(&cy[j]), qy);
+        __m128 ez = _mm_sub_ps(_mm_loadu_ps(&cz[j]), qz);
+        const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ex), _mm_mul_ps(ey, ey)), _mm_mul_ps(ez, ez));
+        const __m128 in = _mm_cmple_ps(d2, radius2);
+        ex = _mm_and_ps(in, ex);
+        ey = _mm_and_ps(in, ey);
+        ez = _mm_and_ps(in, ez);
+        ax = _mm_add_ps(ax, ex);
+        ay = _mm_add_ps(ay, ey);
+        az = _mm_add_ps(az, ez);
+        axx = _mm_add_ps(axx, _mm_mul_ps(ex, ex));
+        axy = _mm_add_ps(axy, _mm_mul_ps(ex, ey));
+        axz = _mm_add_ps(axz, _mm_mul_ps(ex, ez));
+        ayy = _mm_add_ps(ayy, _mm_mul_ps(ey, ey));
+        ayz = _mm_add_ps(ayz, _mm_mul_ps(ey, ez));
+        azz = _mm_add_ps(azz, _mm_mul_ps(ez, ez));
+        an = _mm_add_ps(an, _mm_and_ps(in, one));
+      }
+      auto hsum = [](__m128 v) {
+        alignas(16) float f[4];
+        _mm_store_ps(f, v);
+        return (f[0] + f[1]) + (f[2] + f[3]);
+      };
+      const float sx = hsum(ax), sy = hsum(ay), sz = hsum(az);
+      const float sxx = hsum(axx), sxy = hsum(axy), sxz = hsum(axz);
+      const float syy = hsum(ayy), syz = hsum(ayz), szz = hsum(azz);
+      const int count = static_cast<int>(hsum(an) + 0.5f);
+#else
       dx = cx - p.x();
       dy = cy - p.y();
       dz = cz - p.z();
@@ -120,6 +178,7 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
       const float sxx = dx.square().sum(), sxy = (dx * dy).sum(), sxz = (dx * dz).sum();
       const float syy = dy.square().sum(), syz = (dy * dz).sum(), szz = dz.square().sum();
       const int count = static_cast<int>(w.sum() + 0.5f);
+#endif
       const Eigen::Vector3d sum(sx, sy, sz);
       Eigen::Matrix3d outer;
       outer << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
