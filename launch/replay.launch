@@ -8,6 +8,8 @@
                      (absent when target_frame is empty: the pipeline then runs in the cloud's frame)
        segmentation  tabletop_segmentation/TabletopSegmentation (tabletop.launch, composite) on it:
                      /$(arg ns)/objects, labels, centroids, markers ... in $(arg target_frame)
+                     (composite:=false: the stage chain of tabletop.launch instead, same outputs;
+                     approximate_sync:=true for its synchronised stages)
        accumulator   tabletop_segmentation/CloudAccumulator (accumulate:=true): the last $(arg max_views)
                      views fused in $(arg target_frame) -> /$(arg ns)/accumulator/output
        fused_segmentation  a second composite on the fused cloud -> /$(arg ns)/fused_segmentation/objects ...
@@ -32,6 +34,8 @@
   <arg name="ns" default="tabletop"/>
   <arg name="lazy" default="true"/>
   <arg name="rviz" default="false"/>
+  <arg name="composite" default="true"/>       <!-- false: the stage chain instead of the composite -->
+  <arg name="approximate_sync" default="false"/>  <!-- chain: ApproximateTime instead of ExactTime -->
   <arg name="gate" default="transformer"/>     <!-- transformer: a CloudTransformer nodelet in front of the
                                                     pipeline; composite: the composite's own ~target_frame -->
 
@@ -46,7 +50,8 @@
 
   <include file="$(find tabletop_segmentation)/launch/tabletop.launch">
     <arg name="ns" value="$(arg ns)"/>
-    <arg name="composite" value="true"/>
+    <arg name="composite" value="$(arg composite)"/>
+    <arg name="approximate_sync" value="$(arg approximate_sync)"/>
     <arg name="config" value="$(arg config)"/>
     <arg name="lazy" value="$(arg lazy)"/>
     <arg name="input" value="$(eval 'transformer/output' if (target_frame != '' and gate == 'transformer') else input)"/>
@@ -63,11 +68,12 @@
     </node>
     <param if="$(eval target_frame != '' and gate == 'composite')" name="segmentation/target_frame" value="$(arg target_frame)"/>
     <param if="$(eval target_frame != '' and gate == 'composite')" name="segmentation/tf_timeout" value="$(arg tf_timeout)"/>
+    <arg name="plane_ns" value="$(eval 'segmentation/plane' if str(composite).lower() in ('true', '1') else 'plane')"/>
     <group if="$(arg robot_frame)">
-      <param name="segmentation/plane/axis_mode" value="fixed"/>
-      <param name="segmentation/plane/axis_x" value="$(arg up_x)"/>
-      <param name="segmentation/plane/axis_y" value="$(arg up_y)"/>
-      <param name="segmentation/plane/axis_z" value="$(arg up_z)"/>
+      <param name="$(arg plane_ns)/axis_mode" value="fixed"/>
+      <param name="$(arg plane_ns)/axis_x" value="$(arg up_x)"/>
+      <param name="$(arg plane_ns)/axis_y" value="$(arg up_y)"/>
+      <param name="$(arg plane_ns)/axis_z" value="$(arg up_z)"/>
     </group>
 
     <group if="$(arg accumulate)">

@@ -119,13 +119,8 @@ bool TransformGate::checkClock()
   std::vector<std::function<void()>> callbacks;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (last_now_.isZero() || now >= last_now_)
-    {
-      last_now_ = now;
+    if (!clock_.jumped(now, from))
       return false;
-    }
-    from = last_now_;
-    last_now_ = now;
     ++resets_;
     callbacks = reset_callbacks_;
   }

@@ -6,6 +6,7 @@
 #include <pcl/common/transforms.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <ros/ros.h>
+#include <rosgraph_msgs/Clock.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -13,6 +14,7 @@
 #include <std_srvs/Empty.h>
 #include <std_srvs/Trigger.h>
 #include <tabletop_segmentation/ObjectArray.h>
+#include <tabletop_segmentation/Table.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tf2_msgs/TFMessage.h>
@@ -248,6 +250,40 @@ int nearestObject(const Truth& truth, const Eigen::Vector3d& c, double max_xy)
   return best;
 }
 
+/// The clouds and transforms of a bag, composed here without tf2: the reference for the frames.
+struct BagContents
+{
+  std::map<ros::Time, sensor_msgs::PointCloud2::ConstPtr> clouds;
+  std::map<ros::Time, Eigen::Isometry3d> base_link;  // base <- camera link, per stamp
+  Eigen::Isometry3d link_optical = Eigen::Isometry3d::Identity();
+
+  /// base <- optical frame at `stamp` (identity when the bag has no transform then).
+  Eigen::Isometry3d baseOptical(const ros::Time& stamp) const
+  {
+    auto it = base_link.find(stamp);
+    return it == base_link.end() ? Eigen::Isometry3d::Identity() : Eigen::Isometry3d(it->second * link_optical);
+  }
+};
+
+BagContents readBag(const std::string& path)
+{
+  BagContents out;
+  rosbag::Bag bag(path);
+  for (const rosbag::MessageInstance& m : rosbag::View(bag))
+  {
+    if (auto pc = m.instantiate<sensor_msgs::PointCloud2>()) out.clouds[pc->header.stamp] = pc;
+    if (auto tf = m.instantiate<tf2_msgs::TFMessage>())
+      for (const auto& t : tf->transforms)
+      {
+        if (m.getTopic() == "/tf_static")
+          out.link_optical = toEigen(t);
+        else
+          out.base_link[t.header.stamp] = toEigen(t);
+      }
+  }
+  return out;
+}
+
 class Replay : public ::testing::Test
 {
 protected:
@@ -343,25 +379,10 @@ TEST_F(Replay, MovingCameraInBaseFrame)
       << "per view: " << objects.size() << " results (" << stampsOf(objects) << "), " << labels.size()
       << " label clouds; fused: " << fused_objects.size() << " results, " << fused_labels.size() << " label clouds";
 
-  // The clouds and transforms of the bag, composed here without tf2: the reference for the frames.
-  std::map<ros::Time, sensor_msgs::PointCloud2::ConstPtr> clouds;
-  std::map<ros::Time, Eigen::Isometry3d> base_link;  // base <- camera link, per stamp
-  Eigen::Isometry3d link_optical = Eigen::Isometry3d::Identity();
-  {
-    rosbag::Bag bag(bagDir() + "/moving.bag");
-    for (const rosbag::MessageInstance& m : rosbag::View(bag))
-    {
-      if (auto pc = m.instantiate<sensor_msgs::PointCloud2>()) clouds[pc->header.stamp] = pc;
-      if (auto tf = m.instantiate<tf2_msgs::TFMessage>())
-        for (const auto& t : tf->transforms)
-        {
-          if (m.getTopic() == "/tf_static")
-            link_optical = toEigen(t);
-          else
-            base_link[t.header.stamp] = toEigen(t);
-        }
-    }
-  }
+  const BagContents bag = readBag(bagDir() + "/moving.bag");
+  const auto& clouds = bag.clouds;
+  const auto& base_link = bag.base_link;
+  const Eigen::Isometry3d& link_optical = bag.link_optical;
   tabletop::PipelineParams params = tabletop::loadParamsYaml(TABLETOP_SOURCE_DIR "/config/tabletop.yaml");
   params.plane.axis_mode = "fixed";
   params.plane.axis_x = 0.0;
@@ -410,8 +431,8 @@ TEST_F(Replay, MovingCameraInBaseFrame)
 
     ASSERT_TRUE(clouds.count(msg->header.stamp) && base_link.count(msg->header.stamp));
     pcl::PointCloud<pcl::PointXYZRGB> camera, base;
-    pcl::fromROSMsg(*clouds[msg->header.stamp], camera);
-    const Eigen::Isometry3d base_optical = base_link[msg->header.stamp] * link_optical;
+    pcl::fromROSMsg(*clouds.at(msg->header.stamp), camera);
+    const Eigen::Isometry3d base_optical = base_link.at(msg->header.stamp) * link_optical;
     pcl::transformPointCloud(camera, base, Eigen::Affine3f(base_optical.matrix().cast<float>()), true);
     // The viewpoint moves with the cloud (as the pipeline's transform does): normals face the camera.
     base.sensor_origin_.head<3>() = base_optical.translation().cast<float>();
@@ -562,38 +583,165 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   EXPECT_EQ(fused_cloud.get().back()->header.frame_id, "base_link");
 }
 
-// Looping bag: after the clock jumps back, frames are processed again (the tf buffer was reset).
+// Looping bag: after the clock jumps back, frames are processed again (the tf buffer was reset,
+// and, through the chain (~sync_stages given), every synchronised stage's synchronizer).
 TEST_F(Replay, LoopingBagKeepsWorking)
 {
   const Truth truth = loadTruth(bagDir() + "/moving.truth");
   const int per_loop = static_cast<int>(truth.frames.size());
   ASSERT_GE(per_loop, 4);
+  std::vector<std::string> sync_stages;
+  pnh_.param("sync_stages", sync_stages, sync_stages);
   Collector<tabletop_segmentation::ObjectArray> objects;
   objects.start(nh_, "/tabletop/objects");
   Diagnostics diagnostics;
   diagnostics.start(nh_);
-  // Good results in the first loop after the first jump back (up to the next jump). At most the
-  // frame that races the jump (its transform arriving before the clock) may be lost.
-  auto secondLoop = [&]()
+  // Good results in the loop after the `jump`-th jump back (up to the next jump); -1 before that
+  // jump. At most the frame that races the jump (its transform arriving before the clock) may be lost.
+  auto loopAfterJump = [&](int jump)
   {
     const auto msgs = objects.get();
-    std::size_t j = 1;
-    while (j < msgs.size() && !(msgs[j]->header.stamp < msgs[j - 1]->header.stamp)) ++j;
-    if (j >= msgs.size()) return -1;
+    std::size_t j = 0;
+    for (int k = 0; k < jump; ++k)
+    {
+      ++j;
+      while (j < msgs.size() && !(msgs[j]->header.stamp < msgs[j - 1]->header.stamp)) ++j;
+      if (j >= msgs.size()) return -1;
+    }
     int good = 0;
     for (std::size_t k = j; k < msgs.size() && (k == j || !(msgs[k]->header.stamp < msgs[k - 1]->header.stamp)); ++k)
       if (msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link") ++good;
     return good;
   };
-  ASSERT_TRUE(waitFor([&] { return secondLoop() >= per_loop - 1; }, 60.0))
-      << "results: " << objects.size() << ", good results in the loop after the jump: " << secondLoop() << " of "
-      << per_loop;
+  // Two loops after two jumps: the second jump finds whatever the first loop left in the queues.
+  ASSERT_TRUE(waitFor([&] { return loopAfterJump(1) >= per_loop - 1 && loopAfterJump(3) >= 0; }, 90.0))
+      << "results: " << objects.size() << ", good results in the loop after the first jump: " << loopAfterJump(1)
+      << " of " << per_loop << ", stamps: " << stampsOf(objects);
+  EXPECT_GE(loopAfterJump(2), per_loop - 1) << "good results in the loop after the second jump, stamps: "
+                                             << stampsOf(objects);
   ASSERT_TRUE(waitFor(
       [&] {
         return diagnostics.number({"transformer", ": tf"}, "tf resets (clock jumped back)") >= 1;
       },
       20.0));
+  for (const auto& stage : sync_stages)
+  {
+    const std::vector<std::string> name{"tabletop/" + stage + ": sync"};
+    EXPECT_TRUE(waitFor([&] { return diagnostics.number(name, "synchronizer resets (clock jumped back)") >= 2; }, 20.0))
+        << stage << ": synchronizer resets " << diagnostics.number(name, "synchronizer resets (clock jumped back)");
+  }
   for (const auto& msg : objects.get()) EXPECT_EQ(msg->header.frame_id, "base_link");
+}
+
+// A synchronised stage (TableHull, ~input + ~plane) fed by this test over the wire, with this test
+// driving /clock: frames complete before the jump, then only the ~plane halves of 5 more frames
+// (left queued in the synchronizer, as when a stage misses a message), then the clock jumps back
+// and whole frames come again. Each frame has its own table height, so a cloud paired with another
+// frame's plane shows. The frames after the jump must all be answered, each with its own plane.
+// Without the reset ExactTime evicts the new (earlier-stamped) frames first and ApproximateTime
+// pairs the new clouds with the stale planes.
+TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
+{
+  ros::NodeHandle nh, pnh("~");
+  std::string ns;
+  pnh.param<std::string>("stage", ns, "/hull");
+  ros::Publisher clock = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  ros::Publisher cloud_pub = nh.advertise<sensor_msgs::PointCloud2>(ns + "/input", 10);
+  ros::Publisher plane_pub = nh.advertise<tabletop_segmentation::Table>(ns + "/plane", 10);
+  Collector<tabletop_segmentation::Table> tables;
+  tables.start(nh, ns + "/table");
+  Diagnostics diagnostics;
+  diagnostics.start(nh);
+  auto setClock = [&](double t)
+  {
+    rosgraph_msgs::Clock c;
+    c.clock = ros::Time(t);
+    clock.publish(c);
+    ros::WallDuration(0.2).sleep();  // the stage sees the new clock before the frame
+  };
+  setClock(90.0);
+  ASSERT_TRUE(waitFor([&] { return cloud_pub.getNumSubscribers() > 0 && plane_pub.getNumSubscribers() > 0; }, 30.0))
+      << "the stage did not subscribe";
+  ros::WallDuration(0.5).sleep();
+  auto height = [](double t) { return 0.5 + 0.01 * std::fmod(t, 50.0); };  // 10 -> 0.6, 100 -> 0.5, 103 -> 0.53
+  auto plane = [&](double t)
+  {
+    tabletop_segmentation::Table m;
+    m.header.stamp = ros::Time(t);
+    m.header.frame_id = "base_link";
+    m.found = true;
+    m.coefficients = {0.0, 0.0, 1.0, -height(t)};
+    m.axis_used.z = 1.0;
+    m.axis_source = "fixed";
+    m.inlier_count = 400;
+    plane_pub.publish(m);
+  };
+  auto cloud = [&](double t)
+  {
+    pcl::PointCloud<pcl::PointNormal> c;
+    for (int i = 0; i < 20; ++i)
+      for (int j = 0; j < 20; ++j)
+      {
+        pcl::PointNormal q;
+        q.x = 0.02f * float(i);
+        q.y = 0.03f * float(j);
+        q.z = float(height(t));
+        q.normal_x = q.normal_y = 0.f;
+        q.normal_z = 1.f;
+        q.curvature = 0.f;
+        c.push_back(q);
+      }
+    sensor_msgs::PointCloud2 m;
+    pcl::toROSMsg(c, m);
+    m.header.stamp = ros::Time(t);
+    m.header.frame_id = "base_link";
+    cloud_pub.publish(m);
+  };
+  auto answered = [&](double t)
+  {
+    for (const auto& m : tables.get())
+      if (m->header.stamp == ros::Time(t)) return m;
+    return tabletop_segmentation::Table::ConstPtr();
+  };
+  // Before the jump: whole frames are answered.
+  for (double t : {95.0, 96.0})
+  {
+    setClock(t);
+    cloud(t);
+    ros::WallDuration(0.1).sleep();
+    plane(t);
+    ASSERT_TRUE(waitFor([&] { return bool(answered(t)); }, 10.0)) << "frame " << t << " before the jump";
+  }
+  // Halves of frames: only the plane (5 = the queue size: all stay queued).
+  for (double t : {100.0, 101.0, 102.0, 103.0, 104.0})
+  {
+    setClock(t);
+    plane(t);
+  }
+  ros::WallDuration(0.5).sleep();
+  // The clock jumps back; whole frames again, the cloud first, its plane a little later.
+  const std::vector<double> after{10.0, 11.0, 12.0, 13.0, 14.0};
+  for (double t : after)
+  {
+    setClock(t);
+    cloud(t);
+    ros::WallDuration(0.1).sleep();
+    plane(t);
+  }
+  waitFor([&] { return std::all_of(after.begin(), after.end(), [&](double t) { return bool(answered(t)); }); }, 10.0);
+  for (double t : after)
+  {
+    const auto m = answered(t);
+    ASSERT_TRUE(m) << "frame " << t << " after the jump was not answered";
+    EXPECT_TRUE(m->found);
+    EXPECT_NEAR(m->coefficients[3], -height(t), 1e-5) << "frame " << t << " paired with another frame's plane";
+    ASSERT_GE(m->convex_hull.points.size(), 3u);
+    for (const auto& v : m->convex_hull.points) EXPECT_NEAR(v.z, height(t), 1e-4) << "frame " << t;
+  }
+  for (const auto& m : tables.get()) EXPECT_LT(m->header.stamp.toSec(), 100.0) << "a half frame was answered";
+  const std::vector<std::string> status{ns.substr(1) + ": sync"};
+  EXPECT_TRUE(waitFor([&] { return diagnostics.number(status, "synchronizer resets (clock jumped back)") >= 1; }, 10.0));
+  EXPECT_EQ(diagnostics.number(status, "synchronizer resets (clock jumped back)"), 1);
 }
 
 // Missing transforms: the first frames have no tf; they are dropped and counted, the others processed.

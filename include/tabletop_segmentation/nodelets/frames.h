@@ -51,6 +51,30 @@
 namespace tabletop
 {
 
+/// \brief The clock-jump rule every frame-aware piece shares (TransformGate, the synchronisers of
+/// the chain): the clock jumped back when ros::Time::now() is earlier than at the previous check
+/// (a looping bag with use_sim_time; a wall clock set back). Not thread-safe: guard it.
+class BackwardsClock
+{
+public:
+  /// \brief Records `now`; true when it is earlier than the previously recorded time, with that
+  /// time in `from`. The first call never reports a jump.
+  bool jumped(const ros::Time& now, ros::Time& from)
+  {
+    if (last_.isZero() || now >= last_)
+    {
+      last_ = now;
+      return false;
+    }
+    from = last_;
+    last_ = now;
+    return true;
+  }
+
+private:
+  ros::Time last_;
+};
+
 /// \brief Transforms a typed cloud rigidly (points, and normals for the normal types). Organized
 /// structure, NaN points and every other field are kept. Returns monostate for monostate.
 AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& transform);
@@ -123,7 +147,7 @@ private:
   std::map<std::string, geometry_msgs::TransformStamped> statics_;                // by child frame
   std::deque<std::pair<ros::WallTime, geometry_msgs::TransformStamped>> recent_;  // dynamic, last 2 s (wall)
   std::vector<std::function<void()>> reset_callbacks_;
-  ros::Time last_now_;
+  BackwardsClock clock_;
   uint64_t transformed_ = 0, passed_ = 0, dropped_ = 0, resets_ = 0;
   uint64_t dropped_at_last_report_ = 0, dropped_since_warning_ = 0;
   ros::WallTime last_warning_;
