@@ -3,7 +3,9 @@
 #include "grid.h"
 #include "point_access.h"
 
+#include <algorithm>
 #include <chrono>
+#include <climits>
 
 namespace tabletop
 {
@@ -64,6 +66,7 @@ void propagateLabelsByGrid(const pcl::PointCloud<PointT>& input, const pcl::Poin
   const Eigen::Vector3d inv(1.0 / grid.leaf_x, 1.0 / grid.leaf_y, 1.0 / grid.leaf_z);
   detail::CellMap map;
   map.reset(labelled_voxels.size());
+  detail::Cell lo{INT32_MAX, INT32_MAX, INT32_MAX}, hi{INT32_MIN, INT32_MIN, INT32_MIN};
   for (std::size_t v = 0; v < labelled_voxels.size(); ++v)
   {
     detail::Cell c;
@@ -72,23 +75,35 @@ void propagateLabelsByGrid(const pcl::PointCloud<PointT>& input, const pcl::Poin
       continue;
     bool inserted;
     map.findOrInsert(c, static_cast<int32_t>(voxel_labels[v]), inserted);
+    lo = {std::min(lo.x, c.x), std::min(lo.y, c.y), std::min(lo.z, c.z)};
+    hi = {std::max(hi.x, c.x), std::max(hi.y, c.y), std::max(hi.z, c.z)};
   }
   if (map.size() == 0)
     return;
   const Eigen::Vector3f n = plane.coefficients.head<3>();
   const float d = plane.coefficients[3];
+  // Cheapest test first: the table and everything under it (most of a frame) fail the height
+  // test; then the labelled voxels' bounding box; the hash only for what is left, and a point
+  // usually falls in the same cell as the one before it (organized clouds).
+  detail::Cell last{INT32_MIN, INT32_MIN, INT32_MIN};
+  int32_t last_label = -1;
   for (std::size_t i = 0; i < input.size(); ++i)
   {
     const PointT& p = input[i];
+    if (!(n.x() * p.x + n.y() * p.y + n.z() * p.z + d >= min_height))  // also NaN
+      continue;
     detail::Cell c;
     if (!detail::cellOf(p.x, p.y, p.z, inv, c))
       continue;
-    const int32_t l = map.find(c);
-    if (l <= 0)
+    if (c.x < lo.x || c.y < lo.y || c.z < lo.z || c.x > hi.x || c.y > hi.y || c.z > hi.z)
       continue;
-    if (n.x() * p.x + n.y() * p.y + n.z() * p.z + d < min_height)
-      continue;
-    labels[i] = static_cast<uint32_t>(l);
+    if (!(c == last))
+    {
+      last = c;
+      last_label = map.find(c);
+    }
+    if (last_label > 0)
+      labels[i] = static_cast<uint32_t>(last_label);
   }
 }
 
