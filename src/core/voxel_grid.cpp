@@ -67,6 +67,15 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
   }
   detail::Cell last{};
   int32_t last_voxel = -1;
+  // The voxel of the current run of points (same cell as the point before) is accumulated in
+  // `run` and written back when the run ends: same additions in the same order as straight into
+  // acc[v], without a store-to-load round trip per point.
+  Acc run;
+  auto endRun = [&] {
+    if (last_voxel >= 0)
+      acc[last_voxel] = run;
+    last_voxel = -1;
+  };
   std::size_t col = 0;  // i % width, without a division per point
   for (std::size_t i = 0; i < n; ++i, col = (width && col + 1 == width) ? 0 : col + 1)
   {
@@ -77,44 +86,47 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
       ++out.invalid_points;
       if (width)
         row_voxel[col] = -1;
-      last_voxel = -1;
+      endRun();
       continue;
     }
-    int32_t v;
-    if (last_voxel >= 0 && c == last)
-      v = last_voxel;
-    else if (width && row_voxel[col] >= 0 && c == row_cell[col])
-      v = row_voxel[col];
-    else
+    if (last_voxel < 0 || !(c == last))
     {
-      bool inserted;
-      v = map.findOrInsert(c, static_cast<int32_t>(acc.size()), inserted);
-      if (inserted)
-        acc.emplace_back();
+      endRun();
+      int32_t v;
+      if (width && row_voxel[col] >= 0 && c == row_cell[col])
+        v = row_voxel[col];
+      else
+      {
+        bool inserted;
+        v = map.findOrInsert(c, static_cast<int32_t>(acc.size()), inserted);
+        if (inserted)
+          acc.emplace_back();
+      }
+      last = c;
+      last_voxel = v;
+      run = acc[v];
     }
-    last = c;
-    last_voxel = v;
     if (width)
     {
       row_cell[col] = c;
-      row_voxel[col] = v;
+      row_voxel[col] = last_voxel;
     }
-    Acc& a = acc[v];
-    a.x += p.x;
-    a.y += p.y;
-    a.z += p.z;
+    run.x += p.x;
+    run.y += p.y;
+    run.z += p.z;
     if constexpr (detail::hasColor<PointT>())
     {
-      a.r += p.r;
-      a.g += p.g;
-      a.b += p.b;
-      a.a += p.a;
+      run.r += p.r;
+      run.g += p.g;
+      run.b += p.b;
+      run.a += p.a;
     }
     if constexpr (detail::hasIntensity<PointT>())
-      a.intensity += p.intensity;
-    ++a.count;
-    out.point_to_voxel[i] = v;
+      run.intensity += p.intensity;
+    ++run.count;
+    out.point_to_voxel[i] = last_voxel;
   }
+  endRun();
 
   // Compact: keep voxels with enough points, in order of first appearance (deterministic).
   std::vector<int32_t> remap(acc.size(), -1);
