@@ -5,7 +5,9 @@
      (options of tabletop_make_bag take two dashes.)
      Nodes, all in one manager /$(arg ns)/manager:
        transformer   tabletop_segmentation/CloudTransformer  $(arg input) -> ~output in $(arg target_frame)
-                     (absent when target_frame is empty: the pipeline then runs in the cloud's frame)
+                     (absent when target_frame is empty: the pipeline then runs in the cloud's frame;
+                     with composite:=false it is tabletop.launch's own, in front of the chain's voxel grid;
+                     with gate:=composite the composite moves the clouds itself, ~target_frame)
        segmentation  tabletop_segmentation/TabletopSegmentation (tabletop.launch, composite) on it:
                      /$(arg ns)/objects, labels, centroids, markers ... in $(arg target_frame)
                      (composite:=false: the stage chain of tabletop.launch instead, same outputs;
@@ -36,11 +38,14 @@
   <arg name="rviz" default="false"/>
   <arg name="composite" default="true"/>       <!-- false: the stage chain instead of the composite -->
   <arg name="approximate_sync" default="false"/>  <!-- chain: ApproximateTime instead of ExactTime -->
-  <arg name="gate" default="transformer"/>     <!-- transformer: a CloudTransformer nodelet in front of the
-                                                    pipeline; composite: the composite's own ~target_frame -->
+  <arg name="gate" default="transformer"/>     <!-- composite only: transformer = a CloudTransformer nodelet in front
+                                                    of it; composite = its own ~target_frame (tabletop.launch's
+                                                    target_frame). The chain always gets tabletop.launch's. -->
 
-  <arg name="transform" value="$(eval target_frame != '' and gate == 'transformer')"/>
-  <arg name="robot_frame" value="$(eval target_frame != '')"/>
+  <arg name="is_composite" value="$(eval str(composite).lower() in ('true', '1'))"/>
+  <!-- replay's own transformer (composite, gate transformer); otherwise tabletop.launch's target_frame -->
+  <arg name="transform" value="$(eval target_frame != '' and gate == 'transformer' and is_composite)"/>
+  <arg name="pipeline_frame" value="$(eval '' if transform else target_frame)"/>
   <arg name="loop_flag" value="$(eval '-l' if str(loop).lower() in ('true', '1') else '')"/>
   <arg name="wait_flag" value="$(eval '--wait-for-subscribers' if str(wait_for_subscribers).lower() in ('true', '1') else '')"/>
 
@@ -54,7 +59,13 @@
     <arg name="approximate_sync" value="$(arg approximate_sync)"/>
     <arg name="config" value="$(arg config)"/>
     <arg name="lazy" value="$(arg lazy)"/>
-    <arg name="input" value="$(eval 'transformer/output' if (target_frame != '' and gate == 'transformer') else input)"/>
+    <arg name="input" value="$(eval 'transformer/output' if transform else input)"/>
+    <arg name="target_frame" value="$(arg pipeline_frame)"/>
+    <arg name="tf_timeout" value="$(arg tf_timeout)"/>
+    <arg name="tf_cache_time" value="$(arg tf_cache_time)"/>
+    <arg name="up_x" value="$(arg up_x)"/>
+    <arg name="up_y" value="$(arg up_y)"/>
+    <arg name="up_z" value="$(arg up_z)"/>
   </include>
 
   <group ns="$(arg ns)">
@@ -66,14 +77,12 @@
       <param name="lazy" value="$(arg lazy)"/>
       <remap from="~input" to="$(arg input)"/>
     </node>
-    <param if="$(eval target_frame != '' and gate == 'composite')" name="segmentation/target_frame" value="$(arg target_frame)"/>
-    <param if="$(eval target_frame != '' and gate == 'composite')" name="segmentation/tf_timeout" value="$(arg tf_timeout)"/>
-    <arg name="plane_ns" value="$(eval 'segmentation/plane' if str(composite).lower() in ('true', '1') else 'plane')"/>
-    <group if="$(arg robot_frame)">
-      <param name="$(arg plane_ns)/axis_mode" value="fixed"/>
-      <param name="$(arg plane_ns)/axis_x" value="$(arg up_x)"/>
-      <param name="$(arg plane_ns)/axis_y" value="$(arg up_y)"/>
-      <param name="$(arg plane_ns)/axis_z" value="$(arg up_z)"/>
+    <!-- In the robot frame the up axis is known (tabletop.launch sets it when it gets the target frame). -->
+    <group if="$(arg transform)">
+      <param name="segmentation/plane/axis_mode" value="fixed"/>
+      <param name="segmentation/plane/axis_x" value="$(arg up_x)"/>
+      <param name="segmentation/plane/axis_y" value="$(arg up_y)"/>
+      <param name="segmentation/plane/axis_z" value="$(arg up_z)"/>
     </group>
 
     <group if="$(arg accumulate)">

@@ -1,7 +1,13 @@
 <!-- Tabletop segmentation: a chain of nodelets (or the composite nodelet) in one manager.
      Outputs, under /$(arg ns): objects (tabletop_segmentation/ObjectArray), biggest, labels,
      centroids, biggest_centroid, markers; every stage's intermediates under /$(arg ns)/<stage>/.
-     Parameters: $(arg config), one section per stage. -->
+     Parameters: $(arg config), one section per stage.
+     target_frame (default "": the cloud's own frame): the input is moved into it with tf2 at each
+     cloud's stamp, waiting at most tf_timeout wall seconds (frames without a transform are dropped,
+     warned about and counted in diagnostics); every output is then in target_frame, and the table
+     plane uses the fixed up axis up_x up_y up_z (z up, e.g. base_link). The chain gets a
+     CloudTransformer nodelet /$(arg ns)/transformer in its manager in front of the voxel grid
+     (zero copy, the viewpoint moves with the cloud); the composite uses its own ~target_frame. -->
 <launch>
   <arg name="input" default="/camera/depth_registered/points"/>  <!-- PointCloud2 -->
   <arg name="manager" default=""/>        <!-- empty: start a manager /$(arg ns)/manager; else the name of a running one to join -->
@@ -14,6 +20,12 @@
   <arg name="approximate_sync" default="false"/>
   <arg name="debug_addresses" default="false"/>
   <arg name="manager_threads" default="4"/>
+  <arg name="target_frame" default=""/>   <!-- "" = the cloud's own frame (plane axis estimated) -->
+  <arg name="tf_timeout" default="0.3"/>  <!-- wall seconds to wait for a transform -->
+  <arg name="tf_cache_time" default="30.0"/>  <!-- seconds of tf history the gate keeps -->
+  <arg name="up_x" default="0.0"/>        <!-- the table's up axis in target_frame -->
+  <arg name="up_y" default="0.0"/>
+  <arg name="up_z" default="1.0"/>
 
   <group ns="$(arg ns)">
     <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else manager)"/>
@@ -29,9 +41,24 @@
 
     <group unless="$(arg composite)">
       <rosparam command="load" file="$(arg config)"/>
+      <node if="$(eval target_frame != '')" pkg="nodelet" type="nodelet" name="transformer" output="screen"
+            args="load tabletop_segmentation/CloudTransformer $(arg manager_name)">
+        <param name="target_frame" value="$(arg target_frame)"/>
+        <param name="tf_timeout" value="$(arg tf_timeout)"/>
+        <param name="tf_cache_time" value="$(arg tf_cache_time)"/>
+        <param name="point_type" value="$(arg point_type)"/>
+        <param name="lazy" value="$(arg lazy)"/>
+        <remap from="~input" to="$(arg input)"/>
+      </node>
+      <group if="$(eval target_frame != '')">
+        <param name="plane/axis_mode" value="fixed"/>
+        <param name="plane/axis_x" value="$(arg up_x)"/>
+        <param name="plane/axis_y" value="$(arg up_y)"/>
+        <param name="plane/axis_z" value="$(arg up_z)"/>
+      </group>
       <include file="$(find tabletop_segmentation)/launch/stage_voxel_grid.launch">
         <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="input" value="$(arg input)"/>
+        <arg name="input" value="$(eval input if target_frame == '' else 'transformer/output')"/>
         <arg name="point_type" value="$(arg point_type)"/>
         <arg name="lazy" value="$(arg lazy)"/>
         <arg name="debug_addresses" value="$(arg debug_addresses)"/>
@@ -83,6 +110,17 @@
 
     <group if="$(arg composite)">
       <rosparam command="load" file="$(arg config)" ns="segmentation"/>
+      <group if="$(eval target_frame != '')">
+        <param name="segmentation/tf_timeout" value="$(arg tf_timeout)"/>
+        <param name="segmentation/tf_cache_time" value="$(arg tf_cache_time)"/>
+      </group>
+      <group if="$(eval target_frame != '')">
+        <param name="segmentation/target_frame" value="$(arg target_frame)"/>
+        <param name="segmentation/plane/axis_mode" value="fixed"/>
+        <param name="segmentation/plane/axis_x" value="$(arg up_x)"/>
+        <param name="segmentation/plane/axis_y" value="$(arg up_y)"/>
+        <param name="segmentation/plane/axis_z" value="$(arg up_z)"/>
+      </group>
       <include file="$(find tabletop_segmentation)/launch/stage_segmentation.launch">
         <arg name="manager" value="$(arg manager_name)"/>
         <arg name="input" value="$(arg input)"/>

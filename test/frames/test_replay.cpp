@@ -427,6 +427,10 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     const double angle = std::acos(std::min(1.0, n.normalized().z())) * 180.0 / M_PI;
     worst_angle = std::max(worst_angle, angle);
     EXPECT_LT(angle, 1.0) << "table normal " << n.transpose() << " vs base z";
+    // The plane stage used base_link's z as its fixed up axis (tabletop.launch / replay.launch set it).
+    EXPECT_EQ(msg->table.axis_source, "fixed");
+    EXPECT_NEAR(msg->table.axis_used.z, 1.0, 1e-6);
+    EXPECT_EQ(msg->table.header.frame_id, "base_link");
     EXPECT_NEAR(-msg->table.coefficients[3] / n.norm(), truth.table_height, 0.01);
 
     ASSERT_TRUE(clouds.count(msg->header.stamp) && base_link.count(msg->header.stamp));
