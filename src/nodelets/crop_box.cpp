@@ -27,6 +27,13 @@ private:
     AnyCloud in;
     if (resolveInput(*msg, in) && !visitInputTypes(in, [&](const auto& cloud) {
           using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
+          // A box that keeps every point (the usual wide default on voxel centroids) passes the very
+          // same cloud on: no copy.
+          if (cloud->is_dense && cropBoxIndices(*cloud, p).size() == cloud->size())
+          {
+            out = makeCloudMessage<PointT>(msg->header, cloud);
+            return;
+          }
           auto result = boost::make_shared<pcl::PointCloud<PointT>>();
           cropBox(*cloud, p, *result);
           out = makeCloudMessage<PointT>(msg->header, CloudConstPtr<PointT>(result));
