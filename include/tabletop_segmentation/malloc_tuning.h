@@ -22,6 +22,11 @@ inline void keepLargeBuffersMapped()
   mallopt(M_MMAP_THRESHOLD, 512 << 20);
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
   mallopt(M_TOP_PAD, 64 << 20);
+  // At most two heaps: each of a manager's worker threads would otherwise get its own arena that
+  // keeps its own copy of the frame buffers (measured over 3000 chain frames: RSS 117 -> 159 MB
+  // in steps with glibc's default, flat at 140 MB from frame 250 with 2). Only takes effect for
+  // threads that have not allocated yet; MALLOC_ARENA_MAX=2 in the environment covers them all.
+  mallopt(M_ARENA_MAX, 2);
 }
 
 }  // namespace tabletop
