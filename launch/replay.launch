@@ -22,6 +22,7 @@
   <arg name="rate" default="1.0"/>             <!-- playback rate factor -->
   <arg name="loop" default="false"/>           <!-- rosbag play -l -->
   <arg name="wait_for_subscribers" default="false"/>  <!-- rosbag play -wait-for-subscribers -->
+  <arg name="paused" default="false"/>         <!-- rosbag play -pause: start with service /player/pause_playback -->
   <arg name="input" default="/camera/depth_registered/points"/>
   <arg name="target_frame" default="base_link"/>  <!-- "" = the cloud's own frame (plane axis estimated) -->
   <arg name="tf_timeout" default="0.3"/>       <!-- wall seconds to wait for a transform -->
@@ -48,10 +49,11 @@
   <arg name="pipeline_frame" value="$(eval '' if transform else target_frame)"/>
   <arg name="loop_flag" value="$(eval '-l' if str(loop).lower() in ('true', '1') else '')"/>
   <arg name="wait_flag" value="$(eval '--wait-for-subscribers' if str(wait_for_subscribers).lower() in ('true', '1') else '')"/>
+  <arg name="pause_flag" value="$(eval '--pause' if str(paused).lower() in ('true', '1') else '')"/>
 
   <param name="/use_sim_time" value="true"/>
   <node if="$(arg play)" pkg="rosbag" type="play" name="player" output="screen"
-        args="--clock -q -r $(arg rate) $(arg loop_flag) $(arg wait_flag) $(arg bag)"/>
+        args="--clock -q -r $(arg rate) $(arg loop_flag) $(arg wait_flag) $(arg pause_flag) $(arg bag)"/>
 
   <include file="$(find tabletop_segmentation)/launch/tabletop.launch">
     <arg name="ns" value="$(arg ns)"/>

@@ -7,7 +7,9 @@
      warned about and counted in diagnostics); every output is then in target_frame, and the table
      plane uses the fixed up axis up_x up_y up_z (z up, e.g. base_link). The chain gets a
      CloudTransformer nodelet /$(arg ns)/transformer in its manager in front of the voxel grid
-     (zero copy, the viewpoint moves with the cloud); the composite uses its own ~target_frame. -->
+     (zero copy, the viewpoint moves with the cloud); the composite uses its own ~target_frame.
+     viewpoint_frame: for clouds that arrive over the wire already moved (their viewpoint is lost:
+     a PointCloud2 has none), the normal stage (or the composite) takes the viewpoint from tf2. -->
 <launch>
   <arg name="input" default="/camera/depth_registered/points"/>  <!-- PointCloud2 -->
   <arg name="manager" default=""/>        <!-- empty: start a manager /$(arg ns)/manager; else the name of a running one to join -->
@@ -23,6 +25,8 @@
   <arg name="target_frame" default=""/>   <!-- "" = the cloud's own frame (plane axis estimated) -->
   <arg name="tf_timeout" default="0.3"/>  <!-- wall seconds to wait for a transform -->
   <arg name="tf_cache_time" default="30.0"/>  <!-- seconds of tf history the gate keeps -->
+  <arg name="viewpoint_frame" default=""/>  <!-- normals face this frame's origin (tf2 at the stamp); "" = the
+                                               cloud's sensor origin (its frame's origin over the wire) -->
   <arg name="up_x" default="0.0"/>        <!-- the table's up axis in target_frame -->
   <arg name="up_y" default="0.0"/>
   <arg name="up_z" default="1.0"/>
@@ -55,6 +59,11 @@
         <param name="plane/axis_x" value="$(arg up_x)"/>
         <param name="plane/axis_y" value="$(arg up_y)"/>
         <param name="plane/axis_z" value="$(arg up_z)"/>
+      </group>
+      <group if="$(eval viewpoint_frame != '')">
+        <param name="normals/viewpoint_frame" value="$(arg viewpoint_frame)"/>
+        <param name="normals/tf_timeout" value="$(arg tf_timeout)"/>
+        <param name="normals/tf_cache_time" value="$(arg tf_cache_time)"/>
       </group>
       <include file="$(find tabletop_segmentation)/launch/stage_voxel_grid.launch">
         <arg name="manager" value="$(arg manager_name)"/>
@@ -110,10 +119,11 @@
 
     <group if="$(arg composite)">
       <rosparam command="load" file="$(arg config)" ns="segmentation"/>
-      <group if="$(eval target_frame != '')">
+      <group if="$(eval target_frame != '' or viewpoint_frame != '')">
         <param name="segmentation/tf_timeout" value="$(arg tf_timeout)"/>
         <param name="segmentation/tf_cache_time" value="$(arg tf_cache_time)"/>
       </group>
+      <param if="$(eval viewpoint_frame != '')" name="segmentation/viewpoint_frame" value="$(arg viewpoint_frame)"/>
       <group if="$(eval target_frame != '')">
         <param name="segmentation/target_frame" value="$(arg target_frame)"/>
         <param name="segmentation/plane/axis_mode" value="fixed"/>

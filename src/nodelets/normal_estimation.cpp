@@ -1,7 +1,9 @@
 // tabletop_segmentation/NormalEstimation: ~input (xyz / xyzrgb / xyzi) -> ~output (the same points with
-// normals: PointNormal / PointXYZRGBNormal / PointXYZINormal).
+// normals: PointNormal / PointXYZRGBNormal / PointXYZINormal). Normals face the cloud's sensor origin,
+// or with ~viewpoint_frame the origin of that frame at the cloud's stamp (tf2; see ViewpointSource).
 #include <tabletop_segmentation/NormalsConfig.h>
 #include <tabletop_segmentation/nodelets/base.h>
+#include <tabletop_segmentation/nodelets/frames.h>
 #include <tabletop_segmentation/stages.h>
 
 #include <pluginlib/class_list_macros.hpp>
@@ -14,14 +16,27 @@ namespace tabletop
 class NormalEstimationNodelet : public StageNodelet
 {
 protected:
-  void initParams() override { params_ = makeParams<NormalParams, tabletop_segmentation::NormalsConfig>("normals"); }
+  void initParams() override
+  {
+    params_ = makeParams<NormalParams, tabletop_segmentation::NormalsConfig>("normals");
+    viewpoint_.init(*nh_, *pnh_, getName());  // ~viewpoint_frame; throws for a bad ~tf_timeout
+  }
+  void addDiagnostics(diagnostic_updater::Updater& updater) override
+  {
+    if (!viewpoint_.frame().empty())
+      updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
+  }
   void advertiseOutputs() override { pub_ = advertiseOutput<CloudMessage>("output"); }
   void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &NormalEstimationNodelet::onCloud, this); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
-  void onCloud(const CloudMessageConstPtr& msg)
+  void onCloud(const CloudMessageConstPtr& in_msg)
   {
+    // ~viewpoint_frame: the viewpoint from tf2, or the frame is dropped (warned, counted).
+    const CloudMessageConstPtr msg = viewpoint_.apply(in_msg, layout_request_);
+    if (!msg)
+      return;
     FrameTimer timer(stats_);
     publishAddress(*msg, true);
     const NormalParams p = params_->get();
@@ -44,6 +59,7 @@ private:
   }
 
   std::unique_ptr<ReconfigurableParams<NormalParams, tabletop_segmentation::NormalsConfig>> params_;
+  ViewpointSource viewpoint_;
   ros::Subscriber sub_;
   ros::Publisher pub_;
 };

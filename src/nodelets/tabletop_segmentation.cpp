@@ -41,6 +41,7 @@ protected:
       frames_.init(*nh_, *pnh_, getName());  // throws std::invalid_argument for a bad ~tf_timeout
       use_frames_ = true;
     }
+    viewpoint_.init(*nh_, *pnh_, getName());  // ~viewpoint_frame (unused when empty)
     voxel_grid_ = makeParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>("voxel_grid", "voxel_grid");
     crop_ = makeParams<CropParams, tabletop_segmentation::CropConfig>("crop", "crop");
     normals_ = makeParams<NormalParams, tabletop_segmentation::NormalsConfig>("normals", "normals");
@@ -90,7 +91,11 @@ private:
   {
     // ~target_frame: the cloud is moved into it with tf2 at its stamp (bounded wait), or the
     // frame is dropped and counted (warning throttled) when there is no transform.
-    const CloudMessageConstPtr msg = use_frames_ ? frames_.apply(in_msg, layout_request_) : in_msg;
+    const CloudMessageConstPtr moved = use_frames_ ? frames_.apply(in_msg, layout_request_) : in_msg;
+    if (!moved)
+      return;
+    // ~viewpoint_frame: normals face that frame's origin (tf2 at the stamp), or the frame is dropped.
+    const CloudMessageConstPtr msg = viewpoint_.apply(moved, layout_request_);
     if (!msg)
       return;
     FrameTimer timer(stats_);
@@ -216,11 +221,14 @@ private:
 
   TransformGate frames_;     ///< ~target_frame (unused when empty)
   bool use_frames_ = false;
+  ViewpointSource viewpoint_;  ///< ~viewpoint_frame (unused when empty)
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override
   {
     if (use_frames_)
       updater.add("tf", &frames_, &TransformGate::report);
+    if (!viewpoint_.frame().empty())
+      updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
   }
 };
 

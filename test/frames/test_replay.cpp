@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <pcl/common/transforms.h>
 #include <pcl_conversions/pcl_conversions.h>
+#include <ros/master.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Clock.h>
 #include <rosbag/bag.h>
@@ -12,6 +13,7 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <std_srvs/Empty.h>
+#include <std_srvs/SetBool.h>
 #include <std_srvs/Trigger.h>
 #include <tabletop_segmentation/ObjectArray.h>
 #include <tabletop_segmentation/Table.h>
@@ -134,6 +136,8 @@ public:
     std::lock_guard<std::mutex> lock(mutex_);
     return msgs_.size();
   }
+  /// Publishers this subscription is connected to.
+  uint32_t publishers() const { return sub_.getNumPublishers(); }
 
 private:
   std::mutex mutex_;
@@ -250,6 +254,19 @@ int nearestObject(const Truth& truth, const Eigen::Vector3d& c, double max_xy)
   return best;
 }
 
+/// Number of nodes subscribed to `topic` (from the master's system state; -1 if it cannot be asked).
+int subscriberCount(const std::string& topic)
+{
+  XmlRpc::XmlRpcValue request, response, payload;
+  request[0] = ros::this_node::getName();
+  if (!ros::master::execute("getSystemState", request, response, payload, false)) return -1;
+  if (payload.getType() != XmlRpc::XmlRpcValue::TypeArray || payload.size() < 2) return -1;
+  XmlRpc::XmlRpcValue& subscribers = payload[1];
+  for (int i = 0; i < subscribers.size(); ++i)
+    if (std::string(subscribers[i][0]) == topic) return subscribers[i][1].size();
+  return 0;
+}
+
 /// The clouds and transforms of a bag, composed here without tf2: the reference for the frames.
 struct BagContents
 {
@@ -363,6 +380,25 @@ TEST_F(Replay, MovingCameraInBaseFrame)
   fused_objects.start(nh_, "/tabletop/fused_segmentation/objects");
   fused_labels.start(nh_, "/tabletop/fused_segmentation/labels");
   fused_cloud.start(nh_, "/tabletop/accumulator/output");
+  bool unpause = false;
+  pnh_.param("unpause", unpause, false);
+  if (unpause)
+  {
+    // The bag starts paused (the lazy chain subscribes stage by stage once this test listens):
+    // play it when every output of the test is connected.
+    ASSERT_TRUE(waitFor(
+        [&]
+        {
+          return objects.publishers() > 0 && labels.publishers() > 0 && fused_objects.publishers() > 0 &&
+                 fused_labels.publishers() > 0 && fused_cloud.publishers() > 0;
+        },
+        60.0));
+    ros::WallDuration(1.0).sleep();
+    ASSERT_TRUE(ros::service::waitForService("/player/pause_playback", ros::Duration(30.0)));
+    std_srvs::SetBool play;
+    play.request.data = false;
+    ASSERT_TRUE(ros::service::call("/player/pause_playback", play)) << play.response.message;
+  }
   auto hasStamp = [&](auto& collector, const ros::Time& stamp)
   {
     for (const auto& m : collector.get())
@@ -635,6 +671,159 @@ TEST_F(Replay, LoopingBagKeepsWorking)
         << stage << ": synchronizer resets " << diagnostics.number(name, "synchronizer resets (clock jumped back)");
   }
   for (const auto& msg : objects.get()) EXPECT_EQ(msg->header.frame_id, "base_link");
+}
+
+// A cloud moved into base_link in another process arrives without its viewpoint. With
+// ~viewpoint_frame the chain's normal stage and the composite take it from tf2: every normal faces
+// the camera and the objects equal the offline pipeline's with the camera as viewpoint. Without it
+// (the documented fallback) every normal faces base_link's origin, as the offline pipeline with the
+// viewpoint there. A viewpoint frame tf does not know: every frame dropped and counted.
+TEST_F(Replay, ViewpointOverTheWire)
+{
+  const Truth truth = loadTruth(bagDir() + "/moving.truth");
+  const std::size_t frames = truth.frames.size();
+  ASSERT_GE(frames, 6u);
+  struct Pipeline
+  {
+    std::string ns, normals_topic;
+    bool viewpoint;
+    Collector<tabletop_segmentation::ObjectArray> objects;
+    Collector<sensor_msgs::PointCloud2> normals;
+  };
+  std::vector<std::unique_ptr<Pipeline>> pipelines;
+  for (const auto& p : {std::make_tuple("/vp_chain", "/vp_chain/normals/output", true),
+                        std::make_tuple("/vp_composite", "/vp_composite/segmentation/normals/output", true),
+                        std::make_tuple("/no_vp", "/no_vp/segmentation/normals/output", false)})
+  {
+    auto pipeline = std::make_unique<Pipeline>();
+    pipeline->ns = std::get<0>(p);
+    pipeline->normals_topic = std::get<1>(p);
+    pipeline->viewpoint = std::get<2>(p);
+    pipeline->objects.start(nh_, pipeline->ns + "/objects");
+    pipeline->normals.start(nh_, pipeline->normals_topic);
+    pipelines.push_back(std::move(pipeline));
+  }
+  Collector<tabletop_segmentation::ObjectArray> missing;
+  missing.start(nh_, "/vp_missing/objects");
+  Diagnostics diagnostics;
+  diagnostics.start(nh_);
+  const std::vector<std::string> missing_status{"vp_missing/segmentation: viewpoint"};
+  // The bag starts paused: play it once every pipeline has this test as a listener (so that, lazy,
+  // it subscribed to the other process's clouds) and that process listens to the bag's clouds.
+  ASSERT_TRUE(waitFor(
+      [&]
+      {
+        for (const auto& p : pipelines)
+          if (p->objects.publishers() == 0 || p->normals.publishers() == 0) return false;
+        return missing.publishers() > 0;
+      },
+      60.0))
+      << "the pipelines' outputs did not connect";
+  ASSERT_TRUE(waitFor([] { return subscriberCount("/camera/depth_registered/points") >= 1; }, 30.0));
+  ros::WallDuration(1.0).sleep();  // the lazy chains subscribe stage by stage
+  ASSERT_TRUE(ros::service::waitForService("/player/pause_playback", ros::Duration(30.0)));
+  std_srvs::SetBool play;
+  play.request.data = false;
+  ASSERT_TRUE(ros::service::call("/player/pause_playback", play)) << play.response.message;
+  ASSERT_TRUE(waitFor(
+      [&]
+      {
+        for (const auto& p : pipelines)
+          if (p->objects.size() < frames || p->normals.size() < frames) return false;
+        return true;
+      },
+      180.0))
+      << pipelines[0]->objects.size() << " / " << pipelines[1]->objects.size() << " / " << pipelines[2]->objects.size()
+      << " results";
+  // The stages' diagnostics run on ROS time, which stops with the bag: once it is played, this test
+  // moves /clock on so that they report the last frames too.
+  ros::Publisher clock = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  double t = truth.frames.back().stamp.toSec() + 10.0;
+  waitFor(
+      [&]
+      {
+        rosgraph_msgs::Clock c;
+        c.clock = ros::Time(t += 0.1);
+        clock.publish(c);
+        return diagnostics.number(missing_status, "frames dropped (no viewpoint transform)") >= long(frames);
+      },
+      30.0);
+
+  const BagContents bag = readBag(bagDir() + "/moving.bag");
+  tabletop::PipelineParams params = tabletop::loadParamsYaml(TABLETOP_SOURCE_DIR "/config/tabletop.yaml");
+  params.plane.axis_mode = "fixed";
+  params.plane.axis_x = 0.0;
+  params.plane.axis_y = 0.0;
+  params.plane.axis_z = 1.0;
+  const tabletop::TabletopPipeline pipeline(params);
+  for (const auto& p : pipelines)
+  {
+    SCOPED_TRACE(p->ns);
+    // Normals: each one faces the viewpoint (dot(n, viewpoint - p) >= 0, with a float margin).
+    std::size_t normals = 0, away_from_viewpoint = 0, facing_camera = 0;
+    for (const auto& msg : p->normals.get())
+    {
+      EXPECT_EQ(msg->header.frame_id, "base_link");
+      const Eigen::Vector3d camera = bag.baseOptical(msg->header.stamp).translation();
+      const Eigen::Vector3d viewpoint = p->viewpoint ? camera : Eigen::Vector3d::Zero();
+      sensor_msgs::PointCloud2ConstIterator<float> x(*msg, "x"), nx(*msg, "normal_x");
+      for (; x != x.end(); ++x, ++nx)
+      {
+        const Eigen::Vector3d q(x[0], x[1], x[2]), n(nx[0], nx[1], nx[2]);
+        if (!q.allFinite() || !n.allFinite()) continue;
+        ++normals;
+        if (n.dot((viewpoint - q).normalized()) < -1e-3) ++away_from_viewpoint;
+        if (n.dot(camera - q) > 0) ++facing_camera;
+      }
+    }
+    EXPECT_GT(normals, 10000u);
+    EXPECT_EQ(away_from_viewpoint, 0u) << "normals not facing " << (p->viewpoint ? "the camera" : "base_link's origin");
+    // Objects: equal to the offline pipeline's on the bag-transformed cloud with the same viewpoint.
+    double worst = 0;
+    int inside = 0, outside = 0;
+    for (const auto& msg : p->objects.get())
+    {
+      const int frame = truth.frameOf(msg->header.stamp);
+      SCOPED_TRACE("frame " + std::to_string(frame));
+      ASSERT_GE(frame, 0);
+      EXPECT_EQ(msg->header.frame_id, "base_link");
+      ASSERT_TRUE(bag.clouds.count(msg->header.stamp));
+      pcl::PointCloud<pcl::PointXYZRGB> camera_cloud, base;
+      pcl::fromROSMsg(*bag.clouds.at(msg->header.stamp), camera_cloud);
+      const Eigen::Isometry3d base_optical = bag.baseOptical(msg->header.stamp);
+      pcl::transformPointCloud(camera_cloud, base, Eigen::Affine3f(base_optical.matrix().cast<float>()), true);
+      base.sensor_origin_ = Eigen::Vector4f::Zero();
+      if (p->viewpoint) base.sensor_origin_.head<3>() = base_optical.translation().cast<float>();
+      tabletop::PipelineResult<pcl::PointXYZRGB> offline;
+      pipeline.process(base, offline);
+      EXPECT_EQ(msg->status, offline.status);
+      ASSERT_EQ(msg->objects.size(), offline.objects.size());
+      for (std::size_t i = 0; i < offline.objects.size(); ++i)
+      {
+        const auto& o = msg->objects[i];
+        const Eigen::Vector3d c(o.centroid.x, o.centroid.y, o.centroid.z);
+        const double d = (c - offline.objects[i].centroid.cast<double>()).norm();
+        worst = std::max(worst, d);
+        EXPECT_LT(d, 0.002) << "object " << i;
+        const int k = nearestObject(truth, c, 1.0);
+        const bool in = k >= 0 && (truth.objects[std::size_t(k)].center - c).head<2>().norm() <=
+                                      0.5 * truth.objects[std::size_t(k)].dims.head<2>().norm() + 0.01;
+        (in ? inside : outside)++;
+      }
+    }
+    if (p->viewpoint)
+    {
+      EXPECT_GE(inside, 3 * static_cast<int>(frames));
+    }
+    std::cout << p->ns << ": " << normals << " normals, " << facing_camera << " facing the camera ("
+              << 100.0 * double(facing_camera) / double(std::max<std::size_t>(1, normals)) << " %), "
+              << away_from_viewpoint << " not facing the viewpoint; objects inside a true object " << inside
+              << ", outside " << outside << "; worst centroid difference to the offline pipeline " << worst << " m\n";
+  }
+  // Unknown viewpoint frame: every frame dropped (counted), none answered.
+  EXPECT_EQ(diagnostics.number(missing_status, "frames dropped (no viewpoint transform)"), long(frames));
+  EXPECT_EQ(diagnostics.number(missing_status, "frames given the viewpoint"), 0);
+  EXPECT_EQ(missing.size(), 0u);
 }
 
 // A synchronised stage (TableHull, ~input + ~plane) fed by this test over the wire, with this test
