@@ -19,6 +19,7 @@
 #include <tabletop_segmentation/Table.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/stages.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/transform_listener.h>
 
@@ -517,6 +518,113 @@ TEST_F(Replay, MovingCameraInBaseFrame)
             << "pipeline on the bag-transformed cloud " << worst_offline << " m, inside " << inside << ", outside "
             << outside << ", worst spread across views " << worst_spread << " m, " << objects.size() << " results with "
             << inside + outside << " objects for " << truth.objects.size() << " true objects\n";
+
+  // Per view, each true object's oriented box (its footprint's minimum-area rectangle, z from the
+  // table to the top; tabletop::computeObjects) of all its pieces, in base_link: the box spans the
+  // footprint (seen from above, the top face shows all of it), so its center does not depend on
+  // the view, unlike the mean of the visible points (each view sees other sides).
+  std::map<int, std::vector<Eigen::Vector3d>> box_centers, piece_centers, standing_centers;
+  std::map<int, std::string> box_heights;  // per view: the box's z range above the table
+  for (const auto& lmsg : labels.get())
+  {
+    const int frame = truth.frameOf(lmsg->header.stamp);
+    ASSERT_GE(frame, 0);
+    EXPECT_EQ(lmsg->header.frame_id, "base_link");
+    tabletop_segmentation::ObjectArray::ConstPtr result;
+    for (const auto& m : objects.get())
+      if (m->header.stamp == lmsg->header.stamp) result = m;
+    ASSERT_TRUE(result) << "labels without objects for frame " << frame;
+    const auto segs = segments(*lmsg);
+    pcl::PointCloud<pcl::PointXYZ> points;
+    std::vector<uint32_t> merged;
+    for (const auto& seg : segs)
+    {
+      const Eigen::Vector3d c = mean(seg.second);
+      const int k = nearestObject(truth, c, 1.0);
+      if (k < 0) continue;
+      const auto& t = truth.objects[static_cast<std::size_t>(k)];
+      if ((t.center - c).head<2>().norm() > 0.5 * t.dims.head<2>().norm() + 0.01) continue;
+      for (const auto& q : seg.second)
+      {
+        points.push_back(pcl::PointXYZ(float(q.x()), float(q.y()), float(q.z())));
+        merged.push_back(static_cast<uint32_t>(k + 1));
+      }
+    }
+    tabletop::TablePlane plane;
+    tabletop::TableHull hull;
+    plane.found = result->table.found;
+    for (int i = 0; i < 4; ++i) plane.coefficients[i] = float(result->table.coefficients[i]);
+    for (const auto& v : result->table.convex_hull.points) hull.vertices.emplace_back(v.x, v.y, v.z);
+    const auto& tp = result->table.pose;
+    hull.pose = Eigen::Isometry3f::Identity();
+    hull.pose.linear() =
+        Eigen::Quaternionf(float(tp.orientation.w), float(tp.orientation.x), float(tp.orientation.y), float(tp.orientation.z))
+            .normalized()
+            .toRotationMatrix();
+    hull.pose.translation() = Eigen::Vector3f(float(tp.position.x), float(tp.position.y), float(tp.position.z));
+    const auto boxes = tabletop::computeObjects(points, merged, static_cast<uint32_t>(truth.objects.size()), plane, hull);
+    for (const auto& b : boxes)
+      if (b.point_count > 0)
+      {
+        box_centers[static_cast<int>(b.label) - 1].push_back(b.box_pose.translation().cast<double>());
+        // The same box with its bottom on the table whatever is visible (the object stands there).
+        Eigen::Vector3d standing = b.box_pose.translation().cast<double>();
+        standing.z() = truth.table_height + 0.5 * (standing.z() + 0.5 * b.box_dimensions.z() - truth.table_height);
+        standing_centers[static_cast<int>(b.label) - 1].push_back(standing);
+        // The box's bottom and top above the table (0 = it reaches down to the table).
+        const double center_z = b.box_pose.translation().z() - truth.table_height;
+        box_heights[static_cast<int>(b.label) - 1] += " " + std::to_string(frame) + ":[" +
+                                                      std::to_string(center_z - 0.5 * b.box_dimensions.z()).substr(0, 5) + ", " +
+                                                      std::to_string(center_z + 0.5 * b.box_dimensions.z()).substr(0, 5) + "]";
+      }
+    // The biggest piece's own box, as published.
+    std::map<int, std::pair<uint32_t, Eigen::Vector3d>> biggest;
+    for (const auto& o : result->objects)
+    {
+      const Eigen::Vector3d c(o.centroid.x, o.centroid.y, o.centroid.z);
+      const int k = nearestObject(truth, c, 1.0);
+      if (k < 0) continue;
+      const auto& t = truth.objects[static_cast<std::size_t>(k)];
+      if ((t.center - c).head<2>().norm() > 0.5 * t.dims.head<2>().norm() + 0.01) continue;
+      if (!biggest.count(k) || biggest[k].first < o.point_count)
+        biggest[k] = {o.point_count, Eigen::Vector3d(o.box_pose.position.x, o.box_pose.position.y, o.box_pose.position.z)};
+    }
+    for (const auto& entry : biggest) piece_centers[entry.first].push_back(entry.second.second);
+  }
+  double worst_box_spread = 0, worst_box_xy = 0, worst_box_truth = 0, worst_standing = 0;
+  for (const auto& entry : box_centers)
+  {
+    const auto& t = truth.objects[static_cast<std::size_t>(entry.first)];
+    double spread = 0, spread_xy = 0, to_truth = 0;
+    for (const auto& a : entry.second)
+    {
+      to_truth = std::max(to_truth, (a - t.center).norm());
+      for (const auto& b : entry.second)
+      {
+        spread = std::max(spread, (a - b).norm());
+        spread_xy = std::max(spread_xy, (a - b).head<2>().norm());
+      }
+    }
+    double standing_spread = 0;
+    for (const auto& a : standing_centers[entry.first])
+      for (const auto& b : standing_centers[entry.first]) standing_spread = std::max(standing_spread, (a - b).norm());
+    worst_standing = std::max(worst_standing, standing_spread);
+    double piece_spread = 0;
+    for (const auto& a : piece_centers[entry.first])
+      for (const auto& b : piece_centers[entry.first]) piece_spread = std::max(piece_spread, (a - b).norm());
+    worst_box_spread = std::max(worst_box_spread, spread);
+    worst_box_xy = std::max(worst_box_xy, spread_xy);
+    worst_box_truth = std::max(worst_box_truth, to_truth);
+    std::cout << "object " << t.label << " (" << t.shape << "): box center in base_link over " << entry.second.size()
+              << " views spreads " << spread << " m (" << spread_xy << " m in x/y), at most " << to_truth
+              << " m from the true center, " << standing_spread
+              << " m with its bottom put on the table; the biggest piece's box center spreads " << piece_spread << " m over "
+              << piece_centers[entry.first].size() << " views; box z above the table per frame:"
+              << box_heights[entry.first] << "\n";
+  }
+  std::cout << "per view: worst box-center spread " << worst_box_spread << " m (x/y " << worst_box_xy
+            << " m), worst box center to truth " << worst_box_truth << " m, worst spread with the bottom on the table "
+            << worst_standing << " m\n";
 
   // Fusion: the fused cloud of the last 3 views (3 viewpoints) vs each of those views.
   const std::size_t views = truth.frames.size();
