@@ -41,6 +41,7 @@
       <env name="MALLOC_MMAP_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TRIM_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TOP_PAD_" value="67108864"/>
+      <env name="MALLOC_ARENA_MAX" value="2"/>  <!-- bounded heaps: RSS flat (doc/benchmarks.md) -->
     </node>
 
     <group unless="$(arg composite)">
