@@ -939,8 +939,8 @@ TEST_F(Replay, ViewpointOverTheWire)
 // (left queued in the synchronizer, as when a stage misses a message), then the clock jumps back
 // and whole frames come again. Each frame has its own table height, so a cloud paired with another
 // frame's plane shows. The frames after the jump must all be answered, each with its own plane.
-// Without the reset ExactTime evicts the new (earlier-stamped) frames first and ApproximateTime
-// pairs the new clouds with the stale planes.
+// Without the reset neither policy answers the frames after the jump (checked with the reset disabled):
+// ExactTime evicts the new, earlier-stamped frames first when its queue is full.
 TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
 {
   ros::NodeHandle nh, pnh("~");

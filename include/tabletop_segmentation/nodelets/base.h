@@ -164,8 +164,9 @@ private:
 /// TransformGate (BackwardsClock: ros::Time::now() earlier than at the previous message, e.g. a
 /// looping bag) and then hands the message to the synchronizer itself (Synchronizer::add<i>).
 /// On a jump the synchronizer is rebuilt, so every queue is empty (otherwise messages of the old
-/// time line, stamped later than every new one, would stay queued: ExactTime then evicts the new
-/// frames first, ApproximateTime pairs across the jump). One warning names the jump and the
+/// time line, stamped later than every new one, stay queued: ExactTime then evicts the new,
+/// earlier-stamped frames first; in sync_reset_*.test neither policy answered the frames after the
+/// jump without the reset). One warning names the jump and the
 /// inputs, the resets are counted in the diagnostics task "<nodelet>: sync" (published with
 /// the private namespace's name). Messages that arrived in the last 2 s (wall) but were not yet
 /// delivered, stamped nearer the new time than the old one, are handed to the new synchronizer
