@@ -100,7 +100,8 @@ void StageNodelet::onInit()
   updater_->setHardwareID("none");
   updater_->add("frames", &stats_, &FrameStats::report);
   addDiagnostics(*updater_);
-  diagnostics_timer_ = pnh_->createTimer(ros::Duration(1.0), &StageNodelet::updateDiagnostics, this);
+  // Wall time: under use_sim_time the counts must still be reported when a bag pauses or ends.
+  diagnostics_timer_ = pnh_->createWallTimer(ros::WallDuration(1.0), &StageNodelet::updateDiagnostics, this);
 
   onInitPostProcess();
 }
@@ -116,7 +117,7 @@ void StageNodelet::refuse(const std::string& why)
   throw InvalidParameter(why);
 }
 
-void StageNodelet::updateDiagnostics(const ros::TimerEvent&)
+void StageNodelet::updateDiagnostics(const ros::WallTimerEvent&)
 {
   if (updater_)
     updater_->force_update();

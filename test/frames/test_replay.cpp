@@ -612,6 +612,10 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     double piece_spread = 0;
     for (const auto& a : piece_centers[entry.first])
       for (const auto& b : piece_centers[entry.first]) piece_spread = std::max(piece_spread, (a - b).norm());
+    // Where the object stands on the table (its box center in base_link's x/y, what a grasp
+    // planner takes) must not depend on the view: within 1 cm across all views (measured 8.3 mm
+    // at worst). In z it may (an object whose lower part one view cannot see: doc/frames.md).
+    EXPECT_LT(spread_xy, 0.01) << "object " << t.label << ": its box center in base_link x/y moves between views";
     worst_box_spread = std::max(worst_box_spread, spread);
     worst_box_xy = std::max(worst_box_xy, spread_xy);
     worst_box_truth = std::max(worst_box_truth, to_truth);

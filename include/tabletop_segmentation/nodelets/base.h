@@ -146,7 +146,7 @@ protected:
   FrameStats stats_;
 
 private:
-  void updateDiagnostics(const ros::TimerEvent&);
+  void updateDiagnostics(const ros::WallTimerEvent&);
   [[noreturn]] void refuse(const std::string& why);
 
   std::vector<std::function<void()>> starters_;
@@ -154,7 +154,7 @@ private:
   bool debug_addresses_ = false;
   ros::Publisher address_pub_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
-  ros::Timer diagnostics_timer_;
+  ros::WallTimer diagnostics_timer_;
 };
 
 /// \brief Inputs synchronised by stamp (ExactTime, or ApproximateTime with ~approximate_sync),
