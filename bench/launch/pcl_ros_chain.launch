@@ -10,9 +10,17 @@
   <arg name="leaf" default="0.01"/>
   <arg name="normal_radius" default="0.025"/>
   <arg name="eps_angle" default="0.174533"/>  <!-- 10 deg, PlaneParams::angle_tolerance_deg -->
+  <!-- Queues (pcl_ros's max_queue_size, default 3, is both the subscriber queue and the synchronizer's):
+       single-input nodelets keep only the newest cloud (latest wins, as ours); the synchronized ones keep
+       10 so that the fast branch (passthrough/output) still holds the stamp the slow branch (normals, hull,
+       prism) delivers late. With 3 everywhere, fed at 30 Hz, the synchronizers matched almost nothing
+       (5-16 of 150 frames answered, bench 2026-12-15). -->
+  <arg name="queue" default="1"/>
+  <arg name="sync_queue" default="10"/>
 
   <group ns="bench_pcl">
     <node pkg="nodelet" type="nodelet" name="voxel" args="load pcl_bench/VoxelGrid $(arg manager)">
+      <param name="max_queue_size" value="$(arg queue)"/>
       <remap from="~input" to="$(arg input)"/>
       <rosparam subst_value="true">
         leaf_size: $(arg leaf)
@@ -21,6 +29,7 @@
       </rosparam>
     </node>
     <node pkg="nodelet" type="nodelet" name="passthrough" args="load pcl_bench/PassThrough $(arg manager)">
+      <param name="max_queue_size" value="$(arg queue)"/>
       <remap from="~input" to="voxel/output"/>
       <rosparam>
         filter_field_name: z
@@ -29,6 +38,7 @@
       </rosparam>
     </node>
     <node pkg="nodelet" type="nodelet" name="normals" args="load pcl_bench/NormalEstimationOMP $(arg manager)">
+      <param name="max_queue_size" value="$(arg queue)"/>
       <remap from="~input" to="passthrough/output"/>
       <rosparam subst_value="true">
         k_search: 0
@@ -37,6 +47,7 @@
       </rosparam>
     </node>
     <node pkg="nodelet" type="nodelet" name="plane" args="load pcl_bench/SACSegmentationFromNormals $(arg manager)">
+      <param name="max_queue_size" value="$(arg sync_queue)"/>
       <remap from="~input" to="passthrough/output"/>
       <remap from="~normals" to="normals/output"/>
       <rosparam subst_value="true">
@@ -56,6 +67,7 @@
          TODO), so it takes the plane inliers directly; an ExtractIndices of the table before it would
          have no consumer (a lazy nodelet without subscribers does no work), so there is none. -->
     <node pkg="nodelet" type="nodelet" name="project" args="load pcl_bench/ProjectInliers $(arg manager)">
+      <param name="max_queue_size" value="$(arg sync_queue)"/>
       <remap from="~input" to="passthrough/output"/>
       <remap from="~indices" to="plane/inliers"/>
       <remap from="~model" to="plane/model"/>
@@ -65,9 +77,11 @@
       </rosparam>
     </node>
     <node pkg="nodelet" type="nodelet" name="hull" args="load pcl_bench/ConvexHull2D $(arg manager)">
+      <param name="max_queue_size" value="$(arg queue)"/>
       <remap from="~input" to="project/output"/>
     </node>
     <node pkg="nodelet" type="nodelet" name="prism" args="load pcl_bench/ExtractPolygonalPrismData $(arg manager)">
+      <param name="max_queue_size" value="$(arg sync_queue)"/>
       <remap from="~input" to="passthrough/output"/>
       <remap from="~planar_hull" to="hull/output"/>
       <rosparam>
@@ -76,6 +90,7 @@
       </rosparam>
     </node>
     <node pkg="nodelet" type="nodelet" name="objects" args="load pcl_bench/ExtractIndices $(arg manager)">
+      <param name="max_queue_size" value="$(arg sync_queue)"/>
       <remap from="~input" to="passthrough/output"/>
       <remap from="~indices" to="prism/output"/>
       <rosparam>
@@ -83,6 +98,7 @@
       </rosparam>
     </node>
     <node pkg="nodelet" type="nodelet" name="clusters" args="load pcl_bench/EuclideanClusterExtraction $(arg manager)">
+      <param name="max_queue_size" value="$(arg queue)"/>
       <remap from="~input" to="objects/output"/>
       <rosparam>
         cluster_tolerance: 0.02
