@@ -22,6 +22,10 @@
   <arg name="approximate_sync" default="false"/>
   <arg name="debug_addresses" default="false"/>
   <arg name="manager_threads" default="4"/>
+  <!-- ~queue_size of the stage that takes ~input (voxel grid or composite; not the transformer, whose
+       frames wait for tf): 1 = latest wins. 5 (the stages' default) was kept: at 30 Hz the occasional
+       backlogs of 100-300 ms seen in bench/ happened with 1 as well (bench 2026-12-15, doc/benchmarks.md). -->
+  <arg name="input_queue_size" default="5"/>
   <arg name="target_frame" default=""/>   <!-- "" = the cloud's own frame (plane axis estimated) -->
   <arg name="tf_timeout" default="0.3"/>  <!-- wall seconds to wait for a transform -->
   <arg name="tf_cache_time" default="30.0"/>  <!-- seconds of tf history the gate keeps -->
@@ -55,6 +59,7 @@
         <param name="lazy" value="$(arg lazy)"/>
         <remap from="~input" to="$(arg input)"/>
       </node>
+      <param name="voxel_grid/queue_size" value="$(arg input_queue_size)"/>
       <group if="$(eval target_frame != '')">
         <param name="plane/axis_mode" value="fixed"/>
         <param name="plane/axis_x" value="$(arg up_x)"/>
@@ -124,6 +129,7 @@
         <param name="segmentation/tf_timeout" value="$(arg tf_timeout)"/>
         <param name="segmentation/tf_cache_time" value="$(arg tf_cache_time)"/>
       </group>
+      <param name="segmentation/queue_size" value="$(arg input_queue_size)"/>
       <param if="$(eval viewpoint_frame != '')" name="segmentation/viewpoint_frame" value="$(arg viewpoint_frame)"/>
       <group if="$(eval target_frame != '')">
         <param name="segmentation/target_frame" value="$(arg target_frame)"/>

@@ -8,7 +8,7 @@
   <arg name="manager"/>
   <arg name="input" default="/bench/input"/>
   <arg name="leaf" default="0.01"/>
-  <arg name="normal_radius" default="0.025"/>
+  <arg name="normal_radius" default="0.02"/>  <!-- NormalParams::radius -->
   <arg name="eps_angle" default="0.174533"/>  <!-- 10 deg, PlaneParams::angle_tolerance_deg -->
   <!-- Queues (pcl_ros's max_queue_size, default 3, is both the subscriber queue and the synchronizer's):
        single-input nodelets keep only the newest cloud (latest wins, as ours); the synchronized ones keep
