@@ -41,7 +41,7 @@
       <param name="num_worker_threads" value="$(arg manager_threads)"/>
       <!-- glibc returns every buffer over 128 KiB to the kernel on free, so each 640x480 frame's
            buffers are paged in again (measured, bench/: 75 % of the chain's CPU). Keeping them mapped
-           costs ~100 MB of address space and makes the chain 4x cheaper than pcl_ros's. -->
+           costs ~100 MB of address space; the chain then costs 5.5x less CPU per frame than pcl_ros (bench/). -->
       <env name="MALLOC_MMAP_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TRIM_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TOP_PAD_" value="67108864"/>
