@@ -314,9 +314,11 @@ private:
         std::this_thread::sleep_for(std::chrono::milliseconds(2));
       }
     }
-    // a new message object per frame (subscribers in other processes get it serialized; the
-    // header is ours alone)
-    sensor_msgs::PointCloud2Ptr msg(new sensor_msgs::PointCloud2(*clouds_[scene]));
+    // The scene's own message with this frame's header: every subscriber is in another process, so
+    // publish() serializes it before it returns (roscpp copies only for same-process subscribers) and
+    // the next frame may change the header again. A copy per frame cost the driver 9.8 MB of copying
+    // on the same 2 cores as the system measured.
+    const sensor_msgs::PointCloud2Ptr& msg = clouds_[scene];
     const ros::Time t = ros::Time::now();
     const uint64_t us = (t.toNSec() / 1000000ull) * 1000ull + static_cast<uint64_t>(frame % 1000);
     msg->header.stamp.fromNSec(us * 1000ull);
@@ -381,7 +383,7 @@ private:
   void onClusters(const sensor_msgs::PointCloud2::ConstPtr& msg) { record(msg->header.stamp, 0, true); }
 
   Options o_;
-  std::vector<sensor_msgs::PointCloud2ConstPtr> clouds_;
+  std::vector<sensor_msgs::PointCloud2Ptr> clouds_;
   std::vector<Eigen::Vector3f> axes_;
   std::vector<float> last_axis_;
   ros::Publisher pub_, axis_pub_;
