@@ -8,6 +8,7 @@
 #include <tabletop_segmentation/CloudAddress.h>
 #include <tabletop_segmentation/ObjectArray.h>
 
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PolygonStamped.h>
@@ -31,6 +32,7 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <set>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -964,6 +966,35 @@ TEST(FileSource, FileToPipeline)
   ASSERT_TRUE(ros::service::call("/fs/manager/list", list)) << "the manager must survive";
   EXPECT_EQ(std::count(list.response.nodelets.begin(), list.response.nodelets.end(), "/fs/missing_source"), 0);
   std::remove(path.c_str());
+}
+
+// Under use_sim_time with no /clock (a bag not started, paused or ended) ROS time stands still;
+// every stage must still report its diagnostics (they run on a wall timer).
+TEST(SimTime, DiagnosticsWithoutClock)
+{
+  ros::NodeHandle nh;
+  ASSERT_TRUE(ros::Time::isSimTime()) << "the .test file must set /use_sim_time";
+  std::vector<std::string> expected;
+  ros::param::get("~expected", expected);
+  ASSERT_FALSE(expected.empty());
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::set<std::string> seen;
+  ros::Subscriber sub = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 50, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (const auto& status : msg->status)
+          for (const auto& name : expected)
+            if (status.name.find(name) != std::string::npos) seen.insert(name);
+        cv.notify_all();
+      });
+  std::unique_lock<std::mutex> lock(mutex);
+  const bool all = cv.wait_for(lock, std::chrono::seconds(20), [&] { return seen.size() == expected.size(); });
+  EXPECT_EQ(ros::Time::now(), ros::Time(0)) << "nothing may publish /clock in this test";
+  std::string missing;
+  for (const auto& name : expected)
+    if (!seen.count(name)) missing += " " + name;
+  EXPECT_TRUE(all) << "no diagnostics within 20 s of wall time from:" << missing;
 }
 
 int main(int argc, char** argv)
