@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Counts the JUnit XML results under a catkin test_results folder.
 
-Prints every failed or errored test case, then one line "N passed, N failed, N skipped".
+Prints every failed or errored test case with the first lines of its message, then one line "N passed, N failed, N skipped".
 Exits 1 when a test failed or nothing ran, else 0.
 """
 import os
@@ -36,8 +36,10 @@ def main(folder):
                 if c.find("failure") is not None or c.find("error") is not None:
                     failed += 1
                     node = c.find("failure") if c.find("failure") is not None else c.find("error")
-                    msg = (node.get("message") or node.text or "").strip().splitlines()
-                    failures.append(f"{label} ({os.path.basename(path)}): {msg[0] if msg else ''}")
+                    text = (node.text or node.get("message") or "").strip().splitlines()
+                    # The location and the assertion's own words (values, stamps), bounded.
+                    shown = [line[:600] for line in text[:12]]
+                    failures.append(f"{label} ({os.path.basename(path)}): " + "\n    ".join(shown))
                 elif c.find("skipped") is not None or c.get("status") == "notrun":
                     skipped += 1
                 else:

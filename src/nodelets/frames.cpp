@@ -73,6 +73,7 @@ void TransformGate::init(const ros::NodeHandle& nh, const std::string& name, con
   if (!target_frame_.empty() && target_frame_[0] == '/')
     target_frame_.erase(0, 1);  // tf2 frame ids have no leading slash
   timeout_s_ = timeout_s;
+  cache_time_s_ = cache_time_s;
   buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(cache_time_s));
   ros::NodeHandle tf_nh(nh);
   tf_nh.setCallbackQueue(&tf_queue_);
@@ -92,6 +93,13 @@ void TransformGate::onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_stati
   {
     try
     {
+      // A late transform of the old time line (after a jump) goes to the old line's buffer.
+      const auto previous = is_static ? nullptr : previousFor(t.header.stamp);
+      if (previous)
+      {
+        previous->setTransform(t, "tf (old time line)", false);
+        continue;
+      }
       buffer_->setTransform(t, "tf", is_static);
     }
     catch (const tf2::TransformException& e)
@@ -134,16 +142,35 @@ void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
   if (!buffer_) return;
   buffer_->clear();
   std::map<std::string, geometry_msgs::TransformStamped> statics;
-  std::vector<geometry_msgs::TransformStamped> kept;
+  std::vector<geometry_msgs::TransformStamped> kept, old_line;
+  const ros::Time middle = to + ros::Duration((from - to).toSec() / 2.0);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     statics = statics_;
     // The jump is noticed when this process sees the new clock, which may come after the first
     // transforms of the new time line: keep the recent ones stamped nearer the new time than the old.
-    const ros::Time middle = to + ros::Duration((from - to).toSec() / 2.0);
+    // The others are the old time line's: clouds of it may still be on their way.
     for (const auto& entry : recent_)
-      if (entry.second.header.stamp <= middle) kept.push_back(entry.second);
+      (entry.second.header.stamp <= middle ? kept : old_line).push_back(entry.second);
     recent_.clear();
+  }
+  auto previous = std::make_shared<tf2::BufferCore>(ros::Duration(cache_time_s_));
+  for (const auto& entry : statics) previous->setTransform(entry.second, "tf (kept static)", true);
+  for (const auto& t : old_line)
+  {
+    try
+    {
+      previous->setTransform(t, "tf (old time line)", false);
+    }
+    catch (const tf2::TransformException&)
+    {
+    }
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    previous_ = previous;
+    previous_margin_ = ros::Duration((from - to).toSec() / 2.0);
+    previous_until_ = ros::WallTime::now() + ros::WallDuration(2.0);
   }
   for (const auto& entry : statics) buffer_->setTransform(entry.second, "tf (kept static)", true);
   for (const auto& t : kept)
@@ -158,7 +185,16 @@ void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
   }
   ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << to << " (" << std::fixed
                         << std::setprecision(3) << (from - to).toSec() << " s): tf buffer reset, " << statics.size()
-                        << " static transform(s) kept, " << kept.size() << " transform(s) of the new time line kept");
+                        << " static transform(s) kept, " << kept.size() << " transform(s) of the new time line kept, "
+                        << old_line.size() << " of the old one kept apart for 2 s");
+}
+
+std::shared_ptr<tf2::BufferCore> TransformGate::previousFor(const ros::Time& stamp) const
+{
+  const ros::Time now = ros::Time::now();
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!previous_ || stamp <= now + previous_margin_ || ros::WallTime::now() > previous_until_) return nullptr;
+  return previous_;
 }
 
 void TransformGate::onReset(std::function<void()> callback)
@@ -175,7 +211,9 @@ bool TransformGate::lookup(const std::string& target, const std::string& source,
     if (why) *why = "TransformGate not initialized";
     return false;
   }
-  const tf2::BufferCore& core = *buffer_;
+  // A cloud of the old time line still in flight after a jump: the old line's transforms.
+  const std::shared_ptr<tf2::BufferCore> previous = previousFor(stamp);
+  const tf2::BufferCore& core = previous ? *previous : *buffer_;
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s_);
   std::string error;
   while (!core.canTransform(target, source, stamp, &error))
@@ -258,6 +296,7 @@ CloudMessageConstPtr TransformGate::apply(const CloudMessageConstPtr& msg, const
   }
   Eigen::Isometry3d transform;
   std::string why;
+  const bool previous = previousFor(msg->header.stamp) != nullptr;  // of the old time line (counted)
   if (!lookup(target_frame_, source, msg->header.stamp, transform, &why))
   {
     std::ostringstream text;
@@ -272,6 +311,7 @@ CloudMessageConstPtr TransformGate::apply(const CloudMessageConstPtr& msg, const
   out->cloud = transformAnyCloud(in, transform);
   std::lock_guard<std::mutex> lock(mutex_);
   ++transformed_;
+  if (previous) ++previous_transformed_;
   return out;
 }
 
@@ -289,6 +329,7 @@ void TransformGate::report(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("frames passed through", passed_);
   stat.add("frames dropped (no transform)", dropped_);
   stat.add("tf resets (clock jumped back)", resets_);
+  stat.add("frames of the old time line transformed after a jump", previous_transformed_);
   stat.add("last drop", last_drop_);
 }
 

@@ -736,7 +736,8 @@ TEST_F(Replay, MovingCameraInBaseFrame)
 }
 
 // Looping bag: after the clock jumps back, frames are processed again (the tf buffer was reset,
-// and, through the chain (~sync_stages given), every synchronised stage's synchronizer).
+// and, through the chain (~sync_stages given), every synchronised stage's synchronizer), and the
+// frame in flight at the jump is not lost.
 TEST_F(Replay, LoopingBagKeepsWorking)
 {
   const Truth truth = loadTruth(bagDir() + "/moving.truth");
@@ -765,12 +766,32 @@ TEST_F(Replay, LoopingBagKeepsWorking)
       if (msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link") ++good;
     return good;
   };
+  // The results as loops of frame indices ("|" at a jump back, "!" after a result that is not good).
+  auto describe = [&]
+  {
+    std::ostringstream out;
+    const auto msgs = objects.get();
+    for (std::size_t k = 0; k < msgs.size(); ++k)
+    {
+      if (k > 0 && msgs[k]->header.stamp < msgs[k - 1]->header.stamp) out << "| ";
+      out << truth.frameOf(msgs[k]->header.stamp);
+      if (!(msgs[k]->table.found && !msgs[k]->objects.empty() && msgs[k]->header.frame_id == "base_link")) out << "!";
+      out << " ";
+    }
+    return out.str();
+  };
   // Two loops after two jumps: the second jump finds whatever the first loop left in the queues.
-  ASSERT_TRUE(waitFor([&] { return loopAfterJump(1) >= per_loop - 1 && loopAfterJump(3) >= 0; }, 90.0))
-      << "results: " << objects.size() << ", good results in the loop after the first jump: " << loopAfterJump(1)
-      << " of " << per_loop << ", stamps: " << stampsOf(objects);
-  EXPECT_GE(loopAfterJump(2), per_loop - 1) << "good results in the loop after the second jump, stamps: "
-                                             << stampsOf(objects);
+  const bool looped = waitFor([&] { return loopAfterJump(1) >= per_loop - 1 && loopAfterJump(3) >= 0; }, 90.0);
+  std::cout << "results by loop (frame indices): " << describe() << std::endl;
+  ASSERT_TRUE(looped) << "results: " << objects.size() << ", good results in the loop after the first jump: "
+                      << loopAfterJump(1) << " of " << per_loop << ", frames: " << describe();
+  EXPECT_GE(loopAfterJump(2), per_loop - 1) << "good results in the loop after the second jump, frames: "
+                                             << describe();
+  // The last frame of a loop is still on its way when the clock jumps back: the old time line's
+  // transforms (and synchronizer) are kept for it, so at least one of the two loops is complete
+  // (before they were, that frame was lost at every jump).
+  EXPECT_EQ(std::max(loopAfterJump(1), loopAfterJump(2)), per_loop)
+      << "no loop after a jump is complete, frames: " << describe();
   ASSERT_TRUE(waitFor(
       [&] {
         return diagnostics.number({"transformer", ": tf"}, "tf resets (clock jumped back)") >= 1;

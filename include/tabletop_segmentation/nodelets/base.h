@@ -171,7 +171,10 @@ private:
 /// the private namespace's name). Messages that arrived in the last 2 s (wall) but were not yet
 /// delivered, stamped nearer the new time than the old one, are handed to the new synchronizer
 /// again: they belong to the new time line but may arrive before this process sees the new clock
-/// (the same rule as TransformGate's for transforms).
+/// (the same rule as TransformGate's for transforms). The old synchronizer is kept for 2 s (wall) for
+/// the messages of the old time line (stamped later than the clock by more than half the jump): a frame still in flight through
+/// the chain at the jump (the last frame of a bag loop) completes there instead of being lost, and
+/// only sets wholly of the old time line are delivered from it.
 ///
 /// The synchronizer's callback runs inside add<i>() under the class's mutex, as it runs under the
 /// policy's own mutex anyway: one frame at a time per stage.
@@ -222,6 +225,8 @@ public:
     std::lock_guard<std::mutex> lock(mutex_);
     exact_.reset();
     approximate_sync_.reset();
+    previous_exact_.reset();
+    previous_approximate_.reset();
     clearRecentLocked(std::index_sequence_for<M...>());
   }
 
@@ -241,6 +246,7 @@ public:
     stat.add("sets delivered", delivered_);
     stat.add("synchronizer resets (clock jumped back)", resets_);
     stat.add("messages handed again after a reset", replayed_);
+    stat.add("sets of the old time line delivered after a reset", previous_delivered_);
   }
 
 private:
@@ -269,8 +275,28 @@ private:
     if (!exact_ && !approximate_sync_) return;  // stopped
     ros::Time from;
     if (clock_.jumped(now, from)) resetLocked(from, now);
-    auto& recent = std::get<I>(recent_);
     const ros::WallTime wall = ros::WallTime::now();
+    if (previous_exact_ || previous_approximate_)
+    {
+      if (wall > previous_until_)
+      {
+        previous_exact_.reset();
+        previous_approximate_.reset();
+      }
+      else if (event.getMessage() &&
+               ros::message_traits::TimeStamp<MessageI<I>>::value(*event.getMessage()) > now + previous_margin_)
+      {
+        // Of the old time line: completes a frame that was in flight at the jump.
+        adding_to_previous_ = true;
+        if (previous_exact_)
+          previous_exact_->template add<I>(event);
+        else
+          previous_approximate_->template add<I>(event);
+        adding_to_previous_ = false;
+        return;
+      }
+    }
+    auto& recent = std::get<I>(recent_);
     recent.emplace_back(wall, event);
     while (!recent.empty() && (recent.size() > static_cast<std::size_t>(queue_size_) ||
                                (wall - recent.front().first).toSec() > 2.0))
@@ -305,10 +331,16 @@ private:
 
   void resetLocked(const ros::Time& from, const ros::Time& to)
   {
+    const ros::Time middle = to + ros::Duration((from - to).toSec() / 2.0);
+    // The old synchronizer keeps the old time line's queued messages for the frames in flight.
+    previous_exact_ = std::move(exact_);
+    previous_approximate_ = std::move(approximate_sync_);
+    previous_after_ = middle;
+    previous_margin_ = ros::Duration((from - to).toSec() / 2.0);
+    previous_until_ = ros::WallTime::now() + ros::WallDuration(2.0);
     rebuildLocked();
     ++resets_;
     // The messages of the new time line that came before this process saw the new clock.
-    const ros::Time middle = to + ros::Duration((from - to).toSec() / 2.0);
     std::size_t kept = 0;
     replayLocked(middle, kept, std::index_sequence_for<M...>());
     replayed_ += kept;
@@ -350,6 +382,16 @@ private:
   /// candidates to hand again after a reset.
   void deliver(const boost::shared_ptr<const M>&... msgs)
   {
+    // From the old synchronizer only sets wholly of the old time line (the new time line's
+    // messages it still holds were handed to the new one: they are delivered from there).
+    if (adding_to_previous_)
+    {
+      bool old_line = true;
+      (void)std::initializer_list<int>{
+          (old_line = old_line && msgs && ros::message_traits::TimeStamp<M>::value(*msgs) > previous_after_, 0)...};
+      if (!old_line) return;
+      ++previous_delivered_;
+    }
     ++delivered_;
     forgetDelivered(std::index_sequence_for<M...>(), msgs...);
     if (callback_) callback_(msgs...);
@@ -385,7 +427,15 @@ private:
   std::string name_;
   std::vector<std::string> topics_;
   BackwardsClock clock_;
-  uint64_t resets_ = 0, delivered_ = 0, replayed_ = 0;
+  uint64_t resets_ = 0, delivered_ = 0, replayed_ = 0, previous_delivered_ = 0;
+  // After a jump: the old synchronizer, for the old time line's messages (stamped later than
+  // now + previous_margin_), until previous_until_ (wall).
+  std::unique_ptr<message_filters::Synchronizer<Exact>> previous_exact_;
+  std::unique_ptr<message_filters::Synchronizer<Approximate>> previous_approximate_;
+  ros::Time previous_after_;
+  ros::Duration previous_margin_;  // half the jump: a message stamped later than now + this is old
+  ros::WallTime previous_until_;
+  bool adding_to_previous_ = false;  // inside previous_*->add (the callback is deliver either way)
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   ros::WallTimer diagnostics_timer_;
 };

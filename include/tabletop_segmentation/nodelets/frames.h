@@ -21,7 +21,11 @@
  * in the last 2 s that are stamped nearer the new time than the old one: they belong to the new time
  * line but may arrive before this process sees the new clock), a warning says so, the reset is
  * counted and every callback given to onReset() runs (e.g. to clear synchronizers or accumulated
- * views). Frames after the jump are processed as soon as their transforms arrive.
+ * views). Frames after the jump are processed as soon as their transforms arrive. The transforms of
+ * the old time line (stamped later than the clock by more than half the jump) go to a second buffer
+ * that lives 2 s (wall): a
+ * cloud of the old time line still in flight at the jump (the last frame of a bag loop) is still
+ * transformed, and old transforms that arrive late never mix with the new time line's.
  *
  * Hooking it into a nodelet takes three lines (see doc/frames.md): a member `TransformGate gate_;`,
  * `gate_.init(getNodeHandle(), getPrivateNodeHandle(), getName());` (+ `updater.add("tf", &gate_,
@@ -135,9 +139,12 @@ public:
 private:
   void onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_static);
   void resetBuffer(const ros::Time& from, const ros::Time& to);
+  /// The buffer of the time line before the last jump when `stamp` belongs to it and the jump was
+  /// at most 2 s (wall) ago; else null.
+  std::shared_ptr<tf2::BufferCore> previousFor(const ros::Time& stamp) const;
 
   std::string name_, target_frame_;
-  double timeout_s_ = 0.3;
+  double timeout_s_ = 0.3, cache_time_s_ = 30.0;
   std::unique_ptr<tf2_ros::Buffer> buffer_;
   ros::CallbackQueue tf_queue_;
   std::unique_ptr<ros::AsyncSpinner> tf_spinner_;
@@ -148,7 +155,10 @@ private:
   std::deque<std::pair<ros::WallTime, geometry_msgs::TransformStamped>> recent_;  // dynamic, last 2 s (wall)
   std::vector<std::function<void()>> reset_callbacks_;
   BackwardsClock clock_;
-  uint64_t transformed_ = 0, passed_ = 0, dropped_ = 0, resets_ = 0;
+  std::shared_ptr<tf2::BufferCore> previous_;  // the old time line's transforms, after a jump
+  ros::Duration previous_margin_;              // half the jump: stamps later than now + this belong to it
+  ros::WallTime previous_until_;               // until then (wall)
+  uint64_t transformed_ = 0, passed_ = 0, dropped_ = 0, resets_ = 0, previous_transformed_ = 0;
   uint64_t dropped_at_last_report_ = 0, dropped_since_warning_ = 0;
   ros::WallTime last_warning_;
   std::string last_drop_;
