@@ -3,6 +3,8 @@
 <launch>
   <arg name="manager"/>                       <!-- nodelet manager to load into -->
   <arg name="name" default="clusters"/>
+  <arg name="bond" default="true"/>           <!-- false: no bond (see tabletop.launch) -->
+  <arg name="bond_flag" value="$(eval '' if str(bond).lower() in ('true', '1') else '--no-bond')"/>
   <arg name="lazy" default="true"/>           <!-- false: process even without listeners -->
   <arg name="approximate_sync" default="false"/>
   <arg name="debug_addresses" default="false"/>
@@ -10,7 +12,7 @@
   <arg name="table"/>                         <!-- the hull stage's table -->
   <arg name="full_resolution" default=""/>    <!-- full-resolution input cloud; empty: labels refer to ~input -->
   <arg name="outputs_public" default="true"/> <!-- true: final outputs in the namespace (objects, labels...), not ~ -->
-  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="load tabletop_segmentation/EuclideanClusters $(arg manager)" output="screen">
+  <node pkg="nodelet" type="nodelet" name="$(arg name)" args="load tabletop_segmentation/EuclideanClusters $(arg manager) $(arg bond_flag)" output="screen">
     <param name="lazy" value="$(arg lazy)"/>
     <param name="approximate_sync" value="$(arg approximate_sync)"/>
     <param name="debug_addresses" value="$(arg debug_addresses)"/>

@@ -22,6 +22,12 @@
   <arg name="approximate_sync" default="false"/>
   <arg name="debug_addresses" default="false"/>
   <arg name="manager_threads" default="4"/>
+  <!-- false: load the nodelets without a bond (nodelet load's no-bond option). A bond (per nodelet, two sides, 1 Hz
+       heartbeats all on one topic) unloads a nodelet whose loader died and ends the loaders when the
+       manager dies; the chain's seven bonds cost its manager ~20 CPU-ms per second (bench/,
+       doc/benchmarks.md). -->
+  <arg name="bond" default="true"/>
+  <arg name="bond_flag" value="$(eval '' if str(bond).lower() in ('true', '1') else '--no-bond')"/>
   <!-- ~queue_size of the stage that takes ~input (voxel grid or composite; not the transformer, whose
        frames wait for tf): 1 = latest wins. 5 (the stages' default) was kept: at 30 Hz the occasional
        backlogs of 100-300 ms seen in bench/ happened with 1 as well (bench 2026-12-15, doc/benchmarks.md). -->
@@ -51,7 +57,7 @@
     <group unless="$(arg composite)">
       <rosparam command="load" file="$(arg config)"/>
       <node if="$(eval target_frame != '')" pkg="nodelet" type="nodelet" name="transformer" output="screen"
-            args="load tabletop_segmentation/CloudTransformer $(arg manager_name)">
+            args="load tabletop_segmentation/CloudTransformer $(arg manager_name) $(arg bond_flag)">
         <param name="target_frame" value="$(arg target_frame)"/>
         <param name="tf_timeout" value="$(arg tf_timeout)"/>
         <param name="tf_cache_time" value="$(arg tf_cache_time)"/>
@@ -73,6 +79,7 @@
       </group>
       <include file="$(find tabletop_segmentation)/launch/stage_voxel_grid.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="$(eval input if target_frame == '' else 'transformer/output')"/>
         <arg name="point_type" value="$(arg point_type)"/>
         <arg name="lazy" value="$(arg lazy)"/>
@@ -80,24 +87,28 @@
       </include>
       <include file="$(find tabletop_segmentation)/launch/stage_crop.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="voxel_grid/output"/>
         <arg name="lazy" value="$(arg lazy)"/>
         <arg name="debug_addresses" value="$(arg debug_addresses)"/>
       </include>
       <include file="$(find tabletop_segmentation)/launch/stage_normals.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="crop/output"/>
         <arg name="lazy" value="$(arg lazy)"/>
         <arg name="debug_addresses" value="$(arg debug_addresses)"/>
       </include>
       <include file="$(find tabletop_segmentation)/launch/stage_plane.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="normals/output"/>
         <arg name="lazy" value="$(arg lazy)"/>
         <arg name="debug_addresses" value="$(arg debug_addresses)"/>
       </include>
       <include file="$(find tabletop_segmentation)/launch/stage_hull.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="plane/output"/>
         <arg name="plane" value="plane/table"/>
         <arg name="lazy" value="$(arg lazy)"/>
@@ -106,6 +117,7 @@
       </include>
       <include file="$(find tabletop_segmentation)/launch/stage_prism.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="normals/output"/>
         <arg name="table" value="hull/table"/>
         <arg name="lazy" value="$(arg lazy)"/>
@@ -114,6 +126,7 @@
       </include>
       <include file="$(find tabletop_segmentation)/launch/stage_clusters.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="prism/output"/>
         <arg name="table" value="hull/table"/>
         <arg name="full_resolution" value="voxel_grid/full_resolution"/>
@@ -140,6 +153,7 @@
       </group>
       <include file="$(find tabletop_segmentation)/launch/stage_segmentation.launch">
         <arg name="manager" value="$(arg manager_name)"/>
+        <arg name="bond" value="$(arg bond)"/>
         <arg name="input" value="$(arg input)"/>
         <arg name="point_type" value="$(arg point_type)"/>
         <arg name="lazy" value="$(arg lazy)"/>

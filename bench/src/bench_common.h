@@ -73,15 +73,17 @@ struct FrameRecord
   int scene = 0;
   double latency_ms = 0.0;
   int objects = 0;
+  double sent_s = 0.0;  // when the frame was due / published (steady clock, s): lines frames up with other logs
 };
 
-/// \brief Writes the per-frame records as CSV (frame,scene,latency_ms,objects). False on error.
+/// \brief Writes the per-frame records as CSV (frame,scene,latency_ms,objects,sent_s). False on error.
 inline bool writeFrames(const std::string& path, const std::vector<FrameRecord>& frames)
 {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (!f) return false;
-  std::fprintf(f, "frame,scene,latency_ms,objects\n");
-  for (const FrameRecord& r : frames) std::fprintf(f, "%d,%d,%.4f,%d\n", r.frame, r.scene, r.latency_ms, r.objects);
+  std::fprintf(f, "frame,scene,latency_ms,objects,sent_s\n");
+  for (const FrameRecord& r : frames)
+    std::fprintf(f, "%d,%d,%.4f,%d,%.4f\n", r.frame, r.scene, r.latency_ms, r.objects, r.sent_s);
   return std::fclose(f) == 0;
 }
 

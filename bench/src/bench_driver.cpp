@@ -62,7 +62,7 @@ const char* kUsage =
     "  --max-frames N      frames of the closed-loop phase (as fast as it keeps up), 0 = none (default 300)\n"
     "  --warmup N          results to wait for before measuring (default 10)\n"
     "  --timeout S         seconds a frame may take before it counts as dropped (default 2)\n"
-    "  --frames-out P      per-frame records of phase X (rate, max) in P_X.csv: frame,scene,latency_ms,objects\n"
+    "  --frames-out P      per-frame records of phase X (rate, max) in P_X.csv: frame,scene,latency_ms,objects,sent_s\n"
     "  --rss-out P         RSS samples of the manager in P_X.csv, every --rss-every frames (default 100)\n"
     "  --frame-id ID       header frame_id (default camera_rgb_optical_frame)\n";
 
@@ -274,7 +274,7 @@ private:
           continue;
         }
         records.push_back({s.first, s.first % static_cast<int>(clouds_.size()), (it->second.last - s.second) * 1e3,
-                           it->second.objects});
+                           it->second.objects, s.second});
       }
     }
     const std::string frames_out = o_.frames_out.empty() ? "" : o_.frames_out + "_" + mode + ".csv";

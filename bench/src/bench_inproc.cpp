@@ -55,7 +55,7 @@ const char* kUsage =
     "  --frames N        measured frames (default 300)\n"
     "  --warmup N        unmeasured frames first (default 10)\n"
     "  --rate HZ         fixed input rate; 0 = back to back (default 0)\n"
-    "  --frames-out CSV  per-frame records: frame,scene,latency_ms,objects\n"
+    "  --frames-out CSV  per-frame records: frame,scene,latency_ms,objects,sent_s\n"
     "  --rss-out CSV     (soak) RSS samples: frame,vmrss_kb, every --rss-every frames (default 100)\n"
     "  --max-scenes N    load at most N scenes\n";
 
@@ -349,7 +349,7 @@ int main(int argc, char** argv)
       const int scene = static_cast<int>(next % static_cast<long>(scenes.size()));
       const int objects = run(scene);
       const double done = tb::monotonicSeconds();
-      records.push_back({static_cast<int>(next), scene, (done - due) * 1e3, objects});
+      records.push_back({static_cast<int>(next), scene, (done - due) * 1e3, objects, due});
       ++times.frames;
       ++next;
       if (!o.rss_out.empty() && records.size() % static_cast<std::size_t>(o.rss_every) == 0)
