@@ -143,7 +143,9 @@ void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
   buffer_->clear();
   std::map<std::string, geometry_msgs::TransformStamped> statics;
   std::vector<geometry_msgs::TransformStamped> kept, old_line;
-  const ros::Time middle = to + ros::Duration((from - to).toSec() / 2.0);
+  OldTimeLine window;
+  window.begin(from, to);
+  const ros::Time middle = window.middle();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     statics = statics_;
@@ -169,8 +171,7 @@ void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
   {
     std::lock_guard<std::mutex> lock(mutex_);
     previous_ = previous;
-    previous_margin_ = ros::Duration((from - to).toSec() / 2.0);
-    previous_until_ = ros::WallTime::now() + ros::WallDuration(2.0);
+    old_line_ = window;
   }
   for (const auto& entry : statics) buffer_->setTransform(entry.second, "tf (kept static)", true);
   for (const auto& t : kept)
@@ -189,12 +190,17 @@ void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
                         << old_line.size() << " of the old one kept apart for 2 s");
 }
 
-std::shared_ptr<tf2::BufferCore> TransformGate::previousFor(const ros::Time& stamp) const
+std::shared_ptr<tf2::BufferCore> TransformGate::previousFor(const ros::Time& stamp)
 {
   const ros::Time now = ros::Time::now();
   std::lock_guard<std::mutex> lock(mutex_);
-  if (!previous_ || stamp <= now + previous_margin_ || ros::WallTime::now() > previous_until_) return nullptr;
-  return previous_;
+  if (!previous_) return nullptr;
+  if (!old_line_.open())
+  {
+    previous_.reset();  // the window is over
+    return nullptr;
+  }
+  return old_line_.contains(stamp, now) ? previous_ : nullptr;
 }
 
 void TransformGate::onReset(std::function<void()> callback)
@@ -204,7 +210,7 @@ void TransformGate::onReset(std::function<void()> callback)
 }
 
 bool TransformGate::lookup(const std::string& target, const std::string& source, const ros::Time& stamp,
-                           Eigen::Isometry3d& out, std::string* why)
+                           Eigen::Isometry3d& out, std::string* why, bool* old_time_line)
 {
   if (!buffer_)
   {
@@ -213,6 +219,7 @@ bool TransformGate::lookup(const std::string& target, const std::string& source,
   }
   // A cloud of the old time line still in flight after a jump: the old line's transforms.
   const std::shared_ptr<tf2::BufferCore> previous = previousFor(stamp);
+  if (old_time_line) *old_time_line = previous != nullptr;
   const tf2::BufferCore& core = previous ? *previous : *buffer_;
   const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s_);
   std::string error;
@@ -296,8 +303,8 @@ CloudMessageConstPtr TransformGate::apply(const CloudMessageConstPtr& msg, const
   }
   Eigen::Isometry3d transform;
   std::string why;
-  const bool previous = previousFor(msg->header.stamp) != nullptr;  // of the old time line (counted)
-  if (!lookup(target_frame_, source, msg->header.stamp, transform, &why))
+  bool previous = false;  // of the old time line (counted)
+  if (!lookup(target_frame_, source, msg->header.stamp, transform, &why, &previous))
   {
     std::ostringstream text;
     text << "dropping the cloud stamped " << stamp.str() << ": no transform from '" << source << "' to '"

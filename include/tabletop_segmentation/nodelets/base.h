@@ -171,9 +171,9 @@ private:
 /// the private namespace's name). Messages that arrived in the last 2 s (wall) but were not yet
 /// delivered, stamped nearer the new time than the old one, are handed to the new synchronizer
 /// again: they belong to the new time line but may arrive before this process sees the new clock
-/// (the same rule as TransformGate's for transforms). The old synchronizer is kept for 2 s (wall) for
-/// the messages of the old time line (stamped later than the clock by more than half the jump): a frame still in flight through
-/// the chain at the jump (the last frame of a bag loop) completes there instead of being lost, and
+/// (the same rule as TransformGate's for transforms). The old synchronizer is kept for the messages
+/// of the old time line (OldTimeLine, shared with TransformGate: for 2 s, stamped later than the
+/// clock by more than half the jump): a frame still in flight through the chain at the jump (the last frame of a bag loop) completes there instead of being lost, and
 /// only sets wholly of the old time line are delivered from it.
 ///
 /// The synchronizer's callback runs inside add<i>() under the class's mutex, as it runs under the
@@ -278,13 +278,13 @@ private:
     const ros::WallTime wall = ros::WallTime::now();
     if (previous_exact_ || previous_approximate_)
     {
-      if (wall > previous_until_)
+      if (!old_line_.open())
       {
         previous_exact_.reset();
         previous_approximate_.reset();
       }
       else if (event.getMessage() &&
-               ros::message_traits::TimeStamp<MessageI<I>>::value(*event.getMessage()) > now + previous_margin_)
+               old_line_.contains(ros::message_traits::TimeStamp<MessageI<I>>::value(*event.getMessage()), now))
       {
         // Of the old time line: completes a frame that was in flight at the jump.
         adding_to_previous_ = true;
@@ -331,13 +331,11 @@ private:
 
   void resetLocked(const ros::Time& from, const ros::Time& to)
   {
-    const ros::Time middle = to + ros::Duration((from - to).toSec() / 2.0);
+    old_line_.begin(from, to);
+    const ros::Time middle = old_line_.middle();
     // The old synchronizer keeps the old time line's queued messages for the frames in flight.
     previous_exact_ = std::move(exact_);
     previous_approximate_ = std::move(approximate_sync_);
-    previous_after_ = middle;
-    previous_margin_ = ros::Duration((from - to).toSec() / 2.0);
-    previous_until_ = ros::WallTime::now() + ros::WallDuration(2.0);
     rebuildLocked();
     ++resets_;
     // The messages of the new time line that came before this process saw the new clock.
@@ -388,7 +386,7 @@ private:
     {
       bool old_line = true;
       (void)std::initializer_list<int>{
-          (old_line = old_line && msgs && ros::message_traits::TimeStamp<M>::value(*msgs) > previous_after_, 0)...};
+          (old_line = old_line && msgs && ros::message_traits::TimeStamp<M>::value(*msgs) > old_line_.middle(), 0)...};
       if (!old_line) return;
       ++previous_delivered_;
     }
@@ -428,13 +426,10 @@ private:
   std::vector<std::string> topics_;
   BackwardsClock clock_;
   uint64_t resets_ = 0, delivered_ = 0, replayed_ = 0, previous_delivered_ = 0;
-  // After a jump: the old synchronizer, for the old time line's messages (stamped later than
-  // now + previous_margin_), until previous_until_ (wall).
+  // After a jump: the old synchronizer, for the old time line's messages (OldTimeLine).
   std::unique_ptr<message_filters::Synchronizer<Exact>> previous_exact_;
   std::unique_ptr<message_filters::Synchronizer<Approximate>> previous_approximate_;
-  ros::Time previous_after_;
-  ros::Duration previous_margin_;  // half the jump: a message stamped later than now + this is old
-  ros::WallTime previous_until_;
+  OldTimeLine old_line_;
   bool adding_to_previous_ = false;  // inside previous_*->add (the callback is deliver either way)
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   ros::WallTimer diagnostics_timer_;

@@ -79,6 +79,39 @@ private:
   ros::Time last_;
 };
 
+/// \brief After a backwards jump, which stamps still belong to the old time line, the rule
+/// TransformGate and the chain's synchronisers share: for 2 s (wall) after the jump, a stamp later
+/// than the clock by more than half the jump (a frame in flight at the jump, e.g. the last one of a
+/// bag loop, arriving after the process saw the new clock). Not thread-safe: guard it.
+class OldTimeLine
+{
+public:
+  /// \brief Opens the window for the jump from `from` back to `to`.
+  void begin(const ros::Time& from, const ros::Time& to)
+  {
+    half_ = ros::Duration((from - to).toSec() / 2.0);
+    middle_ = to + half_;
+    until_ = ros::WallTime::now() + ros::WallDuration(2.0);
+    open_ = true;
+  }
+  /// \brief True while the window is open (it closes 2 s after begin()).
+  bool open()
+  {
+    if (open_ && ros::WallTime::now() > until_) open_ = false;
+    return open_;
+  }
+  /// \brief True when the window is open and `stamp` is later than `now` by more than half the jump.
+  bool contains(const ros::Time& stamp, const ros::Time& now) { return open() && stamp > now + half_; }
+  /// \brief The middle of the last jump: at the jump, stamps up to it were the new time line's.
+  const ros::Time& middle() const { return middle_; }
+
+private:
+  ros::Duration half_;
+  ros::Time middle_;
+  ros::WallTime until_;
+  bool open_ = false;
+};
+
 /// \brief Transforms a typed cloud rigidly (points, and normals for the normal types). Organized
 /// structure, NaN points and every other field are kept. Returns monostate for monostate.
 AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& transform);
@@ -110,9 +143,10 @@ public:
   CloudMessageConstPtr apply(const CloudMessageConstPtr& msg, const LayoutRequest& layout = LayoutRequest());
 
   /// \brief The transform taking points from `source` to `target` at `stamp`, waiting at most the
-  /// gate's timeout. On failure returns false and, when `why` is given, tf's reason.
+  /// gate's timeout. On failure returns false and, when `why` is given, tf's reason. `old_time_line`,
+  /// when given, says whether the old time line's transforms were used (see OldTimeLine).
   bool lookup(const std::string& target, const std::string& source, const ros::Time& stamp, Eigen::Isometry3d& out,
-              std::string* why = nullptr);
+              std::string* why = nullptr, bool* old_time_line = nullptr);
 
   /// \brief Counts a dropped frame and warns (throttled) with `why`; for callers that drop frames
   /// for frame reasons of their own.
@@ -139,9 +173,9 @@ public:
 private:
   void onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_static);
   void resetBuffer(const ros::Time& from, const ros::Time& to);
-  /// The buffer of the time line before the last jump when `stamp` belongs to it and the jump was
-  /// at most 2 s (wall) ago; else null.
-  std::shared_ptr<tf2::BufferCore> previousFor(const ros::Time& stamp) const;
+  /// The buffer of the time line before the last jump when `stamp` belongs to it (OldTimeLine);
+  /// else null.
+  std::shared_ptr<tf2::BufferCore> previousFor(const ros::Time& stamp);
 
   std::string name_, target_frame_;
   double timeout_s_ = 0.3, cache_time_s_ = 30.0;
@@ -156,8 +190,7 @@ private:
   std::vector<std::function<void()>> reset_callbacks_;
   BackwardsClock clock_;
   std::shared_ptr<tf2::BufferCore> previous_;  // the old time line's transforms, after a jump
-  ros::Duration previous_margin_;              // half the jump: stamps later than now + this belong to it
-  ros::WallTime previous_until_;               // until then (wall)
+  OldTimeLine old_line_;                       // which stamps are the old time line's
   uint64_t transformed_ = 0, passed_ = 0, dropped_ = 0, resets_ = 0, previous_transformed_ = 0;
   uint64_t dropped_at_last_report_ = 0, dropped_since_warning_ = 0;
   ros::WallTime last_warning_;
