@@ -29,14 +29,28 @@ private:
           using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
           // A box that keeps every point (the usual wide default on voxel centroids) passes the very
           // same cloud on: no copy.
-          if (cloud->is_dense && cropBoxIndices(*cloud, p).size() == cloud->size())
+          const std::vector<int> kept = cropBoxIndices(*cloud, p);
+          if (cloud->is_dense && kept.size() == cloud->size())
           {
             out = makeCloudMessage<PointT>(msg->header, cloud);
+            out->lineage = msg->lineage;
             return;
           }
           auto result = boost::make_shared<pcl::PointCloud<PointT>>();
           cropBox(*cloud, p, *result);
           out = makeCloudMessage<PointT>(msg->header, CloudConstPtr<PointT>(result));
+          if (msg->lineage.role == VoxelLineage::Role::voxels)
+          {
+            if (!p.keep_organized)
+              out->lineage = msg->lineage.select(kept);  // cropBox keeps the points `kept`, in order
+            else
+            {
+              std::vector<int> same(cloud->size(), -1);  // the input's layout, removed points NaN
+              for (int i : kept)
+                same[i] = i;
+              out->lineage = msg->lineage.select(same);
+            }
+          }
         }))
       warnFrame("crop box: input of type " + describe(in) + " has normals; expected xyz, xyzrgb or xyzi");
     const bool bad = !out;

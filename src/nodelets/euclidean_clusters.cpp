@@ -11,14 +11,19 @@
 #include <geometry_msgs/PoseArray.h>
 #include <pcl/common/io.h>
 #include <pluginlib/class_list_macros.hpp>
+#include <atomic>
 #include <visualization_msgs/MarkerArray.h>
 
 namespace tabletop
 {
 
 /// \brief Clusters stage: Euclidean clusters + refinement (tabletop::clusterObjects), labels carried
-/// back to the full-resolution input (tabletop::propagateLabelsByGrid) and object properties
-/// (tabletop::computeObjects). Without the full-resolution input, labels and indices refer to ~input.
+/// back to the full-resolution input and object properties (tabletop::computeObjects). Without the
+/// full-resolution input, labels and indices refer to ~input. Labels go back through the voxel
+/// index (tabletop::propagateLabels, as in the composite) when ~input and ~full_resolution carry
+/// the lineage of one VoxelGrid run of this manager (see VoxelLineage); otherwise (voxels from
+/// another nodelet, or over the wire) by a grid lookup (tabletop::propagateLabelsByGrid), which
+/// gives the same labels for the same grid.
 ///
 /// The voxel grid leaf sizes (for the label propagation) and the prism's height_min (labels need
 /// 0.5 * height_min above the table, as in TabletopPipeline) are read, cached, from the sibling
@@ -55,6 +60,16 @@ protected:
   {
     sync2_.stop();
     sync3_.stop();
+  }
+  void addDiagnostics(diagnostic_updater::Updater& updater) override
+  {
+    if (!use_full_resolution_)
+      return;
+    updater.add("labels", [this](diagnostic_updater::DiagnosticStatusWrapper& stat) {
+      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "full-resolution labels");
+      stat.add("frames labelled through the voxel index (one voxel grid run, in this manager)", by_index_.load());
+      stat.add("frames labelled by a grid lookup (voxels from elsewhere, or over the wire)", by_grid_.load());
+    });
   }
 
 private:
@@ -121,7 +136,26 @@ private:
       done = visitInputTypes(full_cloud, [&](const auto& input) {
         using PointT = typename std::decay_t<decltype(*input)>::PointType;
         std::vector<uint32_t> labels;
-        propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, static_cast<float>(0.5 * height_min), labels);
+        const float min_height = static_cast<float>(0.5 * height_min);
+        const VoxelLineage& voxels = msg->lineage;
+        if (full->lineage.pairs(voxels, cloud->size(), input->size()))
+        {
+          // Both come from one voxel grid run in this manager: labels through the voxel index.
+          std::vector<uint32_t> run_labels(voxels.voxel_count, 0u);
+          for (std::size_t i = 0; i < voxel_labels.size(); ++i)
+          {
+            const int v = voxels.voxelOf(i);
+            if (v >= 0 && voxel_labels[i] != 0)
+              run_labels[v] = voxel_labels[i];
+          }
+          propagateLabels(*input, *full->lineage.map, run_labels, plane, min_height, labels);
+          ++by_index_;
+        }
+        else
+        {
+          propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, min_height, labels);
+          ++by_grid_;
+        }
         const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
         out_.publish<PointT>(msg->header, input, labels, objects, plane, hull, status, table->inlier_count);
       });
@@ -144,6 +178,7 @@ private:
 
   std::unique_ptr<ReconfigurableParams<ClusterParams, tabletop_segmentation::ClustersConfig>> params_;
   bool use_full_resolution_ = false;
+  std::atomic<uint64_t> by_index_{0}, by_grid_{0};
   std::string voxel_grid_ns_, prism_ns_;
   SyncedInputs2<CloudMessage, tabletop_segmentation::Table> sync2_;
   SyncedInputs3<CloudMessage, tabletop_segmentation::Table, CloudMessage> sync3_;

@@ -48,6 +48,8 @@ private:
           auto result = boost::make_shared<pcl::PointCloud<PointNT>>();
           estimateNormals(*cloud, p, *result);
           out = makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(result));
+          if (result->size() == cloud->size())  // point i has the normal of input point i
+            out->lineage = in_msg->lineage;
         }))
       warnFrame("normals: input of type " + describe(in) + " already has normals");
     const bool bad = !out;

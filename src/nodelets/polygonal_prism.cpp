@@ -50,6 +50,7 @@ private:
           pcl::copyPointCloud(*cloud, above, *result);
           result->header = cloud->header;
           out = makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(result));
+          out->lineage = msg->lineage.select(above);
         }))
       warnFrame("prism: input of type " + describe(in) + " has no normals (expected NormalEstimation's ~output)");
     const bool bad = !out;

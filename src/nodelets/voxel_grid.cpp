@@ -30,11 +30,18 @@ private:
     const VoxelGridParams p = params_->get();
     CloudMessagePtr out;
     AnyCloud in;
+    VoxelLineage input_lineage;  // for ~full_resolution: which voxel each input point went into
     if (resolveInput(*msg, in) && !visitInputTypes(in, [&](const auto& cloud) {
           using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
           auto result = boost::make_shared<VoxelGridResult<PointT>>();
           voxelGrid(*cloud, p, *result);
           out = makeCloudMessage<PointT>(msg->header, CloudConstPtr<PointT>(result, &result->cloud));
+          out->lineage.role = VoxelLineage::Role::voxels;
+          out->lineage.run = result;
+          out->lineage.voxel_count = result->cloud.size();
+          input_lineage = out->lineage;
+          input_lineage.role = VoxelLineage::Role::input;
+          input_lineage.map = boost::shared_ptr<const std::vector<int>>(result, &result->point_to_voxel);
         }))
       warnFrame("voxel grid: input of type " + describe(in) + " has normals; expected xyz, xyzrgb or xyzi");
     const bool bad = !out;
@@ -47,13 +54,13 @@ private:
       if (bad)
         full_pub_.publish(CloudMessageConstPtr(
             makeCloudMessage<pcl::PointXYZ>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>())));
-      else if (!std::holds_alternative<std::monostate>(msg->cloud))
-        full_pub_.publish(msg);  // already typed: pass the very same message on
       else
       {
+        // The very same cloud (no copy), with the voxel of each point for the clusters stage.
         auto full = boost::make_shared<CloudMessage>();
         full->header = msg->header;
         full->cloud = in;
+        full->lineage = input_lineage;
         full_pub_.publish(CloudMessageConstPtr(full));
       }
     }

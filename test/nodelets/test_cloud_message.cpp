@@ -236,4 +236,58 @@ TEST(CloudMessageDecode, RefusesInconsistentLayouts)
   EXPECT_TRUE(std::holds_alternative<std::monostate>(out));
 }
 
+// VoxelLineage: the voxel of every point survives the stages' selections (crop, prism), a wire round
+// trip drops it, and only the lineage of one run pairs with that run's input.
+TEST(VoxelLineage, SelectionsPairingAndWire)
+{
+  using tabletop::VoxelLineage;
+  auto run = boost::make_shared<std::vector<int>>(std::vector<int>{0, 0, 1, -1, 2, 3, 3, 4});  // 8 points, 5 voxels
+  VoxelLineage voxels;
+  voxels.role = VoxelLineage::Role::voxels;
+  voxels.run = run;
+  voxels.voxel_count = 5;
+  VoxelLineage input = voxels;
+  input.role = VoxelLineage::Role::input;
+  input.map = run;
+  EXPECT_TRUE(input.pairs(voxels, 5, 8));
+  EXPECT_FALSE(input.pairs(voxels, 4, 8)) << "an identity lineage must cover every voxel";
+  EXPECT_FALSE(input.pairs(voxels, 5, 7)) << "the input's size must match its map";
+
+  const VoxelLineage cropped = voxels.select({4, 2, 1});       // e.g. the crop box kept voxels 4, 2, 1
+  const VoxelLineage above = cropped.select({2, -1, 0, 7});    // then the prism its points 2 and 0 (7: out of range)
+  ASSERT_EQ(above.map->size(), 4u);
+  EXPECT_EQ(above.voxelOf(0), 1);
+  EXPECT_EQ(above.voxelOf(1), -1);
+  EXPECT_EQ(above.voxelOf(2), 4);
+  EXPECT_EQ(above.voxelOf(3), -1);
+  EXPECT_EQ(above.voxelOf(4), -1);
+  EXPECT_TRUE(input.pairs(above, 4, 8));
+  EXPECT_FALSE(input.pairs(above, 3, 8));
+
+  VoxelLineage other_run = input;
+  other_run.run = boost::make_shared<std::vector<int>>(*run);  // same content, another run
+  EXPECT_FALSE(other_run.pairs(above, 4, 8));
+  EXPECT_FALSE(voxels.pairs(above, 4, 8)) << "a voxel cloud is no input";
+  EXPECT_EQ(VoxelLineage().select({0, 1}).role, VoxelLineage::Role::none);
+
+  // Copies keep it; the wire does not carry it.
+  CloudMessage m;
+  m.header = header();
+  m.cloud = CloudConstPtr<pcl::PointXYZ>(boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>(organized<pcl::PointXYZ>(4, 2, 1)));
+  m.lineage = input;
+  CloudMessage copy(m), assigned;
+  assigned = m;
+  EXPECT_EQ(copy.lineage.run, run);
+  EXPECT_EQ(assigned.lineage.map, run);
+  const uint32_t length = ros::serialization::serializationLength(m);
+  boost::shared_array<uint8_t> buffer(new uint8_t[length]);
+  ros::serialization::OStream out(buffer.get(), length);
+  ros::serialization::serialize(out, m);
+  CloudMessage back;
+  ros::serialization::IStream in(buffer.get(), length);
+  ros::serialization::deserialize(in, back);
+  EXPECT_EQ(back.lineage.role, VoxelLineage::Role::none);
+  EXPECT_FALSE(back.lineage.run);
+}
+
 }  // namespace

@@ -454,6 +454,38 @@ TEST(Scene, ChainAndComposite)
       EXPECT_EQ(a.indices, b.indices);
     }
   }
+
+  // In one manager the chain's clusters stage maps its labels through the voxel grid's index (the
+  // same labels as the composite, checked above), never by the grid lookup; a chain whose voxels
+  // come over the wire (~grid_labelled, e.g. split over two managers) by the grid lookup only.
+  std::vector<std::string> grid_labelled;
+  ros::param::get("~grid_labelled", grid_labelled);
+  for (const auto& p : ps)
+  {
+    if (p == "/composite")
+      continue;
+    const bool by_wire = std::count(grid_labelled.begin(), grid_labelled.end(), p) > 0;
+    const std::string name = p.substr(1) + "/clusters: labels";  // diagnostic names have no leading '/'
+    std::mutex mutex;
+    std::condition_variable cv;
+    std::map<std::string, std::string> values;
+    ros::Subscriber sub = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+        "/diagnostics", 50, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
+          std::lock_guard<std::mutex> lock(mutex);
+          for (const auto& status : msg->status)
+            if (status.name == name)
+              for (const auto& kv : status.values)
+                values[kv.key] = kv.value;
+          cv.notify_all();
+        });
+    std::unique_lock<std::mutex> lock(mutex);
+    const std::string by_index = "frames labelled through the voxel index (one voxel grid run, in this manager)";
+    const std::string by_grid = "frames labelled by a grid lookup (voxels from elsewhere, or over the wire)";
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(10), [&] { return values.count(by_index) && values.count(by_grid); }))
+        << "no diagnostics '" << name << "' within 10 s";
+    EXPECT_GE(std::stoull(values[by_wire ? by_grid : by_index]), 1u) << name;
+    EXPECT_EQ(values[by_wire ? by_index : by_grid], "0") << name;
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -26,6 +26,7 @@
 #include <mutex>
 #include <string>
 #include <variant>
+#include <vector>
 
 namespace tabletop
 {
@@ -49,17 +50,68 @@ struct LayoutRequest
 /// \brief Parses "auto" | "xyz" | "xyzrgb" | "xyzi"; false for anything else.
 bool parseLayoutRequest(const std::string& text, LayoutRequest& out);
 
+/// \brief Which voxel of one VoxelGrid run each point of a cloud is, so that the clusters stage maps
+/// its labels back to the full-resolution input by index (as the composite does) instead of a grid
+/// lookup per point. In process only: it never goes on the wire, and a cloud that arrived
+/// serialized, or was made by another nodelet, has none (the clusters stage then falls back to the
+/// grid lookup, with the same result).
+struct VoxelLineage
+{
+  enum class Role
+  {
+    none,    ///< no lineage
+    voxels,  ///< the cloud is made of voxels of the run: map[i] = voxel of point i (null map: point i is voxel i)
+    input,   ///< the cloud is the run's input: map[i] = voxel point i went into, or -1
+  };
+  Role role = Role::none;
+  boost::shared_ptr<const void> run;  ///< the voxel grid run (held, so that its address names it uniquely)
+  std::size_t voxel_count = 0;        ///< points of the run's output
+  boost::shared_ptr<const std::vector<int>> map;
+
+  /// \brief Voxel of point i of a Role::voxels cloud (-1 if none or out of range).
+  int voxelOf(std::size_t i) const
+  {
+    const int v = map ? (i < map->size() ? (*map)[i] : -1) : static_cast<int>(i);
+    return v >= 0 && static_cast<std::size_t>(v) < voxel_count ? v : -1;
+  }
+  /// \brief The lineage of a cloud made of the points `kept` (indices into this Role::voxels cloud,
+  /// -1 for a point that is none of them), in that order. Role::none stays none.
+  VoxelLineage select(const std::vector<int>& kept) const
+  {
+    VoxelLineage out;
+    if (role != Role::voxels)
+      return out;
+    out = *this;
+    auto m = boost::make_shared<std::vector<int>>(kept.size());
+    for (std::size_t i = 0; i < kept.size(); ++i)
+      (*m)[i] = kept[i] < 0 ? -1 : voxelOf(static_cast<std::size_t>(kept[i]));
+    out.map = m;
+    return out;
+  }
+  /// \brief True when `voxels` (a Role::voxels lineage of a cloud of voxels_size points) and this
+  /// (a Role::input lineage of a cloud of input_size points) come from the same run and fit.
+  bool pairs(const VoxelLineage& voxels, std::size_t voxels_size, std::size_t input_size) const
+  {
+    return role == Role::input && voxels.role == Role::voxels && run && run == voxels.run && map &&
+           map->size() == input_size && (voxels.map ? voxels.map->size() == voxels_size : voxels_size == voxel_count);
+  }
+};
+
 /// \brief The message the nodelets exchange (see the file comment).
 struct CloudMessage
 {
   CloudMessage() = default;
-  CloudMessage(const CloudMessage& other) : header(other.header), cloud(other.cloud), raw(other.raw), error(other.error) {}
+  CloudMessage(const CloudMessage& other)
+    : header(other.header), cloud(other.cloud), raw(other.raw), error(other.error), lineage(other.lineage)
+  {
+  }
   CloudMessage& operator=(const CloudMessage& other)
   {
     header = other.header;
     cloud = other.cloud;
     raw = other.raw;
     error = other.error;
+    lineage = other.lineage;
     std::lock_guard<std::mutex> lock(wire_mutex_);
     wire_.reset();
     return *this;
@@ -69,6 +121,7 @@ struct CloudMessage
   AnyCloud cloud;           ///< the typed cloud, when it was produced in this process
   boost::shared_ptr<const sensor_msgs::PointCloud2> raw;  ///< set when it arrived serialized (unvalidated)
   std::string error;        ///< set when the bytes could not even be read as a PointCloud2
+  VoxelLineage lineage;     ///< in process only (see VoxelLineage)
 
   /// \brief The cloud as a PointCloud2 with `header`; converted once, on first use (serialization only).
   const sensor_msgs::PointCloud2& wire() const;
