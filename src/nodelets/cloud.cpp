@@ -48,6 +48,34 @@ uint32_t fieldSize(uint8_t datatype)
   }
 }
 
+// One field mapping over `n` points: a memcpy of a size known at compile time for the usual sizes
+// (inlined to a few moves; a memcpy call of a runtime size per point and field costs more than the copy).
+template <std::size_t Size>
+void copyFixed(const uint8_t* src, uint32_t src_step, uint8_t* dst, std::size_t dst_step, uint32_t n)
+{
+  for (uint32_t i = 0; i < n; ++i, src += src_step, dst += dst_step)
+    std::memcpy(dst, src, Size);
+}
+
+void copyField(const pcl::detail::FieldMapping& m, const uint8_t* src, uint32_t src_step, uint8_t* dst,
+               std::size_t dst_step, uint32_t n)
+{
+  src += m.serialized_offset;
+  dst += m.struct_offset;
+  switch (m.size)
+  {
+    case 4: return copyFixed<4>(src, src_step, dst, dst_step, n);
+    case 8: return copyFixed<8>(src, src_step, dst, dst_step, n);
+    case 12: return copyFixed<12>(src, src_step, dst, dst_step, n);
+    case 16: return copyFixed<16>(src, src_step, dst, dst_step, n);
+    case 20: return copyFixed<20>(src, src_step, dst, dst_step, n);
+    case 32: return copyFixed<32>(src, src_step, dst, dst_step, n);
+    default:
+      for (uint32_t i = 0; i < n; ++i, src += src_step, dst += dst_step)
+        std::memcpy(dst, src, m.size);
+  }
+}
+
 // The PointCloud2's bytes straight into the typed cloud: one copy. (pcl::fromROSMsg first copies
 // the whole message into a pcl::PCLPointCloud2 and then converts that: a second 10 MB copy and
 // allocation per 640x480 frame.) The field matching is PCL's own (createMapping: same names, rgb
@@ -62,28 +90,25 @@ std::string convert(const sensor_msgs::PointCloud2& raw, AnyCloud& out)
 
   auto cloud = boost::make_shared<pcl::PointCloud<PointT>>();
   pcl_conversions::toPCL(raw.header, cloud->header);
-  cloud->resize(std::size_t(raw.width) * raw.height);
-  cloud->width = raw.width;
-  cloud->height = raw.height;
-  cloud->is_dense = raw.is_dense != 0;
-  auto* dst = reinterpret_cast<uint8_t*>(cloud->points.data());
+  // Row by row: each row's points are constructed (PCL's defaults, padding included) just before
+  // the bytes go in, while they are still in cache; constructing all 10 MB first and filling them
+  // after would write every byte twice to memory.
+  cloud->points.reserve(std::size_t(raw.width) * raw.height);
   const uint8_t* data = raw.data.data();
   for (uint32_t row = 0; row < raw.height; ++row)
   {
+    cloud->points.resize(std::size_t(row + 1) * raw.width);
+    auto* dst = reinterpret_cast<uint8_t*>(cloud->points.data() + std::size_t(row) * raw.width);
     const uint8_t* src = data + std::size_t(row) * raw.row_step;
-    if (map.size() == 1)  // the usual case: x y z (and rgb) in one run of bytes
-    {
-      const pcl::detail::FieldMapping m = map[0];
-      for (uint32_t col = 0; col < raw.width; ++col, src += raw.point_step, dst += sizeof(PointT))
-        std::memcpy(dst + m.struct_offset, src + m.serialized_offset, m.size);
-    }
+    if (map.size() == 1)  // x y z (and rgb) in one run of bytes
+      copyField(map[0], src, raw.point_step, dst, sizeof(PointT), raw.width);
     else
-    {
-      for (uint32_t col = 0; col < raw.width; ++col, src += raw.point_step, dst += sizeof(PointT))
-        for (const auto& m : map)
-          std::memcpy(dst + m.struct_offset, src + m.serialized_offset, m.size);
-    }
+      for (const auto& m : map)
+        copyField(m, src, raw.point_step, dst, sizeof(PointT), raw.width);
   }
+  cloud->width = raw.width;
+  cloud->height = raw.height;
+  cloud->is_dense = raw.is_dense != 0;
   out = CloudConstPtr<PointT>(cloud);
   return "";
 }

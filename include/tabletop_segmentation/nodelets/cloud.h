@@ -231,7 +231,11 @@ struct Serializer<tabletop::CloudMessage>
       stream.next(raw->is_bigendian);
       stream.next(raw->point_step);
       stream.next(raw->row_step);
-      stream.next(raw->data);
+      // The bytes in one copy (stream.next would first zero all of them, then copy).
+      uint32_t length = 0;
+      stream.next(length);
+      const uint8_t* bytes = stream.advance(length);  // throws when the message is shorter
+      raw->data.assign(bytes, bytes + length);
       stream.next(raw->is_dense);
     }
     catch (const std::exception& e)
