@@ -159,6 +159,7 @@ void StageNodelet::publishAddress(const CloudMessage& msg, bool input)
   a.header = msg.header;
   a.direction = input ? "input" : "output";
   a.cloud_address = msg.cloudAddress();
+  a.serialized = msg.raw != nullptr;
   address_pub_.publish(a);
 }
 

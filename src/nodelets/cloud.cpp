@@ -2,6 +2,7 @@
 // This is the one translation unit that instantiates pcl's PointCloud2 conversions for the six types.
 #include <tabletop_segmentation/nodelets/cloud.h>
 
+#include <pcl/common/io.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
@@ -81,7 +82,7 @@ void copyField(const pcl::detail::FieldMapping& m, const uint8_t* src, uint32_t 
 // allocation per 640x480 frame.) The field matching is PCL's own (createMapping: same names, rgb
 // for rgba, adjacent fields coalesced); checkPointCloud2() has already bounded every offset.
 template <typename PointT>
-std::string convert(const sensor_msgs::PointCloud2& raw, AnyCloud& out)
+std::string convert(const sensor_msgs::PointCloud2& raw, const uint8_t* data, AnyCloud& out)
 {
   std::vector<pcl::PCLPointField> fields;
   pcl_conversions::toPCL(raw.fields, fields);
@@ -94,7 +95,6 @@ std::string convert(const sensor_msgs::PointCloud2& raw, AnyCloud& out)
   // the bytes go in, while they are still in cache; constructing all 10 MB first and filling them
   // after would write every byte twice to memory.
   cloud->points.reserve(std::size_t(raw.width) * raw.height);
-  const uint8_t* data = raw.data.data();
   for (uint32_t row = 0; row < raw.height; ++row)
   {
     cloud->points.resize(std::size_t(row + 1) * raw.width);
@@ -239,7 +239,10 @@ std::string describe(const AnyCloud& cloud)
       cloud);
 }
 
-std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg)
+namespace
+{
+// checkPointCloud2 for a message whose bytes (data_size of them) may be held elsewhere.
+std::string checkLayout(const sensor_msgs::PointCloud2& msg, uint64_t data_size)
 {
   std::ostringstream why;
   if (msg.is_bigendian)
@@ -285,12 +288,107 @@ std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg)
     why << "row_step " << msg.row_step << " < width " << msg.width << " * point_step " << msg.point_step;
     return why.str();
   }
-  if (uint64_t(msg.data.size()) < uint64_t(msg.row_step) * msg.height)
+  if (data_size < uint64_t(msg.row_step) * msg.height)
   {
-    why << "data has " << msg.data.size() << " bytes, row_step * height needs " << uint64_t(msg.row_step) * msg.height;
+    why << "data has " << data_size << " bytes, row_step * height needs " << uint64_t(msg.row_step) * msg.height;
     return why.str();
   }
   return "";
+}
+
+std::string fieldNames(const sensor_msgs::PointCloud2& raw)
+{
+  std::string names;
+  for (const auto& f : raw.fields)
+    names += (names.empty() ? "" : ",") + f.name;
+  return names;
+}
+
+// The layout a request gives for a (checked) PointCloud2: `found` from its fields, `layout` the one
+// to convert to, `normals` whether it has normals. Returns "" or why the request cannot be met.
+std::string chooseLayout(const sensor_msgs::PointCloud2& raw, const LayoutRequest& request, PointLayout& found,
+                         PointLayout& layout, bool& normals)
+{
+  const std::string names = fieldNames(raw);
+  found = PointLayout::XYZ;
+  if (!layoutFromFields(names, found))
+    return "no x/y/z fields (" + names + ")";
+  normals = findField(raw, "normal_x") && findField(raw, "normal_y") && findField(raw, "normal_z");
+  layout = found;
+  if (!request.automatic)
+  {
+    layout = request.layout;
+    if (layout == PointLayout::XYZRGB && found != PointLayout::XYZRGB)
+      return "point_type xyzrgb requested but the cloud has no rgb/rgba field (" + names + ")";
+    if (layout == PointLayout::XYZI && !findField(raw, "intensity"))
+      return "point_type xyzi requested but the cloud has no intensity field (" + names + ")";
+  }
+  return "";
+}
+
+std::string convertTo(PointLayout layout, bool normals, const sensor_msgs::PointCloud2& raw, const uint8_t* data,
+                      AnyCloud& out)
+{
+  switch (layout)
+  {
+    case PointLayout::XYZ:
+      return normals ? convert<pcl::PointNormal>(raw, data, out) : convert<pcl::PointXYZ>(raw, data, out);
+    case PointLayout::XYZRGB:
+      return normals ? convert<pcl::PointXYZRGBNormal>(raw, data, out) : convert<pcl::PointXYZRGB>(raw, data, out);
+    case PointLayout::XYZI:
+      return normals ? convert<pcl::PointXYZINormal>(raw, data, out) : convert<pcl::PointXYZI>(raw, data, out);
+  }
+  return "unknown layout";
+}
+
+// x y z (and normals) of a typed cloud, for a point_type xyz request on a cloud decoded on arrival.
+AnyCloud xyzOf(const AnyCloud& cloud, bool normals)
+{
+  return std::visit(
+      [&](const auto& c) -> AnyCloud {
+        using C = std::decay_t<decltype(c)>;
+        if constexpr (std::is_same_v<C, std::monostate>)
+          return std::monostate();
+        else
+        {
+          using PointT = typename C::element_type::PointType;
+          if (normals && pcl::traits::has_normal_v<PointT>)
+          {
+            auto out = boost::make_shared<pcl::PointCloud<pcl::PointNormal>>();
+            pcl::copyPointCloud(*c, *out);
+            return CloudConstPtr<pcl::PointNormal>(out);
+          }
+          auto out = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+          pcl::copyPointCloud(*c, *out);
+          return CloudConstPtr<pcl::PointXYZ>(out);
+        }
+      },
+      cloud);
+}
+}  // namespace
+
+std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg) { return checkLayout(msg, msg.data.size()); }
+
+bool decodeOnArrival(const boost::shared_ptr<sensor_msgs::PointCloud2>& meta, const uint8_t* data, uint64_t length,
+                     CloudMessage& m)
+{
+  if (!checkLayout(*meta, length).empty())
+    return false;
+  // A cloud with both colour and intensity keeps its bytes: point_type xyzi would need the intensity
+  // the automatic (xyzrgb) decoding drops.
+  if ((findField(*meta, "rgb") || findField(*meta, "rgba")) && findField(*meta, "intensity"))
+    return false;
+  PointLayout found, layout;
+  bool normals = false;
+  if (!chooseLayout(*meta, LayoutRequest(), found, layout, normals).empty())
+    return false;
+  AnyCloud cloud;
+  if (!convertTo(layout, normals, *meta, data, cloud).empty())
+    return false;
+  m.cloud = cloud;
+  m.raw = meta;  // its fields, without the bytes
+  m.decoded_layout = static_cast<int>(found);
+  return true;
 }
 
 std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, AnyCloud& out)
@@ -302,6 +400,22 @@ std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, 
   {
     if (msg.cloudAddress() == 0)
       return "null cloud";
+    if (msg.decoded_layout >= 0 && !request.automatic && msg.raw)
+    {
+      // Decoded on arrival with the automatic layout: the request is met as if from the bytes.
+      PointLayout found, layout;
+      bool normals = false;
+      const std::string why = chooseLayout(*msg.raw, request, found, layout, normals);
+      if (!why.empty())
+        return why;
+      if (layout != static_cast<PointLayout>(msg.decoded_layout))
+      {
+        if (layout != PointLayout::XYZ)  // decodeOnArrival keeps the bytes of clouds where this could happen
+          return "cannot give point_type " + std::to_string(int(layout)) + " of a cloud decoded on arrival";
+        out = xyzOf(msg.cloud, normals);
+        return "";
+      }
+    }
     out = msg.cloud;
     return "";
   }
@@ -311,36 +425,12 @@ std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, 
   const std::string invalid = checkPointCloud2(raw);
   if (!invalid.empty())
     return invalid;
-
-  std::string names;
-  for (const auto& f : raw.fields)
-    names += (names.empty() ? "" : ",") + f.name;
-  PointLayout found = PointLayout::XYZ;
-  if (!layoutFromFields(names, found))
-    return "no x/y/z fields (" + names + ")";
-  const bool normals = findField(raw, "normal_x") && findField(raw, "normal_y") && findField(raw, "normal_z");
-
-  PointLayout layout = found;
-  if (!request.automatic)
-  {
-    layout = request.layout;
-    if (layout == PointLayout::XYZRGB && found != PointLayout::XYZRGB)
-      return "point_type xyzrgb requested but the cloud has no rgb/rgba field (" + names + ")";
-    if (layout == PointLayout::XYZI && !findField(raw, "intensity"))
-      return "point_type xyzi requested but the cloud has no intensity field (" + names + ")";
-  }
-  switch (layout)
-  {
-    case PointLayout::XYZ:
-      return normals ? convert<pcl::PointNormal>(raw, out) : convert<pcl::PointXYZ>(raw, out);
-    case PointLayout::XYZRGB:
-      return normals ? convert<pcl::PointXYZRGBNormal>(raw, out)
-                                            : convert<pcl::PointXYZRGB>(raw, out);
-    case PointLayout::XYZI:
-      return normals ? convert<pcl::PointXYZINormal>(raw, out)
-                                            : convert<pcl::PointXYZI>(raw, out);
-  }
-  return "unknown layout";
+  PointLayout found, layout;
+  bool normals = false;
+  const std::string why = chooseLayout(raw, request, found, layout, normals);
+  if (!why.empty())
+    return why;
+  return convertTo(layout, normals, raw, raw.data.data(), out);
 }
 
 }  // namespace tabletop

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <ros/serialization.h>
+#include <sensor_msgs/point_cloud2_iterator.h>
 
 #include <cstring>
 #include <random>
@@ -62,6 +63,24 @@ CloudMessage rawMessage(const sensor_msgs::PointCloud2& msg)
   return m;
 }
 
+// The PointCloud2 serialized and read back as a CloudMessage, as it arrives from another process.
+CloudMessage wireMessage(const sensor_msgs::PointCloud2& msg)
+{
+  const uint32_t length = ros::serialization::serializationLength(msg);
+  boost::shared_array<uint8_t> buffer(new uint8_t[length]);
+  ros::serialization::OStream out(buffer.get(), length);
+  ros::serialization::serialize(out, msg);
+  CloudMessage m;
+  ros::serialization::IStream in(buffer.get(), length);
+  ros::serialization::deserialize(in, m);
+  return m;
+}
+
+template <typename PointT>
+void expectSame(const pcl::PointCloud<PointT>& a, const pcl::PointCloud<PointT>& b, bool headers = true);
+
+// Decodes msg per `request` both ways: as a raw PointCloud2 (a message held in process) and through
+// the wire (decoded as it is read, from the stream's bytes); both must give the same cloud.
 template <typename PointT>
 CloudConstPtr<PointT> decode(const sensor_msgs::PointCloud2& msg, const std::string& request = "auto")
 {
@@ -73,12 +92,25 @@ CloudConstPtr<PointT> decode(const sensor_msgs::PointCloud2& msg, const std::str
   EXPECT_TRUE(std::holds_alternative<CloudConstPtr<PointT>>(out)) << "decoded as " << tabletop::describe(out);
   if (!std::holds_alternative<CloudConstPtr<PointT>>(out))
     return nullptr;
+
+  const CloudMessage wire = wireMessage(msg);
+  EXPECT_EQ(wire.error, "");
+  EXPECT_GE(wire.decoded_layout, 0) << "a valid cloud of one of our layouts is decoded as it is read";
+  EXPECT_TRUE(wire.raw && wire.raw->data.empty()) << "its bytes are not kept a second time";
+  AnyCloud from_wire;
+  EXPECT_EQ(tabletop::resolveCloud(wire, r, from_wire), "");
+  EXPECT_TRUE(std::holds_alternative<CloudConstPtr<PointT>>(from_wire)) << "from the wire as " << tabletop::describe(from_wire);
+  if (std::holds_alternative<CloudConstPtr<PointT>>(from_wire))
+  {
+    SCOPED_TRACE("through the wire, point_type " + request);
+    expectSame(*std::get<CloudConstPtr<PointT>>(out), *std::get<CloudConstPtr<PointT>>(from_wire));
+  }
   return std::get<CloudConstPtr<PointT>>(out);
 }
 
 // Byte for byte, each field of the point type (NaN == NaN through the bytes).
 template <typename PointT>
-void expectSame(const pcl::PointCloud<PointT>& a, const pcl::PointCloud<PointT>& b, bool headers = true)
+void expectSame(const pcl::PointCloud<PointT>& a, const pcl::PointCloud<PointT>& b, bool headers)
 {
   ASSERT_EQ(a.width, b.width);
   ASSERT_EQ(a.height, b.height);
@@ -234,6 +266,66 @@ TEST(CloudMessageDecode, RefusesInconsistentLayouts)
   bad.fields[1].name = "w";
   EXPECT_NE(tabletop::resolveCloud(rawMessage(bad), LayoutRequest(), out).find("no 'z'"), std::string::npos);
   EXPECT_TRUE(std::holds_alternative<std::monostate>(out));
+
+  // The same through the wire: not decoded on arrival, the bytes kept, the same reason for the stage.
+  bad = msg;
+  bad.row_step = bad.width * bad.point_step - 1;
+  CloudMessage wire = wireMessage(bad);
+  EXPECT_EQ(wire.decoded_layout, -1);
+  EXPECT_EQ(tabletop::resolveCloud(wire, LayoutRequest(), out).find("row_step") != std::string::npos, true);
+  bad = msg;
+  bad.fields[1].name = "w";
+  wire = wireMessage(bad);
+  EXPECT_EQ(wire.decoded_layout, -1);
+  EXPECT_NE(tabletop::resolveCloud(wire, LayoutRequest(), out).find("no 'z'"), std::string::npos);
+  EXPECT_TRUE(std::holds_alternative<std::monostate>(out));
+}
+
+// A cloud decoded on arrival meets every point_type request as the bytes would have: xyzrgb on a cloud
+// without colour is refused with the same reason; a cloud with both colour and intensity keeps its bytes
+// (point_type xyzi needs the intensity that the automatic xyzrgb decoding drops).
+TEST(CloudMessageDecode, RequestsOnCloudsDecodedOnArrival)
+{
+  auto xyzi = organized<pcl::PointXYZI>(20, 10, 4);
+  sensor_msgs::PointCloud2 msg;
+  pcl::toROSMsg(xyzi, msg);
+  msg.header = header();
+  const CloudMessage wire = wireMessage(msg);
+  ASSERT_EQ(wire.decoded_layout, static_cast<int>(tabletop::PointLayout::XYZI));
+  AnyCloud out;
+  LayoutRequest rgb;
+  ASSERT_TRUE(tabletop::parseLayoutRequest("xyzrgb", rgb));
+  EXPECT_NE(tabletop::resolveCloud(wire, rgb, out).find("no rgb/rgba field"), std::string::npos);
+  EXPECT_TRUE(std::holds_alternative<std::monostate>(out));
+  decode<pcl::PointXYZ>(msg, "xyz");
+  decode<pcl::PointXYZI>(msg, "xyzi");
+
+  pcl::PointCloud<pcl::PointXYZRGBNormal> with_normals = organized<pcl::PointXYZRGBNormal>(20, 10, 5);
+  pcl::toROSMsg(with_normals, msg);
+  auto xyz_normals = decode<pcl::PointNormal>(msg, "xyz");  // normals are kept, as from the bytes
+  ASSERT_TRUE(xyz_normals);
+  EXPECT_EQ(std::memcmp((*xyz_normals)[7].normal, with_normals[7].normal, 12), 0);
+
+  // rgb + intensity: bytes kept, both requests served from them.
+  sensor_msgs::PointCloud2 both;
+  both.header = header();
+  both.height = 1;
+  both.width = 3;
+  sensor_msgs::PointCloud2Modifier modifier(both);
+  modifier.setPointCloud2Fields(5, "x", 1, sensor_msgs::PointField::FLOAT32, "y", 1, sensor_msgs::PointField::FLOAT32,
+                                "z", 1, sensor_msgs::PointField::FLOAT32, "rgb", 1, sensor_msgs::PointField::FLOAT32,
+                                "intensity", 1, sensor_msgs::PointField::FLOAT32);
+  modifier.resize(3);
+  for (std::size_t i = 0; i < both.data.size(); ++i)
+    both.data[i] = static_cast<uint8_t>(i * 7 % 64);
+  const CloudMessage kept = wireMessage(both);
+  EXPECT_EQ(kept.decoded_layout, -1);
+  ASSERT_TRUE(kept.raw);
+  EXPECT_EQ(kept.raw->data, both.data);
+  LayoutRequest intensity;
+  ASSERT_TRUE(tabletop::parseLayoutRequest("xyzi", intensity));
+  EXPECT_EQ(tabletop::resolveCloud(kept, intensity, out), "");
+  EXPECT_TRUE(std::holds_alternative<CloudConstPtr<pcl::PointXYZI>>(out));
 }
 
 // VoxelLineage: the voxel of every point survives the stages' selections (crop, prism), a wire round

@@ -591,10 +591,14 @@ TEST(ZeroCopy, SameObjectAcrossStages)
     ASSERT_TRUE(out) << "no output address";
     ASSERT_TRUE(in) << "no input address";
     EXPECT_NE(out->cloud_address, 0u);
+    EXPECT_FALSE(out->serialized);
     if (std::find(remote.begin(), remote.end(), link.second) == remote.end())
+    {
       EXPECT_EQ(in->cloud_address, out->cloud_address) << "the consumer got a copy, not the producer's cloud";
+      EXPECT_FALSE(in->serialized);
+    }
     else
-      EXPECT_EQ(in->cloud_address, 0u) << "crossing processes, the cloud must arrive serialized";
+      EXPECT_TRUE(in->serialized) << "crossing processes, the cloud must arrive serialized";
   }
 }
 

@@ -102,7 +102,12 @@ struct CloudMessage
 {
   CloudMessage() = default;
   CloudMessage(const CloudMessage& other)
-    : header(other.header), cloud(other.cloud), raw(other.raw), error(other.error), lineage(other.lineage)
+    : header(other.header),
+      cloud(other.cloud),
+      raw(other.raw),
+      error(other.error),
+      decoded_layout(other.decoded_layout),
+      lineage(other.lineage)
   {
   }
   CloudMessage& operator=(const CloudMessage& other)
@@ -111,6 +116,7 @@ struct CloudMessage
     cloud = other.cloud;
     raw = other.raw;
     error = other.error;
+    decoded_layout = other.decoded_layout;
     lineage = other.lineage;
     std::lock_guard<std::mutex> lock(wire_mutex_);
     wire_.reset();
@@ -121,6 +127,10 @@ struct CloudMessage
   AnyCloud cloud;           ///< the typed cloud, when it was produced in this process
   boost::shared_ptr<const sensor_msgs::PointCloud2> raw;  ///< set when it arrived serialized (unvalidated)
   std::string error;        ///< set when the bytes could not even be read as a PointCloud2
+  /// >= 0 (a PointLayout) when the cloud arrived serialized and was decoded as it was read, straight
+  /// from roscpp's buffer into `cloud` with the automatic layout (one copy of the bytes instead of
+  /// two); `raw` then holds the PointCloud2's header and fields but not its bytes. -1 otherwise.
+  int decoded_layout = -1;
   VoxelLineage lineage;     ///< in process only (see VoxelLineage)
 
   /// \brief The cloud as a PointCloud2 with `header`; converted once, on first use (serialization only).
@@ -159,6 +169,14 @@ std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg);
 /// validated and converted per `request` (auto: by its fields, normals kept when present).
 /// Returns "" on success, else why it failed (out is then monostate).
 std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, AnyCloud& out);
+
+/// \brief Used while a CloudMessage is read from the wire: when the PointCloud2 described by `meta`
+/// (everything but its bytes) with the `length` bytes at `data` is valid and has one of our layouts,
+/// decodes it into m.cloud (automatic layout), sets m.raw = meta and m.decoded_layout, and returns
+/// true. Otherwise returns false and changes nothing (the caller then keeps the bytes in m.raw, and
+/// the stage reports what is wrong with them).
+bool decodeOnArrival(const boost::shared_ptr<sensor_msgs::PointCloud2>& meta, const uint8_t* data, uint64_t length,
+                     CloudMessage& m);
 
 /// \brief "xyz", "xyzrgb", "xyzi", "xyz+normal", ... for messages, "none" for monostate.
 std::string describe(const AnyCloud& cloud);
@@ -231,12 +249,15 @@ struct Serializer<tabletop::CloudMessage>
       stream.next(raw->is_bigendian);
       stream.next(raw->point_step);
       stream.next(raw->row_step);
-      // The bytes in one copy (stream.next would first zero all of them, then copy).
       uint32_t length = 0;
       stream.next(length);
       const uint8_t* bytes = stream.advance(length);  // throws when the message is shorter
-      raw->data.assign(bytes, bytes + length);
       stream.next(raw->is_dense);
+      // Straight from roscpp's buffer into the typed cloud when the layout allows it; else the bytes
+      // in one copy (stream.next would first zero all of them, then copy).
+      if (tabletop::decodeOnArrival(raw, bytes, length, m))
+        return;
+      raw->data.assign(bytes, bytes + length);
     }
     catch (const std::exception& e)
     {
