@@ -1,5 +1,6 @@
 #include <tabletop_segmentation/stages.h>
 
+#include "plane_distance.h"
 #include "point_access.h"
 
 #include <Eigen/Eigenvalues>
@@ -163,10 +164,8 @@ TablePlane segmentTablePlane(const pcl::PointCloud<PointNT>& cloud, const PlaneP
     const float d = std::fabs(m[0] * p.x + m[1] * p.y + m[2] * p.z + m[3]);
     if ((1.f - w) * d >= thr)
       return false;
-    float c = std::fabs(m[0] * p.normal_x + m[1] * p.normal_y + m[2] * p.normal_z);
-    c = std::min(1.f, c);
-    const float ang = std::acos(c);
-    return w * ang + (1.f - w) * d < thr;
+    const float c = std::fabs(m[0] * p.normal_x + m[1] * p.normal_y + m[2] * p.normal_z);
+    return detail::normalPlaneInlier(c, d, w, thr);
   };
 
   // Score on a fixed subsample, count on all at the end.

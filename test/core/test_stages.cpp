@@ -3,6 +3,7 @@
 
 #include "synthetic.h"
 #include "../../src/core/geometry2d.h"
+#include "../../src/core/plane_distance.h"
 
 #include <gtest/gtest.h>
 
@@ -350,4 +351,35 @@ TEST(ConvexHull2d, EqualsGiftWrapping)
     for (std::size_t i = 0; i < expected.size(); ++i)
       ASSERT_EQ(got[(off + i) % got.size()], expected[i]) << "trial " << trial << " vertex " << i;
   }
+}
+
+// The RANSAC inlier test without acos for most points gives the very answer of the straight
+// definition: on random normals and distances, and on angles within 1e-4 rad of the decision boundary.
+TEST(TablePlane, FastInlierTestEqualsTheDefinition)
+{
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> unit(0.f, 1.f);
+  std::size_t checked = 0, inliers = 0;
+  for (float w : {0.01f, 0.05f, 0.1f, 0.3f, 1.0f, 0.001f, 0.0f})
+    for (float thr : {0.005f, 0.01f, 0.02f, 0.05f})
+      for (int k = 0; k < 60000; ++k)
+      {
+        const float d = unit(rng) * thr * 1.2f;
+        float c;
+        if (k % 2 == 0)
+          c = 1.f - 0.2f * unit(rng) * unit(rng);  // mostly near-parallel normals
+        else
+        {
+          // right at the boundary: the angle that makes w * angle + (1 - w) d == thr, +-1e-4 rad
+          const float a = w > 0.f ? (thr - (1.f - w) * d) / w : 0.f;
+          c = std::cos(std::max(0.f, a + (unit(rng) - 0.5f) * 2e-4f));
+        }
+        const bool exact = tabletop::detail::normalPlaneInlierExact(c, d, w, thr);
+        ASSERT_EQ(tabletop::detail::normalPlaneInlier(c, d, w, thr), exact)
+            << "c " << c << " d " << d << " w " << w << " thr " << thr;
+        ++checked;
+        inliers += exact;
+      }
+  EXPECT_GT(inliers, checked / 10);  // both answers occur often
+  EXPECT_LT(inliers, checked - checked / 10);
 }
