@@ -63,17 +63,31 @@ CloudMessage rawMessage(const sensor_msgs::PointCloud2& msg)
   return m;
 }
 
+// A message's bytes on the wire.
+template <class M>
+std::vector<uint8_t> wireBytes(const M& msg)
+{
+  std::vector<uint8_t> bytes(ros::serialization::serializationLength(msg));
+  ros::serialization::OStream out(bytes.data(), static_cast<uint32_t>(bytes.size()));
+  ros::serialization::serialize(out, msg);
+  return bytes;
+}
+
+// The first `length` of those bytes read as a CloudMessage, as roscpp does for a subscriber.
+CloudMessage readCloudMessage(std::vector<uint8_t> bytes, std::size_t length)
+{
+  CloudMessage m;
+  ros::serialization::IStream in(bytes.data(), static_cast<uint32_t>(length));
+  ros::serialization::deserialize(in, m);
+  return m;
+}
+
 // The PointCloud2 serialized and read back as a CloudMessage, as it arrives from another process.
 CloudMessage wireMessage(const sensor_msgs::PointCloud2& msg)
 {
-  const uint32_t length = ros::serialization::serializationLength(msg);
-  boost::shared_array<uint8_t> buffer(new uint8_t[length]);
-  ros::serialization::OStream out(buffer.get(), length);
-  ros::serialization::serialize(out, msg);
-  CloudMessage m;
-  ros::serialization::IStream in(buffer.get(), length);
-  ros::serialization::deserialize(in, m);
-  return m;
+  std::vector<uint8_t> bytes = wireBytes(msg);
+  const std::size_t length = bytes.size();
+  return readCloudMessage(std::move(bytes), length);
 }
 
 template <typename PointT>
@@ -224,14 +238,8 @@ TEST(CloudMessageDecode, FromTheWire)
 {
   const auto truth = organized<pcl::PointXYZRGB>(40, 30, 3);
   const auto msg = foreignLayout(truth);
-  const uint32_t length = ros::serialization::serializationLength(msg);
-  boost::shared_array<uint8_t> buffer(new uint8_t[length]);
-  ros::serialization::OStream out(buffer.get(), length);
-  ros::serialization::serialize(out, msg);
-
-  CloudMessage m;
-  ros::serialization::IStream in(buffer.get(), length);
-  ros::serialization::deserialize(in, m);
+  const std::vector<uint8_t> bytes = wireBytes(msg);
+  const CloudMessage m = readCloudMessage(bytes, bytes.size());
   ASSERT_EQ(m.error, "");
   EXPECT_EQ(m.header.stamp, header().stamp);
   AnyCloud cloud;
@@ -240,9 +248,7 @@ TEST(CloudMessageDecode, FromTheWire)
   expectSame(truth, *std::get<CloudConstPtr<pcl::PointXYZRGB>>(cloud), false);
 
   // Cut short: the stage gets the frame with the reason, nothing throws.
-  CloudMessage cut;
-  ros::serialization::IStream short_in(buffer.get(), length / 2);
-  ros::serialization::deserialize(short_in, cut);
+  const CloudMessage cut = readCloudMessage(bytes, bytes.size() / 2);
   EXPECT_NE(cut.error.find("truncated"), std::string::npos) << cut.error;
   EXPECT_EQ(cut.header.stamp, header().stamp);
 }
@@ -371,13 +377,8 @@ TEST(VoxelLineage, SelectionsPairingAndWire)
   assigned = m;
   EXPECT_EQ(copy.lineage.run, run);
   EXPECT_EQ(assigned.lineage.map, run);
-  const uint32_t length = ros::serialization::serializationLength(m);
-  boost::shared_array<uint8_t> buffer(new uint8_t[length]);
-  ros::serialization::OStream out(buffer.get(), length);
-  ros::serialization::serialize(out, m);
-  CloudMessage back;
-  ros::serialization::IStream in(buffer.get(), length);
-  ros::serialization::deserialize(in, back);
+  const std::vector<uint8_t> bytes = wireBytes(m);
+  const CloudMessage back = readCloudMessage(bytes, bytes.size());
   EXPECT_EQ(back.lineage.role, VoxelLineage::Role::none);
   EXPECT_FALSE(back.lineage.run);
 }
