@@ -44,6 +44,7 @@ add_library(tabletop_core
   src/core/voxel_grid.cpp
   src/core/crop_box.cpp
   src/core/normals.cpp
+  src/core/parallel.cpp
   src/core/table_plane.cpp
   src/core/table_hull.cpp
   src/core/prism.cpp

@@ -22,7 +22,7 @@ normals:
   method: grid                 # grid | radius | knn
   radius: 0.02                 # m
   k: 16                        # points
-  num_threads: 1               # 0 = all cores
+  num_threads: 0               # 0 = all cores; results do not depend on it
   use_full_resolution_surface: false
 plane:
   axis_mode: auto              # auto | fixed

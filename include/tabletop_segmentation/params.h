@@ -99,7 +99,7 @@ struct NormalParams
   std::string method = "grid";
   double radius = 0.02;            ///< meters, for "grid" and "radius"
   int k = 16;                      ///< neighbours, for "knn"
-  int num_threads = 1;             ///< threads for "radius"/"knn" (0 = all cores)
+  int num_threads = 0;             ///< threads of the stage (0 = all cores); results do not depend on it
   bool use_full_resolution_surface = false;  ///< search neighbours in the full-resolution input
 
   template <class V>
@@ -108,7 +108,7 @@ struct NormalParams
     v(method, ParamInfo{"method", 0, 0, "", "Neighbourhood: grid (spatial hash, radius), radius or knn (kd-tree)", "grid|radius|knn"});
     v(radius, ParamInfo{"radius", 0.002, 1.0, "m", "Neighbourhood radius for grid and radius", nullptr});
     v(k, ParamInfo{"k", 3, 1000, "points", "Neighbours for knn", nullptr});
-    v(num_threads, ParamInfo{"num_threads", 0, 64, "", "Threads for radius and knn (0 = all cores)", nullptr});
+    v(num_threads, ParamInfo{"num_threads", 0, 64, "", "Threads of the stage (0 = all cores)", nullptr});
     v(use_full_resolution_surface, ParamInfo{"use_full_resolution_surface", 0, 1, "", "Search neighbours among the full-resolution points", nullptr});
   }
 };

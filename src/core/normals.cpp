@@ -1,6 +1,7 @@
 #include <tabletop_segmentation/stages.h>
 
 #include "grid.h"
+#include "parallel.h"
 #include "point_access.h"
 
 #include <pcl/common/eigen.h>
@@ -54,30 +55,12 @@ void normalFromMoments(const Eigen::Vector3d& sum, const Eigen::Matrix3d& outer,
   q.curvature = std::max(0.f, eigen_value) / trace;
 }
 
+/// Normals of the queries in cells [k0, k1) of qb, from the candidates in `buckets` (the surface).
 template <typename PointT, typename PointNT>
-void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface, const NormalParams& params,
-                 pcl::PointCloud<PointNT>& out)
+void normalsOfCells(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface,
+                    const detail::CellBuckets& buckets, const detail::CellBuckets* qb, bool same, float r2,
+                    const Eigen::Vector3f& view, std::size_t k0, std::size_t k1, pcl::PointCloud<PointNT>& out)
 {
-  struct BucketsTag;
-  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
-  buckets.build(surface.size(), params.radius,
-                [&](std::size_t i) { return Eigen::Vector3f(surface[i].x, surface[i].y, surface[i].z); });
-  const float r2 = static_cast<float>(params.radius * params.radius);
-  const Eigen::Vector3f view = input.sensor_origin_.template head<3>();
-  for (std::size_t i = 0; i < input.size(); ++i)
-    setNaNNormal(out[i]);
-  // Queries grouped by cell: the 27-cell neighbourhood is gathered once per cell into a
-  // contiguous array, then every query of that cell scans it.
-  const bool same = &input == &surface;
-  struct QueryBucketsTag;
-  detail::CellBuckets& query_buckets = detail::threadScratch<detail::CellBuckets, QueryBucketsTag>();
-  const detail::CellBuckets* qb = &buckets;
-  if (!same)
-  {
-    query_buckets.build(input.size(), params.radius,
-                        [&](std::size_t i) { return Eigen::Vector3f(input[i].x, input[i].y, input[i].z); });
-    qb = &query_buckets;
-  }
   struct CandTag;
   std::vector<int32_t>& cand = detail::threadScratch<std::vector<int32_t>, CandTag>();
   struct Arrays
@@ -91,7 +74,7 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
 #if defined(__SSE2__)
   (void)dx, (void)dy, (void)dz, (void)w;
 #endif
-  for (std::size_t k = 0; k < qb->numCells(); ++k)
+  for (std::size_t k = k0; k < k1; ++k)
   {
     cand.clear();
     if (same)
@@ -185,6 +168,50 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
       normalFromMoments(sum, outer, count, p, view, out[i]);
     }
   }
+}
+
+template <typename PointT, typename PointNT>
+void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface, const NormalParams& params,
+                 pcl::PointCloud<PointNT>& out)
+{
+  struct BucketsTag;
+  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
+  buckets.build(surface.size(), params.radius,
+                [&](std::size_t i) { return Eigen::Vector3f(surface[i].x, surface[i].y, surface[i].z); });
+  const float r2 = static_cast<float>(params.radius * params.radius);
+  const Eigen::Vector3f view = input.sensor_origin_.template head<3>();
+  for (std::size_t i = 0; i < input.size(); ++i)
+    setNaNNormal(out[i]);
+  // Queries grouped by cell: the 27-cell neighbourhood is gathered once per cell into a
+  // contiguous array, then every query of that cell scans it.
+  const bool same = &input == &surface;
+  struct QueryBucketsTag;
+  detail::CellBuckets& query_buckets = detail::threadScratch<detail::CellBuckets, QueryBucketsTag>();
+  const detail::CellBuckets* qb = &buckets;
+  if (!same)
+  {
+    query_buckets.build(input.size(), params.radius,
+                        [&](std::size_t i) { return Eigen::Vector3f(input[i].x, input[i].y, input[i].z); });
+    qb = &query_buckets;
+  }
+  // Cells are cut into ranges of about equal query counts, a few per thread (a thread takes the
+  // next range when it is done). A query's normal depends only on the read-only buckets, so the
+  // result is the same for any number of threads.
+  const int threads = detail::resolveThreads(params.num_threads);
+  const int tasks = threads > 1 ? 4 * threads : 1;
+  const std::size_t cells = qb->numCells();
+  std::vector<std::size_t> bounds(static_cast<std::size_t>(tasks) + 1, cells);
+  bounds[0] = 0;
+  const std::size_t queries = cells ? static_cast<std::size_t>(qb->start(cells)) : 0;
+  for (std::size_t t = 1, k = 0; t < static_cast<std::size_t>(tasks); ++t)
+  {
+    while (k < cells && static_cast<std::size_t>(qb->start(k)) < queries * t / tasks)
+      ++k;
+    bounds[t] = k;
+  }
+  detail::parallelFor(threads, tasks, [&](int t) {
+    normalsOfCells(input, surface, buckets, qb, same, r2, view, bounds[t], bounds[t + 1], out);
+  });
 }
 
 template <typename PointT, typename PointNT>

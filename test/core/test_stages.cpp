@@ -3,11 +3,16 @@
 
 #include "synthetic.h"
 #include "../../src/core/geometry2d.h"
+#include "../../src/core/parallel.h"
 #include "../../src/core/plane_distance.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <thread>
+#include <stdexcept>
+#include <cstring>
+#include <atomic>
 #include <cmath>
 #include <random>
 #include <limits>
@@ -144,6 +149,78 @@ TEST(Normals, IsolatedPointGetsNaN)
   CloudN n;
   tabletop::estimateNormals(c, tabletop::NormalParams(), n);
   EXPECT_TRUE(std::isnan(n.back().normal_x));
+}
+
+// The grid normals cut their cells among threads; every normal must be the one a single thread
+// computes, bit for bit, for any thread count (and the surface-search variant too).
+TEST(Normals, ThreadCountDoesNotChangeTheResult)
+{
+  const auto scene = tabletop_test::render(tabletop_test::tableFrame(20.f),
+                                           {{0.f, 0.f, 0.1f, 0.1f, 0.15f}, {0.25f, 0.1f, 0.08f, 0.12f, 0.2f}}, 0.002f);
+  tabletop::VoxelGridResult<pcl::PointXYZRGB> v;
+  tabletop::voxelGrid(scene.cloud, tabletop::VoxelGridParams(), v);
+  ASSERT_GT(v.cloud.size(), 1000u);
+  for (const bool full_surface : {false, true})
+  {
+    tabletop::NormalParams p;
+    p.use_full_resolution_surface = full_surface;
+    p.num_threads = 1;
+    CloudN one;
+    tabletop::estimateNormals(v.cloud, p, one, &scene.cloud);
+    int finite = 0;
+    for (const auto& q : one)
+      finite += std::isfinite(q.normal_x) ? 1 : 0;
+    EXPECT_GT(finite, static_cast<int>(v.cloud.size()) * 9 / 10);
+    for (const int threads : {2, 3, 8, 0})
+    {
+      p.num_threads = threads;
+      CloudN many;
+      tabletop::estimateNormals(v.cloud, p, many, &scene.cloud);
+      ASSERT_EQ(many.size(), one.size());
+      std::size_t differ = 0;
+      for (std::size_t i = 0; i < one.size(); ++i)
+      {
+        const float a[4] = {one[i].normal_x, one[i].normal_y, one[i].normal_z, one[i].curvature};
+        const float b[4] = {many[i].normal_x, many[i].normal_y, many[i].normal_z, many[i].curvature};
+        differ += std::memcmp(a, b, sizeof(a)) != 0 ? 1 : 0;
+      }
+      EXPECT_EQ(differ, 0u) << threads << " threads, full-resolution surface " << full_surface;
+    }
+  }
+}
+
+// parallelFor runs every task exactly once whatever the thread count, hands the first exception to
+// the caller after all tasks ran, and two callers at once both finish (one on its own thread).
+TEST(Parallel, EveryTaskOnceErrorsReachTheCallerConcurrentCallsFinish)
+{
+  for (const int threads : {1, 2, 5})
+  {
+    std::vector<std::atomic<int>> runs(37);
+    tabletop::detail::parallelFor(threads, 37, [&](int t) { runs[t].fetch_add(1); });
+    for (std::size_t t = 0; t < runs.size(); ++t)
+      EXPECT_EQ(runs[t].load(), 1) << "task " << t << ", " << threads << " threads";
+  }
+  std::atomic<int> ran{0};
+  EXPECT_THROW(tabletop::detail::parallelFor(2, 10,
+                                             [&](int t) {
+                                               ran.fetch_add(1);
+                                               if (t == 3)
+                                                 throw std::runtime_error("task 3");
+                                             }),
+               std::runtime_error);
+  EXPECT_EQ(ran.load(), 10);
+  EXPECT_EQ(tabletop::detail::resolveThreads(3), 3);
+  EXPECT_GE(tabletop::detail::resolveThreads(0), 1);
+
+  std::atomic<long> sum{0};
+  auto caller = [&] {
+    for (int round = 0; round < 200; ++round)
+      tabletop::detail::parallelFor(2, 8, [&](int t) { sum.fetch_add(t + 1); });
+  };
+  std::thread a(caller), b(caller);
+  a.join();
+  b.join();
+  EXPECT_EQ(sum.load(), 2L * 200 * 36);
 }
 
 TEST(TablePlane, FindsTiltedTableWithoutHandSetAxis)
