@@ -270,6 +270,7 @@ int main(int argc, char** argv)
     const tabletop::PipelineParams params = o.config.empty() ? tabletop::PipelineParams() : tabletop::loadParamsYaml(o.config);
     tabletop::PipelineParams core_params = params;
     core_params.normals.num_threads = 1;  // single-threaded by definition of this bench
+    core_params.voxel_grid.num_threads = 1;
     const tabletop::TabletopPipeline pipeline(core_params);
     const PlainPcl plain(params);
 

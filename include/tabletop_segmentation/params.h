@@ -50,6 +50,7 @@ struct VoxelGridParams
   double leaf_y = 0.01;         ///< cell edge along y, meters
   double leaf_z = 0.01;         ///< cell edge along z, meters
   int min_points_per_voxel = 1; ///< cells with fewer points are dropped
+  int num_threads = 0;          ///< threads of the stage (0 = all cores)
 
   template <class V>
   void visit(V&& v)
@@ -59,6 +60,7 @@ struct VoxelGridParams
     v(leaf_y, ParamInfo{"leaf_y", 0.001, 1.0, "m", "Voxel edge along y", nullptr});
     v(leaf_z, ParamInfo{"leaf_z", 0.001, 1.0, "m", "Voxel edge along z", nullptr});
     v(min_points_per_voxel, ParamInfo{"min_points_per_voxel", 1, 100000, "points", "Voxels with fewer points are dropped", nullptr});
+    v(num_threads, ParamInfo{"num_threads", 0, 64, "", "Threads of the stage (0 = all cores)", nullptr});
   }
 };
 

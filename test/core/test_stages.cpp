@@ -74,6 +74,49 @@ TEST(VoxelGrid, AveragesPointsAndColorsPerVoxel)
   EXPECT_EQ(r.point_to_voxel, (std::vector<int>{0, 0, -1, -1}));
 }
 
+// Cut into bands on several threads, the voxel grid gives the voxels of one band: the same voxels
+// in the same order, the same point-to-voxel map and colours, centroids equal to float rounding;
+// organized or not, with and without a minimum point count.
+TEST(VoxelGrid, BandsOnThreadsGiveTheSameVoxels)
+{
+  const auto scene = tabletop_test::render(tabletop_test::tableFrame(25.f),
+                                           {{0.f, 0.f, 0.1f, 0.1f, 0.15f}, {0.2f, 0.1f, 0.08f, 0.12f, 0.2f}}, 0.003f);
+  Cloud flat = scene.cloud;
+  flat.width = static_cast<uint32_t>(flat.size());
+  flat.height = 1;
+  for (const Cloud* input : {&scene.cloud, static_cast<const Cloud*>(&flat)})
+    for (const int min_points : {1, 3})
+    {
+      tabletop::VoxelGridParams p;
+      p.min_points_per_voxel = min_points;
+      p.num_threads = 1;
+      tabletop::VoxelGridResult<pcl::PointXYZRGB> one;
+      tabletop::voxelGrid(*input, p, one);
+      ASSERT_GT(one.cloud.size(), 1000u);
+      for (const int threads : {2, 3, 8, 0})
+      {
+        p.num_threads = threads;
+        tabletop::VoxelGridResult<pcl::PointXYZRGB> many;
+        tabletop::voxelGrid(*input, p, many);
+        const std::string what = std::to_string(threads) + " threads, height " + std::to_string(input->height) +
+                                 ", min points " + std::to_string(min_points);
+        ASSERT_EQ(many.cloud.size(), one.cloud.size()) << what;
+        EXPECT_EQ(many.invalid_points, one.invalid_points) << what;
+        EXPECT_TRUE(many.point_to_voxel == one.point_to_voxel) << what;
+        std::size_t differ = 0;
+        for (std::size_t v = 0; v < one.cloud.size(); ++v)
+        {
+          const auto &a = one.cloud[v], &b = many.cloud[v];
+          differ += (std::abs(a.x - b.x) > 1e-6f || std::abs(a.y - b.y) > 1e-6f || std::abs(a.z - b.z) > 1e-6f ||
+                     a.rgba != b.rgba)
+                        ? 1
+                        : 0;
+        }
+        EXPECT_EQ(differ, 0u) << what;
+      }
+    }
+}
+
 TEST(VoxelGrid, TinyLeafOverHugeExtentDoesNotOverflow)
 {
   // 1 mm voxels over a 2 km extent: 2e6 cells per axis, more than fit a packed 21-bit index.
