@@ -53,3 +53,4 @@ clusters:
   fold_angle_deg: 120.0         # deg
   boundary_radius: 0.02         # m
   min_segment_size: 30
+  num_threads: 0               # 0 = all cores

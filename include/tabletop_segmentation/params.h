@@ -191,6 +191,7 @@ struct ClusterParams
   double fold_angle_deg = 120.0;    ///< refine: a fold sharper than this (e.g. a cup's rim) separates surfaces
   double boundary_radius = 0.02;    ///< refine: neighbourhood in which creases are looked for, meters
   int min_segment_size = 30;        ///< refine: smaller pieces merge back into a neighbour
+  int num_threads = 0;              ///< threads for refine and the objects (0 = all cores)
 
   template <class V>
   void visit(V&& v)
@@ -203,6 +204,7 @@ struct ClusterParams
     v(fold_angle_deg, ParamInfo{"fold_angle_deg", 0, 180, "deg", "Refine: folds sharper than this (cup rims) separate surfaces", nullptr});
     v(boundary_radius, ParamInfo{"boundary_radius", 0.001, 0.2, "m", "Refine: neighbourhood searched for creases", nullptr});
     v(min_segment_size, ParamInfo{"min_segment_size", 1, 100000000, "points", "Refine: smaller pieces merge into a neighbour", nullptr});
+    v(num_threads, ParamInfo{"num_threads", 0, 64, "", "Threads of the stage (0 = all cores)", nullptr});
   }
 };
 

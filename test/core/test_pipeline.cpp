@@ -236,3 +236,44 @@ TEST(Pipeline, LabelsByGridMatchLabelsByVoxelIndex)
                                   static_cast<float>(0.5 * pipe.params().prism.height_min), by_grid);
   EXPECT_EQ(by_grid, r.labels);
 }
+
+// The stages that run on several threads (normals, clusters' refinement, objects) give the result of
+// one thread: same clusters, labels and object properties, bit for bit. Touching and stacked boxes
+// make the refinement split clusters. (The voxel grid stays on one thread here: a voxel split
+// between its bands may differ in the last bit of its centroid.)
+TEST(Pipeline, ThreadCountDoesNotChangeTheResult)
+{
+  std::vector<Box> boxes = {{-0.25f, 0.05f, 0.10f, 0.16f, 0.12f, 0.3f, 0.f, 220, 40, 40},
+                            {-0.15f, 0.05f, 0.10f, 0.10f, 0.10f, 0.f, 0.f, 40, 200, 40},
+                            {0.1f, -0.05f, 0.12f, 0.12f, 0.08f, 0.f, 0.f, 40, 40, 220},
+                            {0.1f, -0.05f, 0.08f, 0.08f, 0.08f, 0.f, 0.08f, 200, 200, 40},
+                            {0.3f, 0.1f, 0.06f, 0.06f, 0.15f, 0.f, 0.f, 200, 40, 200}};
+  const auto scene = tabletop_test::render(tabletop_test::tableFrame(35.f), boxes, 0.002f);
+  tabletop::PipelineParams p;
+  p.voxel_grid.num_threads = 1;
+  p.normals.num_threads = 1;
+  p.clusters.num_threads = 1;
+  tabletop::PipelineResult<pcl::PointXYZRGB> one;
+  tabletop::TabletopPipeline(p).process(scene.cloud, one);
+  ASSERT_EQ(one.status, "ok");
+  ASSERT_GE(one.objects.size(), 4u);
+  for (const int threads : {2, 3, 0})
+  {
+    p.normals.num_threads = threads;
+    p.clusters.num_threads = threads;
+    tabletop::PipelineResult<pcl::PointXYZRGB> many;
+    tabletop::TabletopPipeline(p).process(scene.cloud, many);
+    EXPECT_TRUE(many.clusters == one.clusters) << threads << " threads";
+    EXPECT_TRUE(many.labels == one.labels) << threads << " threads";
+    ASSERT_EQ(many.objects.size(), one.objects.size()) << threads << " threads";
+    for (std::size_t k = 0; k < one.objects.size(); ++k)
+    {
+      const auto &a = one.objects[k], &b = many.objects[k];
+      EXPECT_EQ(a.point_count, b.point_count);
+      EXPECT_TRUE(a.centroid == b.centroid) << "object " << k;
+      EXPECT_TRUE(a.box_dimensions == b.box_dimensions) << "object " << k;
+      EXPECT_TRUE(a.box_pose.matrix() == b.box_pose.matrix()) << "object " << k;
+      EXPECT_TRUE(a.indices == b.indices) << "object " << k;
+    }
+  }
+}
