@@ -1,5 +1,6 @@
 #include <tabletop_segmentation/stages.h>
 
+#include "eigen3.h"
 #include "grid.h"
 #include "parallel.h"
 #include "point_access.h"
@@ -40,7 +41,7 @@ void normalFromMoments(const Eigen::Vector3d& sum, const Eigen::Matrix3d& outer,
   Eigen::Matrix3f cov = (outer / count - mean * mean.transpose()).cast<float>();
   float eigen_value;
   Eigen::Vector3f n;
-  pcl::eigen33(cov, eigen_value, n);
+  detail::smallestEigen(cov, eigen_value, n);
   const float trace = cov.trace();
   if (!std::isfinite(n[0]) || trace <= 0.f)
   {

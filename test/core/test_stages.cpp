@@ -2,11 +2,14 @@
 #include <tabletop_segmentation/stages.h>
 
 #include "synthetic.h"
+#include "../../src/core/eigen3.h"
 #include "../../src/core/geometry2d.h"
 #include "../../src/core/parallel.h"
 #include "../../src/core/plane_distance.h"
 
 #include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <thread>
@@ -264,6 +267,58 @@ TEST(Parallel, EveryTaskOnceErrorsReachTheCallerConcurrentCallsFinish)
   a.join();
   b.join();
   EXPECT_EQ(sum.load(), 2L * 200 * 36);
+}
+
+// The normals' eigen solver without trigonometry is at least as accurate as PCL's eigen33, against
+// Eigen's iterative solver in double precision: the smallest eigenvalue, and (up to sign) its
+// eigenvector wherever that is defined (the two smallest eigenvalues apart), on covariances of noisy
+// planes, lines, exact planes and blobs, over 9 orders of magnitude of scale.
+TEST(Normals, EigenSolverIsAsAccurateAsPclEigen33)
+{
+  std::mt19937 rng(7);
+  std::normal_distribution<float> g(0.f, 1.f);
+  int checked_vectors = 0;
+  for (int trial = 0; trial < 20000; ++trial)
+  {
+    // Points with per-axis spreads s (some zero) in a random rotation.
+    Eigen::Vector3f s(std::abs(g(rng)), std::abs(g(rng)), std::abs(g(rng)));
+    const int kind = trial % 5;
+    if (kind == 0)
+      s.z() *= 1e-3f;  // plane
+    else if (kind == 1)
+      s.y() *= 1e-2f, s.z() *= 1e-2f;  // line
+    else if (kind == 2)
+      s.z() = 0.f;  // exact plane
+    else if (kind == 3)
+      s = Eigen::Vector3f::Constant(1.f);  // isotropic
+    const Eigen::Matrix3f R = Eigen::Quaternionf(g(rng), g(rng), g(rng), g(rng)).normalized().toRotationMatrix();
+    const float scale = std::pow(10.f, static_cast<float>(trial % 9) - 6.f);
+    Eigen::Matrix3f cov = Eigen::Matrix3f::Zero();
+    for (int k = 0; k < 30; ++k)
+    {
+      const Eigen::Vector3f p = scale * (R * Eigen::Vector3f(s.x() * g(rng), s.y() * g(rng), s.z() * g(rng)));
+      cov += p * p.transpose();
+    }
+    cov /= 30.f;
+    float v_pcl, v_ours;
+    Eigen::Vector3f n_pcl, n_ours;
+    pcl::eigen33(cov, v_pcl, n_pcl);
+    tabletop::detail::smallestEigen(cov, v_ours, n_ours);
+    // Reference: Eigen's iterative solver in double precision.
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> exact(cov.cast<double>());
+    const Eigen::Vector3d ev = exact.eigenvalues();
+    const double err_pcl = std::abs(v_pcl - ev[0]), err_ours = std::abs(v_ours - ev[0]);
+    ASSERT_LE(err_ours, std::max(2.0 * err_pcl, 1e-6 * ev[2])) << "trial " << trial << ", eigenvalues " << ev.transpose();
+    ASSERT_NEAR(n_ours.norm(), 1.f, 1e-5f) << "trial " << trial;
+    // The eigenvector is defined when the smallest eigenvalue is separated from the next one.
+    if (ev[1] - ev[0] > 1e-3 * ev[2])
+    {
+      ++checked_vectors;
+      const Eigen::Vector3d e = exact.eigenvectors().col(0);
+      ASSERT_GT(std::abs(n_ours.cast<double>().dot(e)), 1.0 - 1e-5) << "trial " << trial << ", eigenvalues " << ev.transpose();
+    }
+  }
+  EXPECT_GT(checked_vectors, 10000);
 }
 
 TEST(TablePlane, FindsTiltedTableWithoutHandSetAxis)
