@@ -8,7 +8,7 @@ voxel_grid:
   leaf_y: 0.01                 # m
   leaf_z: 0.01                 # m
   min_points_per_voxel: 1      # points
-  num_threads: 0               # 0 = all cores
+  num_threads: 1               # 0 = all cores (memory-bound: lower latency, more CPU per frame)
 crop:
   enabled: true
   min_x: -5.0                  # m
@@ -53,4 +53,3 @@ clusters:
   fold_angle_deg: 120.0         # deg
   boundary_radius: 0.02         # m
   min_segment_size: 30
-  num_threads: 0               # 0 = all cores

@@ -271,7 +271,6 @@ int main(int argc, char** argv)
     tabletop::PipelineParams core_params = params;
     core_params.normals.num_threads = 1;  // single-threaded by definition of this bench
     core_params.voxel_grid.num_threads = 1;
-    core_params.clusters.num_threads = 1;
     const tabletop::TabletopPipeline pipeline(core_params);
     const PlainPcl plain(params);
 

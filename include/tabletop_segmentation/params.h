@@ -50,7 +50,7 @@ struct VoxelGridParams
   double leaf_y = 0.01;         ///< cell edge along y, meters
   double leaf_z = 0.01;         ///< cell edge along z, meters
   int min_points_per_voxel = 1; ///< cells with fewer points are dropped
-  int num_threads = 0;          ///< threads of the stage (0 = all cores)
+  int num_threads = 1;          ///< threads of the stage (0 = all cores); memory-bound: more threads, more CPU
 
   template <class V>
   void visit(V&& v)
@@ -191,7 +191,6 @@ struct ClusterParams
   double fold_angle_deg = 120.0;    ///< refine: a fold sharper than this (e.g. a cup's rim) separates surfaces
   double boundary_radius = 0.02;    ///< refine: neighbourhood in which creases are looked for, meters
   int min_segment_size = 30;        ///< refine: smaller pieces merge back into a neighbour
-  int num_threads = 0;              ///< threads for refine and the objects (0 = all cores)
 
   template <class V>
   void visit(V&& v)
@@ -204,7 +203,6 @@ struct ClusterParams
     v(fold_angle_deg, ParamInfo{"fold_angle_deg", 0, 180, "deg", "Refine: folds sharper than this (cup rims) separate surfaces", nullptr});
     v(boundary_radius, ParamInfo{"boundary_radius", 0.001, 0.2, "m", "Refine: neighbourhood searched for creases", nullptr});
     v(min_segment_size, ParamInfo{"min_segment_size", 1, 100000000, "points", "Refine: smaller pieces merge into a neighbour", nullptr});
-    v(num_threads, ParamInfo{"num_threads", 0, 64, "", "Threads of the stage (0 = all cores)", nullptr});
   }
 };
 

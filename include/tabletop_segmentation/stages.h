@@ -130,11 +130,9 @@ struct ObjectInfo
 
 /// \brief Properties of each labelled object, computed from the full-resolution points.
 /// labels has one entry per input point (0 = none, 1..N objects). Boxes are in the table frame,
-/// their bottom extended to the table when the object reaches within 2 cm of it. Objects are
-/// computed on up to num_threads threads (0 = all cores); the result does not depend on it.
+/// their bottom extended to the table when the object reaches within 2 cm of it.
 template <typename PointT>
 std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, const std::vector<uint32_t>& labels,
-                                       uint32_t num_labels, const TablePlane& plane, const TableHull& hull,
-                                       int num_threads = 1);
+                                       uint32_t num_labels, const TablePlane& plane, const TableHull& hull);
 
 }  // namespace tabletop

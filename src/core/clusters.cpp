@@ -1,7 +1,6 @@
 #include <tabletop_segmentation/stages.h>
 
 #include "grid.h"
-#include "parallel.h"
 #include "point_access.h"
 #include "refine.h"
 
@@ -109,30 +108,20 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
     });
   }
   std::vector<std::vector<int>> groups = detail::groupsOf(uf, members);
-  groups.erase(std::remove_if(groups.begin(), groups.end(),
-                              [&](const std::vector<int>& g) {
-                                return g.size() < static_cast<std::size_t>(params.min_cluster_size) ||
-                                       g.size() > static_cast<std::size_t>(params.max_cluster_size);
-                              }),
-               groups.end());
-  if (!params.refine)
-    out = std::move(groups);
-  else
+  for (auto& g : groups)
   {
-    // Clusters are refined independently, on up to num_threads threads, the largest first (it
-    // takes longest); the pieces are then collected in cluster order, as one thread would.
-    std::vector<std::size_t> order(groups.size());
-    std::iota(order.begin(), order.end(), std::size_t(0));
-    std::stable_sort(order.begin(), order.end(),
-                     [&](std::size_t a, std::size_t b) { return groups[a].size() > groups[b].size(); });
-    std::vector<std::vector<std::vector<int>>> parts(groups.size());
-    detail::parallelFor(detail::resolveThreads(params.num_threads), static_cast<int>(groups.size()), [&](int t) {
-      parts[order[t]] = detail::splitCluster(cloud, groups[order[t]], params, plane);
-    });
-    for (auto& cluster_parts : parts)
-      for (auto& part : cluster_parts)
-        if (part.size() >= static_cast<std::size_t>(params.min_cluster_size))
-          out.push_back(std::move(part));
+    if (g.size() < static_cast<std::size_t>(params.min_cluster_size) ||
+        g.size() > static_cast<std::size_t>(params.max_cluster_size))
+      continue;
+    if (!params.refine)
+    {
+      out.push_back(std::move(g));
+      continue;
+    }
+    std::vector<std::vector<int>> parts = detail::splitCluster(cloud, g, params, plane);
+    for (auto& part : parts)
+      if (part.size() >= static_cast<std::size_t>(params.min_cluster_size))
+        out.push_back(std::move(part));
   }
   detail::sortLargestFirst(out);
   return out;

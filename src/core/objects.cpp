@@ -1,7 +1,6 @@
 #include <tabletop_segmentation/stages.h>
 
 #include "geometry2d.h"
-#include "parallel.h"
 #include "point_access.h"
 
 #include <algorithm>
@@ -12,8 +11,7 @@ namespace tabletop
 
 template <typename PointT>
 std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, const std::vector<uint32_t>& labels,
-                                       uint32_t num_labels, const TablePlane& plane, const TableHull& hull,
-                                       int num_threads)
+                                       uint32_t num_labels, const TablePlane& plane, const TableHull& hull)
 {
   std::vector<ObjectInfo> objects(num_labels);
   if (num_labels == 0 || labels.size() != input.size())
@@ -43,11 +41,11 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
   }
   const Eigen::Isometry3f to_table = table.inverse();
 
-  detail::parallelFor(detail::resolveThreads(num_threads), static_cast<int>(objects.size()), [&](int k) {
-    ObjectInfo& o = objects[k];
+  for (ObjectInfo& o : objects)
+  {
     o.point_count = o.indices.size();
     if (o.indices.empty())
-      return;
+      continue;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double r = 0, g = 0, b = 0, inten = 0;
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
@@ -102,13 +100,13 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
     box.translation() = Eigen::Vector3f(c.x(), c.y(), 0.5f * (zlo + zhi));
     o.box_pose = table * box;
     o.box_dimensions = Eigen::Vector3f(size.x(), size.y(), zhi - zlo);
-  });
+  }
   return objects;
 }
 
 #define TABLETOP_INSTANTIATE(T)                                                                                 \
   template std::vector<ObjectInfo> computeObjects<T>(const pcl::PointCloud<T>&, const std::vector<uint32_t>&, \
-                                                     uint32_t, const TablePlane&, const TableHull&, int);
+                                                     uint32_t, const TablePlane&, const TableHull&);
 TABLETOP_FOR_ALL_TYPES(TABLETOP_INSTANTIATE)
 #undef TABLETOP_INSTANTIATE
 

@@ -183,8 +183,7 @@ void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineRes
                   static_cast<float>(0.5 * P.prism.height_min), out.labels);
   clock.lap("labels");
 
-  out.objects = computeObjects(input, out.labels, static_cast<uint32_t>(out.clusters.size()), out.plane, out.hull,
-                               params_.clusters.num_threads);
+  out.objects = computeObjects(input, out.labels, static_cast<uint32_t>(out.clusters.size()), out.plane, out.hull);
   clock.lap("objects");
   if (out.clusters.empty())
     out.status = "ok (no objects)";

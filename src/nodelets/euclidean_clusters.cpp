@@ -125,7 +125,7 @@ private:
 
       if (!full)
       {
-        const std::vector<ObjectInfo> objects = computeObjects(*cloud, voxel_labels, num, plane, hull, p.num_threads);
+        const std::vector<ObjectInfo> objects = computeObjects(*cloud, voxel_labels, num, plane, hull);
         out_.publish<PointNT>(msg->header, cloud, voxel_labels, objects, plane, hull, status, table->inlier_count);
         done = true;
         return;
@@ -156,7 +156,7 @@ private:
           propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, min_height, labels);
           ++by_grid_;
         }
-        const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull, p.num_threads);
+        const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
         out_.publish<PointT>(msg->header, input, labels, objects, plane, hull, status, table->inlier_count);
       });
     });
