@@ -13,7 +13,7 @@ namespace
 {
 
 constexpr std::size_t kMinPointsPerBand = 16384;
-constexpr std::size_t kPrefetchPoints = 1024 / sizeof(pcl::PointXYZRGB);
+constexpr std::size_t kPrefetchBytes = 1024;
 
 /// Sums of one voxel's points.
 struct Acc
@@ -85,8 +85,8 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
     const PointT& p = input[i];
     // 1 KB ahead: the hardware prefetcher alone leaves this loop waiting on memory (a fifth of its
     // samples on the first load of a point); measured 3.7 -> 3.2 ms per mOSD frame on one thread.
-    if (i + kPrefetchPoints < band.end)
-      __builtin_prefetch(&input[i + kPrefetchPoints]);
+    if (i + kPrefetchBytes / sizeof(PointT) < band.end)
+      __builtin_prefetch(&input[i + kPrefetchBytes / sizeof(PointT)]);
     detail::Cell c;
     if (!detail::cellOf(p.x, p.y, p.z, inv, c))
     {
