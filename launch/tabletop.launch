@@ -21,7 +21,6 @@
   <arg name="lazy" default="true"/>
   <arg name="approximate_sync" default="false"/>
   <arg name="debug_addresses" default="false"/>
-  <arg name="manager_threads" default="4"/>
   <!-- false: load the nodelets without a bond (nodelet load's no-bond option). A bond (per nodelet, two sides, 1 Hz
        heartbeats all on one topic) unloads a nodelet whose loader died and ends the loaders when the
        manager dies; the chain's seven bonds cost its manager ~20 CPU-ms per second (bench/,
@@ -40,6 +39,13 @@
   <arg name="up_x" default="0.0"/>        <!-- the table's up axis in target_frame -->
   <arg name="up_y" default="0.0"/>
   <arg name="up_z" default="1.0"/>
+  <!-- Worker threads of the manager this file starts. The chain's stages handle a frame one after the
+       other, and a worker handing each stage's frame on to another worker costs the chain about 10 %
+       more CPU per frame (bench 2026-12-16: 1 worker cheaper than 4 in 5 of 5 paired runs, 30 Hz p95
+       lower too; doc/benchmarks.md); the normal stage has threads of its own. So 1, unless tf2 is
+       waited on (target_frame or viewpoint_frame): a stage waiting for a transform holds its worker,
+       and 4 let the other stages go on meanwhile. -->
+  <arg name="manager_threads" default="$(eval 1 if target_frame == '' and viewpoint_frame == '' else 4)"/>
 
   <group ns="$(arg ns)">
     <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else manager)"/>
