@@ -92,13 +92,13 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
     const PointNT& p = cloud[members[m]];
     return Eigen::Vector3f(p.x, p.y, p.z);
   });
+  buckets.linkNeighbours();
   detail::UnionFind uf(members.size());
   const float tol2 = static_cast<float>(params.tolerance * params.tolerance);
   for (std::size_t m = 0; m < members.size(); ++m)
   {
     const PointNT& p = cloud[members[m]];
-    const Eigen::Vector3f pm(p.x, p.y, p.z);
-    buckets.forNeighbourCells(pm, [&](int j) {
+    buckets.forNeighboursOf(m, [&](int j) {
       if (static_cast<std::size_t>(j) <= m)
         return;
       const PointNT& q = cloud[members[j]];

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <stdexcept>
 #include <vector>
 
 namespace tabletop
@@ -164,6 +165,7 @@ public:
   void build(std::size_t n, double edge, PositionFn&& position)
   {
     inv_ = Eigen::Vector3d::Constant(1.0 / edge);
+    linked_ = false;
     map_.reset(n / 4 + 16);
     cell_of_point_.assign(n, -1);
     counts_.clear();
@@ -212,6 +214,49 @@ public:
         }
   }
 
+  /// Links every cell to its non-empty neighbours (the 3x3x3 cells around it, in the order
+  /// forNeighbourCells visits them), for forNeighboursOf(). Call after build(). Queries about the
+  /// bucketed points themselves then cost no hash lookup: 27 lookups per cell here instead of 27
+  /// per query (a cell holds several points).
+  void linkNeighbours()
+  {
+    neighbour_start_.assign(cells_.size() + 1, 0);
+    neighbours_.clear();
+    for (std::size_t k = 0; k < cells_.size(); ++k)
+    {
+      const Cell c = cells_[k];
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz)
+          {
+            const int32_t m = map_.find(Cell{c.x + dx, c.y + dy, c.z + dz});
+            if (m >= 0)
+              neighbours_.push_back(m);
+          }
+      neighbour_start_[k + 1] = static_cast<int32_t>(neighbours_.size());
+    }
+    linked_ = true;
+  }
+
+  /// Calls f(j) for every bucketed point j in the 3x3x3 cells around bucketed point i's cell: the
+  /// same points in the same order as forNeighbourCells(position(i)); nothing when i was not
+  /// bucketed. Needs linkNeighbours() after the last build().
+  template <class F>
+  void forNeighboursOf(std::size_t i, F&& f) const
+  {
+    if (!linked_)
+      throw std::logic_error("CellBuckets::forNeighboursOf without linkNeighbours() after build()");
+    const int32_t k = cell_of_point_[i];
+    if (k < 0)
+      return;
+    for (int32_t a = neighbour_start_[k]; a < neighbour_start_[k + 1]; ++a)
+    {
+      const int32_t m = neighbours_[a];
+      for (int32_t q = start_[m]; q < start_[m + 1]; ++q)
+        f(order_[q]);
+    }
+  }
+
   /// Number of non-empty cells.
   std::size_t numCells() const { return cells_.size(); }
 
@@ -238,6 +283,8 @@ private:
   CellMap map_;
   std::vector<Cell> cells_;
   std::vector<int32_t> cell_of_point_, counts_, start_, order_;
+  std::vector<int32_t> neighbour_start_, neighbours_;
+  bool linked_ = false;
 };
 
 }  // namespace detail

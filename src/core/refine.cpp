@@ -50,6 +50,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   struct NearTag;
   CellBuckets& near = detail::threadScratch<CellBuckets, NearTag>();
   near.build(n, R, [&](std::size_t m) { return P[m]; });
+  near.linkNeighbours();
   const float cos_concave = static_cast<float>(std::cos(params.concave_angle_deg * M_PI / 180.0));
   const float cos_fold = static_cast<float>(std::cos(params.fold_angle_deg * M_PI / 180.0));
   const float sin_concave = static_cast<float>(std::sin(params.concave_angle_deg * M_PI / 180.0));
@@ -62,7 +63,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
       continue;
     }
     bool found = false;
-    near.forNeighbourCells(P[i], [&](int j) {
+    near.forNeighboursOf(i, [&](int j) {
       if (found || static_cast<std::size_t>(j) == i || !has_normal[j])
         return;
       const Eigen::Vector3f d = P[i] - P[j];
@@ -84,13 +85,14 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   struct AdjacentTag;
   CellBuckets& adjacent = detail::threadScratch<CellBuckets, AdjacentTag>();
   adjacent.build(n, adj, [&](std::size_t m) { return P[m]; });
+  adjacent.linkNeighbours();
   const float adj2 = adj * adj;
   UnionFind uf(n);
   for (std::size_t i = 0; i < n; ++i)
   {
     if (crease[i])
       continue;
-    adjacent.forNeighbourCells(P[i], [&](int j) {
+    adjacent.forNeighboursOf(i, [&](int j) {
       if (static_cast<std::size_t>(j) <= i || crease[j])
         return;
       if ((P[i] - P[j]).squaredNorm() <= adj2)
@@ -119,6 +121,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   struct LinkedTag;
   CellBuckets& linked = detail::threadScratch<CellBuckets, LinkedTag>();
   linked.build(n, params.tolerance, [&](std::size_t m) { return P[m]; });
+  linked.linkNeighbours();
   std::deque<int> queue;
   for (std::size_t i = 0; i < n; ++i)
     if (seg[i] >= 0)
@@ -127,7 +130,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   {
     const int i = queue.front();
     queue.pop_front();
-    linked.forNeighbourCells(P[i], [&](int j) {
+    linked.forNeighboursOf(static_cast<std::size_t>(i), [&](int j) {
       if (seg[j] >= 0 || (P[i] - P[j]).squaredNorm() > adj2)
         return;
       seg[j] = seg[i];
@@ -144,7 +147,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
     ++size[s];
   std::map<std::pair<int, int>, int> contacts;
   for (std::size_t i = 0; i < n; ++i)
-    linked.forNeighbourCells(P[i], [&](int j) {
+    linked.forNeighboursOf(i, [&](int j) {
       if (seg[j] == seg[i] || (P[i] - P[j]).squaredNorm() > tol2)
         return;
       ++contacts[{seg[i], seg[j]}];

@@ -4,6 +4,7 @@
 #include "synthetic.h"
 #include "../../src/core/eigen3.h"
 #include "../../src/core/geometry2d.h"
+#include "../../src/core/grid.h"
 #include "../../src/core/parallel.h"
 #include "../../src/core/plane_distance.h"
 
@@ -442,6 +443,37 @@ TEST(Clusters, SeparatesBlobsAndFiltersBySize)
   EXPECT_EQ(cl[1].size(), 100u);
   p.max_cluster_size = 120;
   EXPECT_EQ(tabletop::clusterObjects(c, {}, p).size(), 1u);
+}
+
+// The clusters stage asks CellBuckets about its own points through the cells' linked neighbours:
+// the same points in the same order as the hash-table query (the refinement's breadth-first growth
+// depends on that order), for clustered and scattered points, NaNs and a rebuild with another edge;
+// without linkNeighbours() after a build it refuses.
+TEST(CellBuckets, LinkedNeighboursEqualTheHashQuery)
+{
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-0.1f, 0.1f);
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = 0; i < 3000; ++i)
+    pts.emplace_back(u(rng), u(rng), i % 3 == 0 ? 1.f + 0.01f * u(rng) : 1.f + u(rng));
+  pts[17] = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+  tabletop::detail::CellBuckets b;
+  for (double edge : {0.02, 0.007})
+  {
+    b.build(pts.size(), edge, [&](std::size_t i) { return pts[i]; });
+    EXPECT_THROW(b.forNeighboursOf(0, [](int) {}), std::logic_error);
+    b.linkNeighbours();
+    std::size_t visits = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+    {
+      std::vector<int> by_hash, by_link;
+      b.forNeighbourCells(pts[i], [&](int j) { by_hash.push_back(j); });
+      b.forNeighboursOf(i, [&](int j) { by_link.push_back(j); });
+      ASSERT_EQ(by_hash, by_link) << "point " << i << ", edge " << edge;
+      visits += by_link.size();
+    }
+    EXPECT_GT(visits, 3 * pts.size()) << "the points have neighbours";
+  }
 }
 
 TEST(TablePlane, UpsideDownCameraIsHandledByTheAutoAxis)
