@@ -39,13 +39,10 @@
   <arg name="up_x" default="0.0"/>        <!-- the table's up axis in target_frame -->
   <arg name="up_y" default="0.0"/>
   <arg name="up_z" default="1.0"/>
-  <!-- Worker threads of the manager this file starts. The chain's stages handle a frame one after the
-       other, and a worker handing each stage's frame on to another worker costs the chain about 10 %
-       more CPU per frame (bench 2026-12-16: 1 worker cheaper than 4 in 5 of 5 paired runs, 30 Hz p95
-       lower too; doc/benchmarks.md); the normal stage has threads of its own. So 1, unless tf2 is
-       waited on (target_frame or viewpoint_frame): a stage waiting for a transform holds its worker,
-       and 4 let the other stages go on meanwhile. -->
-  <arg name="manager_threads" default="$(eval 1 if target_frame == '' and viewpoint_frame == '' else 4)"/>
+  <!-- Worker threads of the manager this file starts. 1 and 4 were compared side by side on 2026-12-16
+       (bench/, doc/benchmarks.md): neither was cheaper reliably, so 4 stays: stages of consecutive frames
+       can overlap, and a stage waiting for tf2 (target_frame, viewpoint_frame) does not hold up the rest. -->
+  <arg name="manager_threads" default="4"/>
 
   <group ns="$(arg ns)">
     <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else manager)"/>
