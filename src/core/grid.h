@@ -202,16 +202,10 @@ public:
     Cell c;
     if (!cellOf(p.x(), p.y(), p.z(), inv_, c))
       return;
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz)
-        {
-          const int32_t k = map_.find(Cell{c.x + dx, c.y + dy, c.z + dz});
-          if (k < 0)
-            continue;
-          for (int32_t m = start_[k]; m < start_[k + 1]; ++m)
-            f(order_[m]);
-        }
+    forCellsAround(c, [&](int32_t k) {
+      for (int32_t m = start_[k]; m < start_[k + 1]; ++m)
+        f(order_[m]);
+    });
   }
 
   /// Links every cell to its non-empty neighbours (the 3x3x3 cells around it, in the order
@@ -224,15 +218,7 @@ public:
     neighbours_.clear();
     for (std::size_t k = 0; k < cells_.size(); ++k)
     {
-      const Cell c = cells_[k];
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dz = -1; dz <= 1; ++dz)
-          {
-            const int32_t m = map_.find(Cell{c.x + dx, c.y + dy, c.z + dz});
-            if (m >= 0)
-              neighbours_.push_back(m);
-          }
+      forCellsAround(cells_[k], [&](int32_t m) { neighbours_.push_back(m); });
       neighbour_start_[k + 1] = static_cast<int32_t>(neighbours_.size());
     }
     linked_ = true;
@@ -267,18 +253,26 @@ public:
   /// Appends to out the points of the 3x3x3 cells around cell k (k's own included).
   void gatherAround(std::size_t k, std::vector<int32_t>& out) const
   {
-    const Cell c = cells_[k];
+    forCellsAround(cells_[k], [&](int32_t m) {
+      out.insert(out.end(), order_.begin() + start_[m], order_.begin() + start_[m + 1]);
+    });
+  }
+
+private:
+  /// Calls f(m) for every non-empty cell m of the 3x3x3 around c, in a fixed order (x, then y, then z).
+  template <class F>
+  void forCellsAround(const Cell& c, F&& f) const
+  {
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dz = -1; dz <= 1; ++dz)
         {
           const int32_t m = map_.find(Cell{c.x + dx, c.y + dy, c.z + dz});
           if (m >= 0)
-            out.insert(out.end(), order_.begin() + start_[m], order_.begin() + start_[m + 1]);
+            f(m);
         }
   }
 
-private:
   Eigen::Vector3d inv_ = Eigen::Vector3d::Ones();
   CellMap map_;
   std::vector<Cell> cells_;
