@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 namespace tabletop
 {
@@ -18,13 +20,6 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
     return {};
   for (uint32_t k = 0; k < num_labels; ++k)
     objects[k].label = k + 1;
-  for (std::size_t i = 0; i < labels.size(); ++i)
-  {
-    const uint32_t l = labels[i];
-    if (l == 0 || l > num_labels || !detail::finiteXYZ(input[i]))
-      continue;
-    objects[l - 1].indices.push_back(static_cast<int>(i));
-  }
 
   // Table frame: from the hull if there is one, else from the plane alone.
   Eigen::Isometry3f table = hull.pose;
@@ -41,36 +36,73 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
   }
   const Eigen::Isometry3f to_table = table.inverse();
 
-  for (ObjectInfo& o : objects)
+  // One sweep over the cloud gathers every object's indices and sums: each point is read once
+  // (a loop per object over its indices read the full-resolution cloud a second time, from memory).
+  // An object's points are still added in increasing index order, so the sums are the same.
+  struct Sums
   {
-    o.point_count = o.indices.size();
-    if (o.indices.empty())
-      continue;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double r = 0, g = 0, b = 0, inten = 0;
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::max());
-    Eigen::Vector3f hi = -lo;
-    std::vector<Eigen::Vector2f> xy;
+    Eigen::Vector3f hi = Eigen::Vector3f::Constant(-std::numeric_limits<float>::max());
+  };
+  std::vector<Sums> sums(num_labels);
+  const std::size_t n_points = labels.size();
+  for (std::size_t i = 0; i < n_points; ++i)
+  {
+    // Most points are no object's: eight unlabelled points at a time are skipped with one test.
+    if ((i & 7) == 0)
+      while (i + 8 <= n_points)
+      {
+        uint64_t w[4];
+        std::memcpy(w, labels.data() + i, sizeof w);
+        if ((w[0] | w[1] | w[2] | w[3]) != 0)
+          break;
+        i += 8;
+      }
+    if (i >= n_points)
+      break;
+    const uint32_t l = labels[i];
+    if (l == 0 || l > num_labels)
+      continue;
+    const PointT& p = input[i];
+    if (!detail::finiteXYZ(p))
+      continue;
+    objects[l - 1].indices.push_back(static_cast<int>(i));
+    Sums& a = sums[l - 1];
+    const Eigen::Vector3f q(p.x, p.y, p.z);
+    a.sum += q.cast<double>();
+    const Eigen::Vector3f t = to_table * q;
+    a.lo = a.lo.cwiseMin(t);
+    a.hi = a.hi.cwiseMax(t);
+    if constexpr (detail::hasColor<PointT>())
+    {
+      a.r += p.r;
+      a.g += p.g;
+      a.b += p.b;
+    }
+    if constexpr (detail::hasIntensity<PointT>())
+      a.inten += p.intensity;
+  }
+
+  for (uint32_t k = 0; k < num_labels; ++k)
+  {
+    ObjectInfo& o = objects[k];
+    o.point_count = o.indices.size();
+    if (o.indices.empty())
+      continue;
+    const Eigen::Vector3d& sum = sums[k].sum;
+    const double r = sums[k].r, g = sums[k].g, b = sums[k].b, inten = sums[k].inten;
+    const Eigen::Vector3f& lo = sums[k].lo;
+    const Eigen::Vector3f& hi = sums[k].hi;
+    // The footprint from every stride-th point (at most about 4000).
     const std::size_t stride = std::max<std::size_t>(1, o.indices.size() / 4000);
+    std::vector<Eigen::Vector2f> xy;
     xy.reserve(o.indices.size() / stride + 1);
-    for (std::size_t m = 0; m < o.indices.size(); ++m)
+    for (std::size_t m = 0; m < o.indices.size(); m += stride)
     {
       const PointT& p = input[o.indices[m]];
-      const Eigen::Vector3f q(p.x, p.y, p.z);
-      sum += q.cast<double>();
-      const Eigen::Vector3f t = to_table * q;
-      lo = lo.cwiseMin(t);
-      hi = hi.cwiseMax(t);
-      if (m % stride == 0)
-        xy.push_back(t.head<2>());
-      if constexpr (detail::hasColor<PointT>())
-      {
-        r += p.r;
-        g += p.g;
-        b += p.b;
-      }
-      if constexpr (detail::hasIntensity<PointT>())
-        inten += p.intensity;
+      xy.push_back((to_table * Eigen::Vector3f(p.x, p.y, p.z)).head<2>());
     }
     const double n = static_cast<double>(o.indices.size());
     o.centroid = (sum / n).cast<float>();

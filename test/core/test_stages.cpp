@@ -590,3 +590,65 @@ TEST(TablePlane, FastInlierTestEqualsTheDefinition)
   EXPECT_GT(inliers, checked / 10);  // both answers occur often
   EXPECT_LT(inliers, checked - checked / 10);
 }
+
+// computeObjects gathers every object in one sweep and skips runs of unlabelled points eight at a
+// time: each object must still get exactly its finite points, in increasing order, with the mean
+// and colour of those points, wherever its points fall relative to the blocks of eight (first and
+// last point of the cloud, lone points, a size that is not a multiple of 8, labels out of range).
+TEST(Objects, EachObjectGetsExactlyItsFinitePointsInOrder)
+{
+  std::mt19937 rng(7);
+  for (const std::size_t n : {std::size_t(1), std::size_t(7), std::size_t(8), std::size_t(9), std::size_t(61),
+                              std::size_t(1003), std::size_t(20000)})
+  {
+    pcl::PointCloud<pcl::PointXYZRGB> cloud;
+    cloud.resize(n);
+    std::vector<uint32_t> labels(n, 0u);
+    const uint32_t num = 3;
+    std::uniform_real_distribution<float> coord(-1.f, 1.f);
+    std::uniform_int_distribution<int> pick(0, 99), colour(0, 255);
+    for (std::size_t i = 0; i < n; ++i)
+    {
+      auto& p = cloud[i];
+      p.x = coord(rng), p.y = coord(rng), p.z = 0.05f + 0.5f * (coord(rng) + 1.f);
+      p.r = static_cast<uint8_t>(colour(rng)), p.g = static_cast<uint8_t>(colour(rng)), p.b = static_cast<uint8_t>(colour(rng));
+      const int k = pick(rng);
+      // mostly unlabelled, some runs, lone points, a label beyond num_labels, NaN points inside objects
+      labels[i] = k < 80 ? 0u : k < 92 ? 1u : k < 96 ? 2u : k < 98 ? 3u : 7u;
+      if (pick(rng) < 3)
+        p.x = std::numeric_limits<float>::quiet_NaN();
+    }
+    labels[0] = 2;
+    labels[n - 1] = 3;
+    tabletop::TablePlane plane;
+    plane.found = true;
+    plane.coefficients = Eigen::Vector4f(0, 0, 1, 0);
+    const auto objects = tabletop::computeObjects(cloud, labels, num, plane, tabletop::TableHull());
+    ASSERT_EQ(objects.size(), num) << n;
+    for (uint32_t k = 1; k <= num; ++k)
+    {
+      std::vector<int> expected;
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      double r = 0;
+      float zmax = -1e9f;
+      for (std::size_t i = 0; i < n; ++i)
+        if (labels[i] == k && std::isfinite(cloud[i].x))
+        {
+          expected.push_back(static_cast<int>(i));
+          sum += cloud[i].getVector3fMap().cast<double>();
+          r += cloud[i].r;
+          zmax = std::max(zmax, cloud[i].z);
+        }
+      const tabletop::ObjectInfo& o = objects[k - 1];
+      EXPECT_EQ(o.label, k);
+      EXPECT_EQ(o.indices, expected) << "n " << n << " label " << k;
+      EXPECT_EQ(o.point_count, expected.size());
+      if (expected.empty())
+        continue;
+      const Eigen::Vector3f mean = (sum / double(expected.size())).cast<float>();
+      EXPECT_NEAR((o.centroid - mean).norm(), 0.f, 1e-6f) << n << " " << k;
+      EXPECT_EQ(o.r, static_cast<uint8_t>(std::lround(r / double(expected.size()))));
+      EXPECT_NEAR(o.aabb_max.z(), zmax, 1e-5f);  // table frame z = height above z = 0
+    }
+  }
+}
