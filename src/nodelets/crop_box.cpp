@@ -21,6 +21,7 @@ private:
   void onCloud(const CloudMessageConstPtr& msg)
   {
     FrameTimer timer(stats_);
+    traceMark("crop", msg->header);
     publishAddress(*msg, true);
     const CropParams p = params_->get();
     CloudMessagePtr out;

@@ -88,6 +88,7 @@ private:
                const CloudMessageConstPtr& full)
   {
     FrameTimer timer(stats_);
+    traceMark("clusters", msg->header);
     publishAddress(*msg, true);
     const ClusterParams p = params_->get();
     TablePlane plane;
@@ -106,6 +107,7 @@ private:
       std::vector<std::vector<int>> clusters;
       if (plane.found)
         clusters = clusterObjects(*cloud, std::vector<int>(), p, &plane);
+      traceMark("clusters_clustered", msg->header);
       std::vector<uint32_t> voxel_labels(cloud->size(), 0u);
       for (std::size_t k = 0; k < clusters.size(); ++k)
         for (int i : clusters[k])
@@ -156,8 +158,11 @@ private:
           propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, min_height, labels);
           ++by_grid_;
         }
+        traceMark("clusters_labelled", msg->header);
         const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
+        traceMark("clusters_objects", msg->header);
         out_.publish<PointT>(msg->header, input, labels, objects, plane, hull, status, table->inlier_count);
+        traceMark("clusters_out", msg->header);
       });
     });
     if (!done)

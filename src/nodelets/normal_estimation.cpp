@@ -38,6 +38,7 @@ private:
     if (!msg)
       return;
     FrameTimer timer(stats_);
+    traceMark("normals", msg->header);
     publishAddress(*msg, true);
     const NormalParams p = params_->get();
     CloudMessagePtr out;
@@ -57,6 +58,7 @@ private:
       out = makeCloudMessage<pcl::PointNormal>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointNormal>>());
     publishAddress(*out, false);
     pub_.publish(CloudMessageConstPtr(out));
+    traceMark("normals_out", msg->header);
     timer.done(bad);
   }
 

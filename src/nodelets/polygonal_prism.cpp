@@ -34,6 +34,7 @@ private:
   void onInput(const CloudMessageConstPtr& msg, const tabletop_segmentation::TableConstPtr& table)
   {
     FrameTimer timer(stats_);
+    traceMark("prism", msg->header);
     publishAddress(*msg, true);
     const PrismParams p = params_->get();
     TablePlane plane;

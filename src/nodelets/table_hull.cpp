@@ -36,6 +36,7 @@ private:
   void onInput(const CloudMessageConstPtr& msg, const tabletop_segmentation::TableConstPtr& table_in)
   {
     FrameTimer timer(stats_);
+    traceMark("hull", msg->header);
     publishAddress(*msg, true);
     const HullParams p = params_->get();
     TablePlane plane;

@@ -33,6 +33,7 @@ private:
   void onCloud(const CloudMessageConstPtr& msg)
   {
     FrameTimer timer(stats_);
+    traceMark("plane", msg->header);
     publishAddress(*msg, true);
     const PlaneParams p = params_->get();
     TablePlane plane;

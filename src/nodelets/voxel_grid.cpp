@@ -26,6 +26,7 @@ private:
   void onCloud(const CloudMessageConstPtr& msg)
   {
     FrameTimer timer(stats_);
+    traceMark("voxel_grid", msg->header);
     publishAddress(*msg, true);
     const VoxelGridParams p = params_->get();
     CloudMessagePtr out;
@@ -49,6 +50,7 @@ private:
       out = makeCloudMessage<pcl::PointXYZ>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>());
     publishAddress(*out, false);
     pub_.publish(CloudMessageConstPtr(out));
+    traceMark("voxel_grid_out", msg->header);
     if (full_pub_.getNumSubscribers() > 0)
     {
       if (bad)

@@ -21,8 +21,11 @@
 #include <ros/message_traits.h>
 #include <ros/serialization.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <ros/time.h>
 #include <std_msgs/Header.h>
 
+#include <cstdio>
+#include <cstdlib>
 #include <mutex>
 #include <string>
 #include <variant>
@@ -30,6 +33,18 @@
 
 namespace tabletop
 {
+/// \brief Latency trace, for finding where a frame's time goes (doc/benchmarks.md, bench/trace):
+/// when the environment variable TABLETOP_TRACE is set in the manager's environment, prints one line
+/// `TABLETOP_TRACE <mark> <header.seq> <header.stamp ns> <wall clock ns>` to stderr per call. Off (one
+/// test of a cached flag) otherwise. The marks are the stages' entries and exits (see bench/trace).
+inline void traceMark(const char* mark, const std_msgs::Header& h)
+{
+  static const bool on = std::getenv("TABLETOP_TRACE") != nullptr;
+  if (!on)
+    return;
+  std::fprintf(stderr, "TABLETOP_TRACE %s %u %llu %llu\n", mark, h.seq, static_cast<unsigned long long>(h.stamp.toNSec()),
+               static_cast<unsigned long long>(ros::WallTime::now().toNSec()));
+}
 
 template <typename PointT>
 using CloudConstPtr = boost::shared_ptr<const pcl::PointCloud<PointT>>;
@@ -241,6 +256,7 @@ struct Serializer<tabletop::CloudMessage>
       return;
     }
     m.header = raw->header;
+    tabletop::traceMark("decode", m.header);
     try
     {
       stream.next(raw->height);
@@ -256,7 +272,10 @@ struct Serializer<tabletop::CloudMessage>
       // Straight from roscpp's buffer into the typed cloud when the layout allows it; else the bytes
       // in one copy (stream.next would first zero all of them, then copy).
       if (tabletop::decodeOnArrival(raw, bytes, length, m))
+      {
+        tabletop::traceMark("decoded", m.header);
         return;
+      }
       raw->data.assign(bytes, bytes + length);
     }
     catch (const std::exception& e)
