@@ -71,12 +71,25 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
   detail::Cell last{};
   int32_t last_voxel = -1;
   // The voxel of the current run of points (same cell as the point before) is accumulated in
-  // `run` and written back when the run ends: same additions in the same order as straight into
-  // acc[v], without a store-to-load round trip per point.
-  Acc run;
+  // these locals and written back when the run ends: same additions in the same order as straight
+  // into acc[v], without a store-to-load round trip per point. Field by field, not as an Acc: GCC
+  // copies a whole Acc through a stack temporary whose mismatched store and load widths stalled the
+  // loop (store forwarding) at every run's start and end.
+  double run_x = 0, run_y = 0, run_z = 0;
+  uint32_t run_r = 0, run_g = 0, run_b = 0, run_a = 0;
+  float run_intensity = 0;
+  int run_count = 0;
   auto endRun = [&] {
     if (last_voxel >= 0)
-      acc[last_voxel] = run;
+    {
+      Acc& a = acc[last_voxel];
+      a.x = run_x, a.y = run_y, a.z = run_z;
+      if constexpr (detail::hasColor<PointT>())
+        a.r = run_r, a.g = run_g, a.b = run_b, a.a = run_a;
+      if constexpr (detail::hasIntensity<PointT>())
+        a.intensity = run_intensity;
+      a.count = run_count;
+    }
     last_voxel = -1;
   };
   std::size_t col = 0;  // i % width, without a division per point
@@ -115,26 +128,32 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
       }
       last = c;
       last_voxel = v;
-      run = acc[v];
+      const Acc& a = acc[v];
+      run_x = a.x, run_y = a.y, run_z = a.z;
+      if constexpr (detail::hasColor<PointT>())
+        run_r = a.r, run_g = a.g, run_b = a.b, run_a = a.a;
+      if constexpr (detail::hasIntensity<PointT>())
+        run_intensity = a.intensity;
+      run_count = a.count;
     }
     if (width)
     {
       row_cell[col] = c;
       row_voxel[col] = last_voxel;
     }
-    run.x += p.x;
-    run.y += p.y;
-    run.z += p.z;
+    run_x += p.x;
+    run_y += p.y;
+    run_z += p.z;
     if constexpr (detail::hasColor<PointT>())
     {
-      run.r += p.r;
-      run.g += p.g;
-      run.b += p.b;
-      run.a += p.a;
+      run_r += p.r;
+      run_g += p.g;
+      run_b += p.b;
+      run_a += p.a;
     }
     if constexpr (detail::hasIntensity<PointT>())
-      run.intensity += p.intensity;
-    ++run.count;
+      run_intensity += p.intensity;
+    ++run_count;
     point_to_voxel[i] = last_voxel;
   }
   endRun();
