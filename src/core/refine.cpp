@@ -4,6 +4,9 @@
 #include "point_access.h"
 
 #include <algorithm>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <cmath>
 #include <deque>
 #include <map>
@@ -26,6 +29,103 @@ namespace detail
  * 3. Boundary points join the piece they are nearest to along the cluster (breadth-first growth).
  * 4. Pieces smaller than min_segment_size merge into the neighbour they share most contacts with.
  */
+namespace
+{
+
+/// Candidates of one cell's neighbourhood for the crease test, as arrays (padded to whole SSE packets
+/// with far-away points without normals, which never count).
+struct CreaseScratch
+{
+  std::vector<int32_t> cand;
+  std::vector<float> x, y, z, nx, ny, nz;
+  std::vector<int32_t> index, valid;  // valid: -1 (all bits) for a point with a normal, else 0
+
+  void load(const std::vector<int32_t>& c, const std::vector<Eigen::Vector3f>& P, const std::vector<Eigen::Vector3f>& N,
+            const std::vector<uint8_t>& has_normal)
+  {
+    const std::size_t m = c.size(), padded = (m + 3) & ~std::size_t(3);
+    for (auto* v : {&x, &y, &z, &nx, &ny, &nz})
+      v->resize(padded);
+    index.resize(padded);
+    valid.resize(padded);
+    for (std::size_t a = 0; a < m; ++a)
+    {
+      const int32_t j = c[a];
+      x[a] = P[j].x(), y[a] = P[j].y(), z[a] = P[j].z();
+      nx[a] = N[j].x(), ny[a] = N[j].y(), nz[a] = N[j].z();
+      index[a] = j;
+      valid[a] = has_normal[j] ? -1 : 0;
+    }
+    for (std::size_t a = m; a < padded; ++a)
+    {
+      x[a] = y[a] = z[a] = 1e30f;
+      nx[a] = ny[a] = nz[a] = 0.f;
+      index[a] = -1;
+      valid[a] = 0;
+    }
+  }
+
+  /// True when a candidate j != i with a normal, within the radius, is across a fold or a concave
+  /// crease from point i (the three tests of splitCluster's step 1).
+  bool anyCrease(int32_t i, const Eigen::Vector3f& pi, const Eigen::Vector3f& ni, float R2, float quarter_R2,
+                 float cos_fold, float cos_concave, float sin_concave) const
+  {
+    const std::size_t count = x.size();
+#if defined(__SSE2__)
+    const __m128 px = _mm_set1_ps(pi.x()), py = _mm_set1_ps(pi.y()), pz = _mm_set1_ps(pi.z());
+    const __m128 qx = _mm_set1_ps(ni.x()), qy = _mm_set1_ps(ni.y()), qz = _mm_set1_ps(ni.z());
+    const __m128 r2 = _mm_set1_ps(R2), qr2 = _mm_set1_ps(quarter_R2), zero = _mm_setzero_ps();
+    const __m128 fold = _mm_set1_ps(cos_fold), concave = _mm_set1_ps(cos_concave), sinc = _mm_set1_ps(sin_concave);
+    const __m128i self = _mm_set1_epi32(i);
+    for (std::size_t a = 0; a < count; a += 4)
+    {
+      // d = P[i] - P[j]; d2 = d.squaredNorm() = (dx dx + dy dy) + dz dz
+      const __m128 dx = _mm_sub_ps(px, _mm_loadu_ps(&x[a]));
+      const __m128 dy = _mm_sub_ps(py, _mm_loadu_ps(&y[a]));
+      const __m128 dz = _mm_sub_ps(pz, _mm_loadu_ps(&z[a]));
+      const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
+      const __m128i ok = _mm_andnot_si128(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(&index[a])), self),
+                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(&valid[a])));
+      const __m128 in = _mm_and_ps(_mm_castsi128_ps(ok), _mm_cmple_ps(d2, r2));
+      if (_mm_movemask_ps(in) == 0)
+        continue;
+      const __m128 mx = _mm_loadu_ps(&nx[a]), my = _mm_loadu_ps(&ny[a]), mz = _mm_loadu_ps(&nz[a]);
+      // c = N[i].dot(N[j])
+      const __m128 c = _mm_add_ps(_mm_add_ps(_mm_mul_ps(qx, mx), _mm_mul_ps(qy, my)), _mm_mul_ps(qz, mz));
+      // (N[i] - N[j]).dot(d) < 0
+      const __m128 ed = _mm_add_ps(_mm_add_ps(_mm_mul_ps(_mm_sub_ps(qx, mx), dx), _mm_mul_ps(_mm_sub_ps(qy, my), dy)),
+                                   _mm_mul_ps(_mm_sub_ps(qz, mz), dz));
+      // -d.dot(N[i]) > sin_concave * d.norm()
+      const __m128 dn = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, qx), _mm_mul_ps(dy, qy)), _mm_mul_ps(dz, qz));
+      const __m128 rises = _mm_and_ps(_mm_cmpge_ps(d2, qr2),
+                                      _mm_cmpgt_ps(_mm_sub_ps(zero, dn), _mm_mul_ps(sinc, _mm_sqrt_ps(d2))));
+      const __m128 hit = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(c, fold), _mm_and_ps(_mm_cmplt_ps(c, concave), _mm_cmplt_ps(ed, zero))),
+                                   rises);
+      if (_mm_movemask_ps(_mm_and_ps(in, hit)) != 0)
+        return true;
+    }
+    return false;
+#else
+    for (std::size_t a = 0; a < count; ++a)
+    {
+      if (!valid[a] || index[a] == i)
+        continue;
+      const Eigen::Vector3f d = pi - Eigen::Vector3f(x[a], y[a], z[a]);
+      if (d.squaredNorm() > R2)
+        continue;
+      const Eigen::Vector3f nj(nx[a], ny[a], nz[a]);
+      const float c = ni.dot(nj);
+      if (c < cos_fold || (c < cos_concave && (ni - nj).dot(d) < 0.f) ||
+          (d.squaredNorm() >= quarter_R2 && -d.dot(ni) > sin_concave * d.norm()))
+        return true;
+    }
+    return false;
+#endif
+  }
+};
+
+}  // namespace
+
 template <typename PointNT>
 std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud, const std::vector<int>& cluster,
                                            const ClusterParams& params, const TablePlane* plane)
@@ -50,34 +150,26 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   struct NearTag;
   CellBuckets& near = detail::threadScratch<CellBuckets, NearTag>();
   near.build(n, R, [&](std::size_t m) { return P[m]; });
-  near.linkNeighbours();
   const float cos_concave = static_cast<float>(std::cos(params.concave_angle_deg * M_PI / 180.0));
   const float cos_fold = static_cast<float>(std::cos(params.fold_angle_deg * M_PI / 180.0));
   const float sin_concave = static_cast<float>(std::sin(params.concave_angle_deg * M_PI / 180.0));
+  const float R2 = R * R, quarter_R2 = 0.25f * R * R;
   std::vector<uint8_t> crease(n, 0);
-  for (std::size_t i = 0; i < n; ++i)
+  // Cell by cell: the points of the 3x3x3 cells around a cell are gathered once, then each point of
+  // the cell is tested against all of them. The test of one pair is the scalar one, operation for
+  // operation (same roundings), so the crease points are the same whatever the order or width.
+  struct CreaseTag;
+  CreaseScratch& cs = detail::threadScratch<CreaseScratch, CreaseTag>();
+  for (std::size_t k = 0; k < near.numCells(); ++k)
   {
-    if (!has_normal[i])
+    cs.cand.clear();
+    near.gatherAround(k, cs.cand);
+    cs.load(cs.cand, P, N, has_normal);
+    for (int32_t q = near.start(k); q < near.start(k + 1); ++q)
     {
-      crease[i] = 1;
-      continue;
+      const int32_t i = near.order()[q];
+      crease[i] = !has_normal[i] || cs.anyCrease(i, P[i], N[i], R2, quarter_R2, cos_fold, cos_concave, sin_concave);
     }
-    bool found = false;
-    near.forNeighboursOf(i, [&](int j) {
-      if (found || static_cast<std::size_t>(j) == i || !has_normal[j])
-        return;
-      const Eigen::Vector3f d = P[i] - P[j];
-      if (d.squaredNorm() > R * R)
-        return;
-      const float c = N[i].dot(N[j]);
-      if (c < cos_fold)
-        found = true;
-      else if (c < cos_concave && (N[i] - N[j]).dot(d) < 0.f)
-        found = true;
-      else if (d.squaredNorm() >= 0.25f * R * R && -d.dot(N[i]) > sin_concave * d.norm())
-        found = true;  // the other surface rises out of this point's tangent plane: a concave crease
-    });
-    crease[i] = found ? 1 : 0;
   }
 
   // 2. pieces of non-crease points
