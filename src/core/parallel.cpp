@@ -8,6 +8,12 @@
 #include <thread>
 #include <vector>
 
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#include <unistd.h>
+#endif
+
 namespace tabletop
 {
 namespace detail
@@ -39,7 +45,11 @@ public:
     {
       std::lock_guard<std::mutex> lock(mutex_);
       while (static_cast<int>(helpers_.size()) < helpers)
+      {
         helpers_.emplace_back([this, id = static_cast<int>(helpers_.size())] { loop(id); });
+        steered_from_ = -1;  // a new helper has the caller's affinity
+      }
+      steerHelpers();
       fn_ = &fn;
       tasks_ = tasks;
       next_.store(0, std::memory_order_relaxed);
@@ -58,6 +68,30 @@ public:
   }
 
 private:
+  /// Keeps the helpers off the caller's CPU. Woken while the caller computes, a helper was often
+  /// queued on the caller's own CPU (the scheduler's wake-affine choice; on this 2-CPU VM the other
+  /// CPU, idle between 30 Hz frames, was passed over) and ran only when the caller had done most of
+  /// the tasks: bench/, 300 calls of the normals stage at 30 Hz, the helper started a median 51 us
+  /// but a p90 2.4-2.9 ms after the call (36-39 % of calls over 300 us late); allowed every CPU of
+  /// the process (its main thread's set) but the caller's, 75 us p90 and none late. One affinity
+  /// call per helper, and only when the caller's CPU changed since the last call.
+  void steerHelpers()
+  {
+#if defined(__linux__)
+    const int cpu = sched_getcpu();
+    if (cpu < 0 || cpu == steered_from_ || helpers_.empty())
+      return;
+    cpu_set_t allowed;
+    CPU_ZERO(&allowed);
+    if (sched_getaffinity(getpid(), sizeof allowed, &allowed) != 0 || CPU_COUNT(&allowed) < 2)
+      return;
+    CPU_CLR(cpu, &allowed);
+    for (std::thread& t : helpers_)
+      pthread_setaffinity_np(t.native_handle(), sizeof allowed, &allowed);
+    steered_from_ = cpu;
+#endif
+  }
+
   void loop(int id)
   {
     uint64_t seen = 0;
@@ -106,6 +140,7 @@ private:
   bool stop_ = false;
   std::atomic<int> next_{0};
   std::exception_ptr error_;
+  int steered_from_ = -1;  // the caller's CPU the helpers were last kept off
 };
 
 }  // namespace

@@ -14,6 +14,12 @@
 
 #include <algorithm>
 #include <thread>
+#include <chrono>
+#if defined(__linux__)
+#include <pthread.h>
+#include <sched.h>
+#include <unistd.h>
+#endif
 #include <stdexcept>
 #include <cstring>
 #include <atomic>
@@ -268,6 +274,49 @@ TEST(Parallel, EveryTaskOnceErrorsReachTheCallerConcurrentCallsFinish)
   a.join();
   b.join();
   EXPECT_EQ(sum.load(), 2L * 200 * 36);
+}
+
+// The pool's helpers run off the caller's CPU: with the caller pinned to one CPU, no task a helper
+// ran may have run on it (a helper queued on the caller's CPU waits for the caller, and the stage
+// runs at one thread's speed: the scheduler did that to a third of the normals' calls at 30 Hz).
+TEST(Parallel, HelpersRunOffTheCallersCpu)
+{
+#if defined(__linux__)
+  cpu_set_t process;
+  CPU_ZERO(&process);
+  ASSERT_EQ(sched_getaffinity(getpid(), sizeof process, &process), 0);
+  if (CPU_COUNT(&process) < 2)
+    GTEST_SKIP() << "one CPU";
+  int first = 0;
+  while (!CPU_ISSET(first, &process))
+    ++first;
+  std::atomic<int> on_caller_cpu{0}, by_helpers{0};
+  std::thread caller([&] {
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(first, &one);
+    ASSERT_EQ(pthread_setaffinity_np(pthread_self(), sizeof one, &one), 0);
+    const std::thread::id me = std::this_thread::get_id();
+    for (int round = 0; round < 50; ++round)
+      tabletop::detail::parallelFor(2, 16, [&](int) {
+        const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(200);
+        while (std::chrono::steady_clock::now() < until)
+        {
+        }
+        if (std::this_thread::get_id() != me)
+        {
+          by_helpers.fetch_add(1);
+          if (sched_getcpu() == first)
+            on_caller_cpu.fetch_add(1);
+        }
+      });
+  });
+  caller.join();
+  EXPECT_GT(by_helpers.load(), 0);
+  EXPECT_EQ(on_caller_cpu.load(), 0) << "of " << by_helpers.load() << " tasks run by helpers";
+#else
+  GTEST_SKIP() << "Linux only";
+#endif
 }
 
 // The normals' eigen solver without trigonometry is at least as accurate as PCL's eigen33, against
