@@ -8,7 +8,7 @@ voxel_grid:
   leaf_y: 0.01                 # m
   leaf_z: 0.01                 # m
   min_points_per_voxel: 1      # points
-  num_threads: 1               # 0 = all cores (memory-bound: lower latency, more CPU per frame)
+  num_threads: 0               # 0 = all cores; the same voxels (1: one thread, a little less CPU at 30 Hz)
 crop:
   enabled: true
   min_x: -5.0                  # m

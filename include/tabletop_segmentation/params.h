@@ -50,7 +50,7 @@ struct VoxelGridParams
   double leaf_y = 0.01;         ///< cell edge along y, meters
   double leaf_z = 0.01;         ///< cell edge along z, meters
   int min_points_per_voxel = 1; ///< cells with fewer points are dropped
-  int num_threads = 1;          ///< threads of the stage (0 = all cores); memory-bound: more threads, more CPU
+  int num_threads = 0;          ///< threads of the stage (0 = all cores); the same voxels whatever the count
 
   template <class V>
   void visit(V&& v)
