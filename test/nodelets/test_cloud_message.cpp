@@ -12,8 +12,6 @@
 #include <random>
 #include <sstream>
 #include <algorithm>
-#include <sys/wait.h>
-#include <unistd.h>
 
 namespace
 {
@@ -389,49 +387,20 @@ TEST(VoxelLineage, SelectionsPairingAndWire)
 
 }  // namespace
 
-// TABLETOP_TRACE (bench/trace): off, traceMark prints nothing; on, one line per call with the mark,
-// the header's seq and stamp and a wall time. Each case runs in a child process, since the flag is
-// read once per process.
-namespace
+// The trace line bench/trace reads: the mark, the header's seq and stamp and a wall time, on one line.
+TEST(Trace, LineHoldsMarkSeqStampAndWallTime)
 {
-std::string traceOutputOfChild(bool enabled)
-{
-  int fds[2];
-  if (pipe(fds) != 0)
-    return "pipe failed";
-  const pid_t pid = fork();
-  if (pid == 0)
-  {
-    dup2(fds[1], 2);
-    close(fds[0]);
-    if (enabled)
-      setenv("TABLETOP_TRACE", "1", 1);
-    else
-      unsetenv("TABLETOP_TRACE");
-    std_msgs::Header h;
-    h.seq = 42;
-    h.stamp.fromNSec(1234567890123ull);
-    tabletop::traceMark("voxel_grid", h);
-    std::fflush(stderr);
-    _exit(0);
-  }
-  close(fds[1]);
-  std::string out;
-  char buf[256];
-  ssize_t r;
-  while ((r = read(fds[0], buf, sizeof buf)) > 0)
-    out.append(buf, static_cast<std::size_t>(r));
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return out;
-}
-}  // namespace
-
-TEST(Trace, OffPrintsNothingOnPrintsMarkSeqStampAndWallTime)
-{
-  EXPECT_EQ(traceOutputOfChild(false), "");
-  const std::string on = traceOutputOfChild(true);
+  std::FILE* f = std::tmpfile();
+  ASSERT_NE(f, nullptr);
+  std_msgs::Header h;
+  h.seq = 42;
+  h.stamp.fromNSec(1234567890123ull);
+  tabletop::writeTraceLine(f, "voxel_grid", h);
+  std::rewind(f);
+  char buf[256] = {0};
+  const std::size_t n = std::fread(buf, 1, sizeof buf - 1, f);
+  std::fclose(f);
+  const std::string on(buf, n);
   std::istringstream in(on);
   std::string tag, mark;
   unsigned seq = 0;

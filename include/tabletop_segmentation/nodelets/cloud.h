@@ -37,13 +37,17 @@ namespace tabletop
 /// when the environment variable TABLETOP_TRACE is set in the manager's environment, prints one line
 /// `TABLETOP_TRACE <mark> <header.seq> <header.stamp ns> <wall clock ns>` to stderr per call. Off (one
 /// test of a cached flag) otherwise. The marks are the stages' entries and exits (see bench/trace).
+inline void writeTraceLine(std::FILE* out, const char* mark, const std_msgs::Header& h)
+{
+  std::fprintf(out, "TABLETOP_TRACE %s %u %llu %llu\n", mark, h.seq, static_cast<unsigned long long>(h.stamp.toNSec()),
+               static_cast<unsigned long long>(ros::WallTime::now().toNSec()));
+}
+
 inline void traceMark(const char* mark, const std_msgs::Header& h)
 {
   static const bool on = std::getenv("TABLETOP_TRACE") != nullptr;
-  if (!on)
-    return;
-  std::fprintf(stderr, "TABLETOP_TRACE %s %u %llu %llu\n", mark, h.seq, static_cast<unsigned long long>(h.stamp.toNSec()),
-               static_cast<unsigned long long>(ros::WallTime::now().toNSec()));
+  if (on)
+    writeTraceLine(stderr, mark, h);
 }
 
 template <typename PointT>
