@@ -250,6 +250,24 @@ public:
   int32_t start(std::size_t k) const { return start_[k]; }
   const std::vector<int32_t>& order() const { return order_; }
 
+  /// Calls f(m) for every non-empty cell m of the 3x3x3 around cell k (k's own included), in the
+  /// order gatherAround() and forNeighbourCells() visit them.
+  template <class F>
+  void forCellsAroundCell(std::size_t k, F&& f) const
+  {
+    forCellsAround(cells_[k], f);
+  }
+
+  /// Calls f(m) for every non-empty cell m of the 3x3x3 around the cell of p (nothing for a
+  /// non-finite p), in the order forNeighbourCells() visits them.
+  template <class F>
+  void forCellsAroundPoint(const Eigen::Vector3f& p, F&& f) const
+  {
+    Cell c;
+    if (cellOf(p.x(), p.y(), p.z(), inv_, c))
+      forCellsAround(c, f);
+  }
+
   /// Appends to out the points of the 3x3x3 cells around cell k (k's own included).
   void gatherAround(std::size_t k, std::vector<int32_t>& out) const
   {

@@ -56,113 +56,135 @@ void normalFromMoments(const Eigen::Vector3d& sum, const Eigen::Matrix3d& outer,
   q.curvature = std::max(0.f, eigen_value) / trace;
 }
 
+/// The ten sums of the candidates within the radius of q (offsets from q): x, y, z, xx, xy, xz,
+/// yy, yz, zz, then the count. cx/cy/cz hold np candidates, np a multiple of the vector width, the
+/// padding far away (weight 0).
+struct Moments
+{
+  float s[10];
+};
+
+#if defined(__SSE2__)
+inline Moments momentsSse(const float* cx, const float* cy, const float* cz, std::size_t np, const Eigen::Vector3f& q,
+                          float r2)
+{
+  // One pass over the candidates with all ten sums in registers (Eigen's expressions make one
+  // pass per sum: measured 1.6x more instructions for this stage). The radius test is a 0/1
+  // weight, so the loop has no branch.
+  const __m128 qx = _mm_set1_ps(q.x()), qy = _mm_set1_ps(q.y()), qz = _mm_set1_ps(q.z());
+  const __m128 radius2 = _mm_set1_ps(r2), one = _mm_set1_ps(1.f);
+  __m128 acc[10];
+  for (__m128& a : acc)
+    a = _mm_setzero_ps();
+  for (std::size_t j = 0; j < np; j += 4)
+  {
+    __m128 ex = _mm_sub_ps(_mm_loadu_ps(cx + j), qx);
+    __m128 ey = _mm_sub_ps(_mm_loadu_ps(cy + j), qy);
+    __m128 ez = _mm_sub_ps(_mm_loadu_ps(cz + j), qz);
+    const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ex), _mm_mul_ps(ey, ey)), _mm_mul_ps(ez, ez));
+    const __m128 in = _mm_cmple_ps(d2, radius2);
+    ex = _mm_and_ps(in, ex);
+    ey = _mm_and_ps(in, ey);
+    ez = _mm_and_ps(in, ez);
+    acc[0] = _mm_add_ps(acc[0], ex);
+    acc[1] = _mm_add_ps(acc[1], ey);
+    acc[2] = _mm_add_ps(acc[2], ez);
+    acc[3] = _mm_add_ps(acc[3], _mm_mul_ps(ex, ex));
+    acc[4] = _mm_add_ps(acc[4], _mm_mul_ps(ex, ey));
+    acc[5] = _mm_add_ps(acc[5], _mm_mul_ps(ex, ez));
+    acc[6] = _mm_add_ps(acc[6], _mm_mul_ps(ey, ey));
+    acc[7] = _mm_add_ps(acc[7], _mm_mul_ps(ey, ez));
+    acc[8] = _mm_add_ps(acc[8], _mm_mul_ps(ez, ez));
+    acc[9] = _mm_add_ps(acc[9], _mm_and_ps(in, one));
+  }
+  Moments m;
+  for (int k = 0; k < 10; ++k)
+  {
+    alignas(16) float f[4];
+    _mm_store_ps(f, acc[k]);
+    m.s[k] = (f[0] + f[1]) + (f[2] + f[3]);
+  }
+  return m;
+}
+#endif
+
+/// The surface's coordinates in bucket order (entry m is point order()[m]): a cell's
+/// neighbourhood is then copied from a few contiguous runs instead of point by point through the
+/// point indices (that gather, memcpy calls of a few indices and then one scattered point read per
+/// candidate, cost as much as the moments themselves).
+struct SurfaceSoa
+{
+  std::vector<float> x, y, z;
+};
+
 /// Normals of the queries in cells [k0, k1) of qb, from the candidates in `buckets` (the surface).
 template <typename PointT, typename PointNT>
-void normalsOfCells(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface,
-                    const detail::CellBuckets& buckets, const detail::CellBuckets* qb, bool same, float r2,
-                    const Eigen::Vector3f& view, std::size_t k0, std::size_t k1, pcl::PointCloud<PointNT>& out)
+void normalsOfCells(const pcl::PointCloud<PointT>& input, const detail::CellBuckets& buckets, const SurfaceSoa& soa,
+                    const detail::CellBuckets* qb, bool same, float r2, const Eigen::Vector3f& view, std::size_t k0,
+                    std::size_t k1, pcl::PointCloud<PointNT>& out)
 {
-  struct CandTag;
-  std::vector<int32_t>& cand = detail::threadScratch<std::vector<int32_t>, CandTag>();
   struct Arrays
   {
-    Eigen::ArrayXf cx, cy, cz, dx, dy, dz, w;
+    std::vector<float> cx, cy, cz;
   };
   struct ArraysTag;
   Arrays& arrays = detail::threadScratch<Arrays, ArraysTag>();
-  Eigen::ArrayXf &cx = arrays.cx, &cy = arrays.cy, &cz = arrays.cz;
-  Eigen::ArrayXf &dx = arrays.dx, &dy = arrays.dy, &dz = arrays.dz, &w = arrays.w;  // scratch, sized per cell
-#if defined(__SSE2__)
-  (void)dx, (void)dy, (void)dz, (void)w;
-#endif
+  std::vector<float>&cx = arrays.cx, &cy = arrays.cy, &cz = arrays.cz;  // scratch, grown, never shrunk
+  int32_t run_begin[27], run_end[27];
+  constexpr std::size_t lanes = 4;
   for (std::size_t k = k0; k < k1; ++k)
   {
-    cand.clear();
+    // The 3x3x3 cells around cell k (same order as before: the sums come out bit for bit the same).
+    int runs = 0;
+    std::size_t nc = 0;
+    auto addCell = [&](int32_t m) {
+      run_begin[runs] = buckets.start(m);
+      run_end[runs] = buckets.start(m + 1);
+      nc += static_cast<std::size_t>(run_end[runs] - run_begin[runs]);
+      ++runs;
+    };
     if (same)
-      buckets.gatherAround(k, cand);
+      buckets.forCellsAroundCell(k, addCell);
     else
     {
       const int32_t first = qb->order()[qb->start(k)];
-      buckets.forNeighbourCells(Eigen::Vector3f(input[first].x, input[first].y, input[first].z),
-                                [&](int j) { cand.push_back(j); });
+      buckets.forCellsAroundPoint(Eigen::Vector3f(input[first].x, input[first].y, input[first].z), addCell);
     }
-    const Eigen::Index nc = static_cast<Eigen::Index>(cand.size());
-#if defined(__SSE2__)
-    // Padded to whole SSE packets with far-away points (outside any radius, so weight 0).
-    const Eigen::Index np = (nc + 3) & ~Eigen::Index(3);
-    cx.resize(np), cy.resize(np), cz.resize(np);
-    for (Eigen::Index m = 0; m < nc; ++m)
-    {
-      const PointT& c = surface[cand[m]];
-      cx[m] = c.x, cy[m] = c.y, cz[m] = c.z;
-    }
-    for (Eigen::Index m = nc; m < np; ++m)
-      cx[m] = cy[m] = cz[m] = 1e30f;
-#else
-    cx.resize(nc), cy.resize(nc), cz.resize(nc);
-    dx.resize(nc), dy.resize(nc), dz.resize(nc), w.resize(nc);
-    for (Eigen::Index m = 0; m < nc; ++m)
-    {
-      const PointT& c = surface[cand[m]];
-      cx[m] = c.x, cy[m] = c.y, cz[m] = c.z;
-    }
-#endif
+    // Padded to whole vectors with far-away points (outside any radius, so weight 0).
+    const std::size_t np = (nc + lanes - 1) / lanes * lanes;
+    if (cx.size() < np)
+      cx.resize(np), cy.resize(np), cz.resize(np);
+    std::size_t o = 0;
+    for (int r = 0; r < runs; ++r)
+      for (int32_t q = run_begin[r]; q < run_end[r]; ++q, ++o)
+        cx[o] = soa.x[q], cy[o] = soa.y[q], cz[o] = soa.z[q];
+    for (; o < np; ++o)
+      cx[o] = cy[o] = cz[o] = 1e30f;
     for (int32_t m = qb->start(k); m < qb->start(k + 1); ++m)
     {
       const int32_t i = qb->order()[m];
-      const Eigen::Vector3f p(input[i].x, input[i].y, input[i].z);
-      // Moments relative to the query point (small numbers: float is exact enough); the radius
-      // test is a 0/1 weight, so the loop has no branch.
+      const Eigen::Vector3f p = same ? Eigen::Vector3f(soa.x[m], soa.y[m], soa.z[m])
+                                     : Eigen::Vector3f(input[i].x, input[i].y, input[i].z);
+      // Moments relative to the query point (small numbers: float is exact enough).
 #if defined(__SSE2__)
-      // One pass over the candidates with all ten sums in registers (Eigen's expressions below
-      // make one pass per sum: measured 1.6x more instructions for this stage).
-      const __m128 qx = _mm_set1_ps(p.x()), qy = _mm_set1_ps(p.y()), qz = _mm_set1_ps(p.z());
-      const __m128 radius2 = _mm_set1_ps(r2), one = _mm_set1_ps(1.f);
-      __m128 ax = _mm_setzero_ps(), ay = ax, az = ax, axx = ax, axy = ax, axz = ax, ayy = ax, ayz = ax, azz = ax,
-             an = ax;
-      for (Eigen::Index j = 0; j < np; j += 4)
-      {
-        __m128 ex = _mm_sub_ps(_mm_loadu_ps(&cx[j]), qx);
-        __m128 ey = _mm_sub_ps(_mm_loadu_ps(&cy[j]), qy);
-        __m128 ez = _mm_sub_ps(_mm_loadu_ps(&cz[j]), qz);
-        const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(ex, ex), _mm_mul_ps(ey, ey)), _mm_mul_ps(ez, ez));
-        const __m128 in = _mm_cmple_ps(d2, radius2);
-        ex = _mm_and_ps(in, ex);
-        ey = _mm_and_ps(in, ey);
-        ez = _mm_and_ps(in, ez);
-        ax = _mm_add_ps(ax, ex);
-        ay = _mm_add_ps(ay, ey);
-        az = _mm_add_ps(az, ez);
-        axx = _mm_add_ps(axx, _mm_mul_ps(ex, ex));
-        axy = _mm_add_ps(axy, _mm_mul_ps(ex, ey));
-        axz = _mm_add_ps(axz, _mm_mul_ps(ex, ez));
-        ayy = _mm_add_ps(ayy, _mm_mul_ps(ey, ey));
-        ayz = _mm_add_ps(ayz, _mm_mul_ps(ey, ez));
-        azz = _mm_add_ps(azz, _mm_mul_ps(ez, ez));
-        an = _mm_add_ps(an, _mm_and_ps(in, one));
-      }
-      auto hsum = [](__m128 v) {
-        alignas(16) float f[4];
-        _mm_store_ps(f, v);
-        return (f[0] + f[1]) + (f[2] + f[3]);
-      };
-      const float sx = hsum(ax), sy = hsum(ay), sz = hsum(az);
-      const float sxx = hsum(axx), sxy = hsum(axy), sxz = hsum(axz);
-      const float syy = hsum(ayy), syz = hsum(ayz), szz = hsum(azz);
-      const int count = static_cast<int>(hsum(an) + 0.5f);
+      const Moments mo = momentsSse(cx.data(), cy.data(), cz.data(), np, p, r2);
 #else
-      dx = cx - p.x();
-      dy = cy - p.y();
-      dz = cz - p.z();
-      w = ((dx.square() + dy.square() + dz.square()) <= r2).template cast<float>();
-      dx *= w;  // from here on dx, dy, dz are the weighted offsets (0 outside the radius)
-      dy *= w;
-      dz *= w;
-      const float sx = dx.sum(), sy = dy.sum(), sz = dz.sum();
-      const float sxx = dx.square().sum(), sxy = (dx * dy).sum(), sxz = (dx * dz).sum();
-      const float syy = dy.square().sum(), syz = (dy * dz).sum(), szz = dz.square().sum();
-      const int count = static_cast<int>(w.sum() + 0.5f);
+      Moments mo;
+      {
+        const Eigen::Index n = static_cast<Eigen::Index>(np);
+        const Eigen::Map<const Eigen::ArrayXf> ax(cx.data(), n), ay(cy.data(), n), az(cz.data(), n);
+        const Eigen::ArrayXf w = (((ax - p.x()).square() + (ay - p.y()).square() + (az - p.z()).square()) <= r2)
+                                     .template cast<float>();
+        const Eigen::ArrayXf dx = (ax - p.x()) * w, dy = (ay - p.y()) * w, dz = (az - p.z()) * w;  // 0 outside
+        const float v[10] = {dx.sum(),         (dy).sum(),       dz.sum(),         dx.square().sum(), (dx * dy).sum(),
+                             (dx * dz).sum(),  dy.square().sum(), (dy * dz).sum(), dz.square().sum(), w.sum()};
+        std::copy(v, v + 10, mo.s);
+      }
 #endif
+      const float sx = mo.s[0], sy = mo.s[1], sz = mo.s[2];
+      const float sxx = mo.s[3], sxy = mo.s[4], sxz = mo.s[5];
+      const float syy = mo.s[6], syz = mo.s[7], szz = mo.s[8];
+      const int count = static_cast<int>(mo.s[9] + 0.5f);
       const Eigen::Vector3d sum(sx, sy, sz);
       Eigen::Matrix3d outer;
       outer << sxx, sxy, sxz, sxy, syy, syz, sxz, syz, szz;
@@ -179,6 +201,15 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
   buckets.build(surface.size(), params.radius,
                 [&](std::size_t i) { return Eigen::Vector3f(surface[i].x, surface[i].y, surface[i].z); });
+  struct SoaTag;
+  SurfaceSoa& soa = detail::threadScratch<SurfaceSoa, SoaTag>();
+  const std::size_t bucketed = buckets.numCells() ? static_cast<std::size_t>(buckets.start(buckets.numCells())) : 0;
+  soa.x.resize(bucketed), soa.y.resize(bucketed), soa.z.resize(bucketed);
+  for (std::size_t m = 0; m < bucketed; ++m)
+  {
+    const PointT& c = surface[buckets.order()[m]];
+    soa.x[m] = c.x, soa.y[m] = c.y, soa.z[m] = c.z;
+  }
   const float r2 = static_cast<float>(params.radius * params.radius);
   const Eigen::Vector3f view = input.sensor_origin_.template head<3>();
   for (std::size_t i = 0; i < input.size(); ++i)
@@ -211,7 +242,7 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
     bounds[t] = k;
   }
   detail::parallelFor(threads, tasks, [&](int t) {
-    normalsOfCells(input, surface, buckets, qb, same, r2, view, bounds[t], bounds[t + 1], out);
+    normalsOfCells(input, buckets, soa, qb, same, r2, view, bounds[t], bounds[t + 1], out);
   });
 }
 

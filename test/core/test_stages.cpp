@@ -242,6 +242,49 @@ TEST(Normals, ThreadCountDoesNotChangeTheResult)
   }
 }
 
+// The grid method is PCL's radius search made cheap (cells of the radius's size, each neighbourhood
+// gathered once): same neighbours, same covariance, so the same normals as the kd-tree "radius"
+// method up to float rounding, on the downsampled cloud itself and against the full-resolution
+// surface.
+TEST(Normals, GridMatchesKdTreeRadiusSearch)
+{
+  const auto scene = tabletop_test::render(tabletop_test::tableFrame(20.f),
+                                           {{0.f, 0.f, 0.1f, 0.1f, 0.15f}, {0.25f, 0.1f, 0.08f, 0.12f, 0.2f}}, 0.002f);
+  tabletop::VoxelGridResult<pcl::PointXYZRGB> v;
+  tabletop::voxelGrid(scene.cloud, tabletop::VoxelGridParams(), v);
+  ASSERT_GT(v.cloud.size(), 1000u);
+  for (const bool full_surface : {false, true})
+  {
+    tabletop::NormalParams p;
+    p.use_full_resolution_surface = full_surface;
+    p.method = "grid";
+    CloudN grid, kd;
+    tabletop::estimateNormals(v.cloud, p, grid, &scene.cloud);
+    p.method = "radius";
+    tabletop::estimateNormals(v.cloud, p, kd, &scene.cloud);
+    ASSERT_EQ(grid.size(), kd.size());
+    std::size_t both = 0, agree = 0, only_one = 0;
+    for (std::size_t i = 0; i < grid.size(); ++i)
+    {
+      const bool g = std::isfinite(grid[i].normal_x), k = std::isfinite(kd[i].normal_x);
+      if (g != k)
+      {
+        ++only_one;
+        continue;
+      }
+      if (!g)
+        continue;
+      ++both;
+      const Eigen::Vector3f a(grid[i].normal_x, grid[i].normal_y, grid[i].normal_z);
+      const Eigen::Vector3f b(kd[i].normal_x, kd[i].normal_y, kd[i].normal_z);
+      agree += (a.dot(b) > std::cos(0.5 * M_PI / 180.0) && std::fabs(grid[i].curvature - kd[i].curvature) < 1e-3f) ? 1 : 0;
+    }
+    EXPECT_GT(both, v.cloud.size() * 9 / 10) << "full-resolution surface " << full_surface;
+    EXPECT_LE(only_one, v.cloud.size() / 1000) << "full-resolution surface " << full_surface;
+    EXPECT_GE(agree, both * 998 / 1000) << "full-resolution surface " << full_surface;
+  }
+}
+
 // parallelFor runs every task exactly once whatever the thread count, hands the first exception to
 // the caller after all tasks ran, and two callers at once both finish (one on its own thread).
 TEST(Parallel, EveryTaskOnceErrorsReachTheCallerConcurrentCallsFinish)
