@@ -6,15 +6,19 @@ target_link_libraries(tabletop_bench_inproc PRIVATE tabletop_tools tabletop_core
 # tabletop_latency_probe: how late the machine wakes a thread that only sleeps 1 ms (bench/run --probe).
 add_executable(tabletop_latency_probe bench/src/latency_probe.cpp)
 
+# tabletop_host_check: the machine's memory bandwidth, memory latency and core speed right now, on
+# work that is not ours (bench/run runs it before every system's round).
+add_executable(tabletop_host_check bench/src/host_check.cpp)
+
 # tabletop_bench_driver: a ROS node that feeds clouds to a nodelet manager and records result stamps.
 if(TARGET tabletop_nodelets AND EXISTS ${PROJECT_SOURCE_DIR}/bench/src/bench_driver.cpp)
   add_executable(tabletop_bench_driver bench/src/bench_driver.cpp)
   target_include_directories(tabletop_bench_driver PRIVATE include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
   target_link_libraries(tabletop_bench_driver PRIVATE tabletop_tools ${catkin_LIBRARIES})
   add_dependencies(tabletop_bench_driver ${PROJECT_NAME}_generate_messages_cpp)
-  set(TABLETOP_BENCH_TARGETS tabletop_bench_inproc tabletop_latency_probe tabletop_bench_driver)
+  set(TABLETOP_BENCH_TARGETS tabletop_bench_inproc tabletop_latency_probe tabletop_host_check tabletop_bench_driver)
 else()
-  set(TABLETOP_BENCH_TARGETS tabletop_bench_inproc tabletop_latency_probe)
+  set(TABLETOP_BENCH_TARGETS tabletop_bench_inproc tabletop_latency_probe tabletop_host_check)
 endif()
 set_target_properties(${TABLETOP_BENCH_TARGETS} PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -32,18 +32,29 @@ void dropInterior(std::vector<Eigen::Vector2f>& pts)
 {
   if (pts.size() < 64)
     return;
-  static const float d[8][2] = {{1, 0}, {1, 1}, {0, 1}, {-1, 1}, {-1, 0}, {-1, -1}, {0, -1}, {1, -1}};
-  std::size_t best[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-  float score[8];
-  for (int k = 0; k < 8; ++k)
-    score[k] = d[k][0] * pts[0].x() + d[k][1] * pts[0].y();
+  // Four projections (x, x + y, y, y - x), each point's largest and smallest: the 8 directions
+  // 0, 45, ..., 315 degrees, counter-clockwise, with half the arithmetic. Ties keep the first point.
+  std::size_t hi[4] = {0, 0, 0, 0}, lo[4] = {0, 0, 0, 0};
+  auto project = [](const Eigen::Vector2f& p, float v[4]) {
+    v[0] = p.x(), v[1] = p.x() + p.y(), v[2] = p.y(), v[3] = p.y() - p.x();
+  };
+  float vhi[4], vlo[4];
+  project(pts[0], vhi);
+  project(pts[0], vlo);
   for (std::size_t i = 1; i < pts.size(); ++i)
-    for (int k = 0; k < 8; ++k)
+  {
+    float v[4];
+    project(pts[i], v);
+    for (int k = 0; k < 4; ++k)
     {
-      const float v = d[k][0] * pts[i].x() + d[k][1] * pts[i].y();
-      if (v > score[k])
-        score[k] = v, best[k] = i;
+      if (v[k] > vhi[k])
+        vhi[k] = v[k], hi[k] = i;
+      if (v[k] < vlo[k])
+        vlo[k] = v[k], lo[k] = i;
     }
+  }
+  // Counter-clockwise from +x: max x, max x+y, max y, max y-x, min x, min x+y, min y, min y-x.
+  const std::size_t best[8] = {hi[0], hi[1], hi[2], hi[3], lo[0], lo[1], lo[2], lo[3]};
   std::vector<Eigen::Vector2f> octagon;
   for (std::size_t k : best)
     if (octagon.empty() || pts[k] != octagon.back())
@@ -52,10 +63,19 @@ void dropInterior(std::vector<Eigen::Vector2f>& pts)
     octagon.pop_back();
   if (octagon.size() < 3)
     return;
+  // Each edge's origin and direction once (cross2's own arithmetic, so the same answers), without a
+  // modulo per edge and point.
   const std::size_t m = octagon.size();
+  float ox[8], oy[8], ex[8], ey[8];
+  for (std::size_t e = 0; e < m; ++e)
+  {
+    const Eigen::Vector2f& o = octagon[e];
+    const Eigen::Vector2f& a = octagon[e + 1 < m ? e + 1 : 0];
+    ox[e] = o.x(), oy[e] = o.y(), ex[e] = a.x() - o.x(), ey[e] = a.y() - o.y();
+  }
   auto inside = [&](const Eigen::Vector2f& p) {
     for (std::size_t e = 0; e < m; ++e)
-      if (cross2(octagon[e], octagon[(e + 1) % m], p) <= 0)
+      if (ex[e] * (p.y() - oy[e]) - ey[e] * (p.x() - ox[e]) <= 0)
         return false;
     return true;
   };
