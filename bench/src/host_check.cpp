@@ -6,13 +6,25 @@
 // our code, and a run whose figures moved is marked in results.md.
 //
 //   tabletop_host_check [--repeat N]
-// Prints one line: "copy_gbps=X chase_ns=Y compute_ns=Z steal_pct=W" (medians of N repeats, default 5):
+// Prints one line: "copy_gbps=.. chase_ns=.. compute_ns=.. loopback_ms=.. wake_us=.. steal_pct=.." (medians
+// of N repeats, default 5):
 //   copy_gbps   memcpy of a 128 MB buffer: memory bandwidth
 //   chase_ns    one load of a random pointer chase through 128 MB: memory latency
 // (128 MB: larger than the caches of most machines; this VM reports a 480 MB L3 shared with its
 // host's other tenants, so here both figures also show how much of that cache is left to us)
 //   compute_ns  one step of a dependent floating-point chain in registers: core speed
+//   loopback_ms one 640x480 cloud's 9.8 MB through a loopback TCP connection, thread to thread: the
+//               kernel path every ROS system's input takes (the in-process systems do not take it)
+//   wake_us     one round trip of a byte between two threads on two CPUs through two pipes: a thread
+//               woken by another on the other CPU, as in nodelet handoffs and ROS messages
 //   steal_pct   CPU time the hypervisor took from this VM during the check (/proc/stat), in %
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
@@ -23,6 +35,7 @@
 #include <numeric>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace
@@ -54,6 +67,154 @@ void cpuTimes(unsigned long long& total, unsigned long long& steal)
     if (k == 7)
       steal = v;
   }
+}
+
+bool sendAll(int fd, const char* p, std::size_t n)
+{
+  while (n > 0)
+  {
+    const ssize_t w = ::send(fd, p, n, 0);
+    if (w <= 0)
+      return false;
+    p += w, n -= static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+bool recvAll(int fd, char* p, std::size_t n)
+{
+  while (n > 0)
+  {
+    const ssize_t r = ::recv(fd, p, n, 0);
+    if (r <= 0)
+      return false;
+    p += r, n -= static_cast<std::size_t>(r);
+  }
+  return true;
+}
+
+/// ms per 9.8 MB message through loopback TCP (sender thread, receiver here), one per repeat; empty
+/// when sockets are unavailable.
+std::vector<double> loopbackMs(int repeat)
+{
+  std::vector<double> out;
+  constexpr std::size_t kMessage = 640 * 480 * 32;
+  const int ls = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (ls < 0)
+    return out;
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;  // any free port
+  socklen_t len = sizeof(a);
+  if (::bind(ls, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0 || ::listen(ls, 1) != 0 ||
+      ::getsockname(ls, reinterpret_cast<sockaddr*>(&a), &len) != 0)
+  {
+    ::close(ls);
+    return out;
+  }
+  const int cs = ::socket(AF_INET, SOCK_STREAM, 0);
+  if (cs < 0 || ::connect(cs, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0)
+  {
+    ::close(ls);
+    if (cs >= 0)
+      ::close(cs);
+    return out;
+  }
+  const int rs = ::accept(ls, nullptr, nullptr);
+  ::close(ls);
+  if (rs < 0)
+  {
+    ::close(cs);
+    return out;
+  }
+  std::vector<char> sbuf(kMessage, 2), rbuf(kMessage);
+  char go = 0;
+  std::thread sender([&] {
+    for (int r = 0; r < repeat + 1; ++r)
+    {
+      if (!recvAll(cs, &go, 1) || !sendAll(cs, sbuf.data(), kMessage))
+        return;
+    }
+  });
+  for (int r = 0; r < repeat + 1; ++r)  // the first message warms the connection up, unmeasured
+  {
+    const double t = now();
+    if (!sendAll(rs, &go, 1) || !recvAll(rs, rbuf.data(), kMessage))
+      break;
+    if (r > 0)
+      out.push_back((now() - t) * 1e3);
+  }
+  ::shutdown(rs, SHUT_RDWR);
+  sender.join();
+  ::close(rs);
+  ::close(cs);
+  return out;
+}
+
+/// us per round trip of one byte between two threads through two pipes (median of 2000 per repeat).
+std::vector<double> wakeUs(int repeat)
+{
+  std::vector<double> out;
+  int ping[2], pong[2];
+  if (::pipe(ping) != 0)
+    return out;
+  if (::pipe(pong) != 0)
+  {
+    ::close(ping[0]), ::close(ping[1]);
+    return out;
+  }
+  // The two threads on two different CPUs when there are two: a wake-up across CPUs, as between a
+  // nodelet manager's threads (on one CPU a pipe round trip needs no wake-up of an idle CPU and is
+  // 20-30x cheaper here).
+  std::vector<int> cpus;
+  {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (::sched_getaffinity(0, sizeof(set), &set) == 0)
+      for (int c = 0; c < CPU_SETSIZE && cpus.size() < 2; ++c)
+        if (CPU_ISSET(c, &set))
+          cpus.push_back(c);
+  }
+  auto pin = [&](int which) {
+    if (cpus.size() < 2)
+      return;
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(cpus[which], &one);
+    ::pthread_setaffinity_np(::pthread_self(), sizeof(one), &one);
+  };
+  constexpr int kTrips = 2000;
+  std::thread echo([&] {
+    pin(1);
+    char c;
+    for (int k = 0; k < repeat * kTrips; ++k)
+      if (::read(ping[0], &c, 1) != 1 || ::write(pong[1], &c, 1) != 1)
+        return;
+  });
+  cpu_set_t before;
+  const bool restore = ::pthread_getaffinity_np(::pthread_self(), sizeof(before), &before) == 0;
+  pin(0);
+  for (int r = 0; r < repeat; ++r)
+  {
+    std::vector<double> trips;
+    char c = 1;
+    for (int k = 0; k < kTrips; ++k)
+    {
+      const double t = now();
+      if (::write(ping[1], &c, 1) != 1 || ::read(pong[0], &c, 1) != 1)
+        break;
+      trips.push_back((now() - t) * 1e6);
+    }
+    out.push_back(median(trips));
+  }
+  if (restore)
+    ::pthread_setaffinity_np(::pthread_self(), sizeof(before), &before);
+  ::close(ping[1]);  // ends the echo thread's reads, should a trip have failed
+  echo.join();
+  for (int fd : {ping[0], pong[0], pong[1]})
+    ::close(fd);
+  return out;
 }
 }  // namespace
 
@@ -118,11 +279,14 @@ int main(int argc, char** argv)
     }
     compute.push_back((now() - t) / kSteps * 1e9);
   }
+  const std::vector<double> loopback = loopbackMs(repeat);
+  const std::vector<double> wake = wakeUs(repeat);
   cpuTimes(total1, steal1);
   const double steal_pct = total1 > total0 ? 100.0 * (steal1 - steal0) / (total1 - total0) : 0.0;
   // at, x and dst are printed to stderr so that the compiler keeps the loops.
   std::fprintf(stderr, "(%u %.3f %d)\n", at, x, dst[kBytes / 2]);
-  std::printf("copy_gbps=%.2f chase_ns=%.1f compute_ns=%.3f steal_pct=%.1f\n", median(copy), median(chase),
-              median(compute), steal_pct);
+  std::printf("copy_gbps=%.2f chase_ns=%.1f compute_ns=%.3f loopback_ms=%.2f wake_us=%.1f steal_pct=%.1f\n",
+              median(copy), median(chase), median(compute), loopback.empty() ? -1.0 : median(loopback),
+              wake.empty() ? -1.0 : median(wake), steal_pct);
   return 0;
 }
