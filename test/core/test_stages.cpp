@@ -204,12 +204,18 @@ TEST(Normals, IsolatedPointGetsNaN)
   EXPECT_TRUE(std::isnan(n.back().normal_x));
 }
 
+// A table with two boxes, rendered at 2 mm: the scene of the normals tests below.
+tabletop_test::Scene twoBoxScene()
+{
+  return tabletop_test::render(tabletop_test::tableFrame(20.f),
+                               {{0.f, 0.f, 0.1f, 0.1f, 0.15f}, {0.25f, 0.1f, 0.08f, 0.12f, 0.2f}}, 0.002f);
+}
+
 // The grid normals cut their cells among threads; every normal must be the one a single thread
 // computes, bit for bit, for any thread count (and the surface-search variant too).
 TEST(Normals, ThreadCountDoesNotChangeTheResult)
 {
-  const auto scene = tabletop_test::render(tabletop_test::tableFrame(20.f),
-                                           {{0.f, 0.f, 0.1f, 0.1f, 0.15f}, {0.25f, 0.1f, 0.08f, 0.12f, 0.2f}}, 0.002f);
+  const auto scene = twoBoxScene();
   tabletop::VoxelGridResult<pcl::PointXYZRGB> v;
   tabletop::voxelGrid(scene.cloud, tabletop::VoxelGridParams(), v);
   ASSERT_GT(v.cloud.size(), 1000u);
@@ -248,8 +254,7 @@ TEST(Normals, ThreadCountDoesNotChangeTheResult)
 // surface.
 TEST(Normals, GridMatchesKdTreeRadiusSearch)
 {
-  const auto scene = tabletop_test::render(tabletop_test::tableFrame(20.f),
-                                           {{0.f, 0.f, 0.1f, 0.1f, 0.15f}, {0.25f, 0.1f, 0.08f, 0.12f, 0.2f}}, 0.002f);
+  const auto scene = twoBoxScene();
   tabletop::VoxelGridResult<pcl::PointXYZRGB> v;
   tabletop::voxelGrid(scene.cloud, tabletop::VoxelGridParams(), v);
   ASSERT_GT(v.cloud.size(), 1000u);
