@@ -16,6 +16,13 @@ if(TARGET tabletop_nodelets AND EXISTS ${PROJECT_SOURCE_DIR}/bench/src/bench_dri
   target_include_directories(tabletop_bench_driver PRIVATE include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
   target_link_libraries(tabletop_bench_driver PRIVATE tabletop_tools ${catkin_LIBRARIES})
   add_dependencies(tabletop_bench_driver ${PROJECT_NAME}_generate_messages_cpp)
+  # tabletop_bench_feeder: the same driver as a nodelet in the manager measured (bench/run --feed manager,
+  # bench/feeder_plugins.xml).
+  add_library(tabletop_bench_feeder SHARED bench/src/feeder_nodelet.cpp)
+  target_include_directories(tabletop_bench_feeder PRIVATE include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+  target_link_libraries(tabletop_bench_feeder PRIVATE tabletop_tools ${catkin_LIBRARIES})
+  add_dependencies(tabletop_bench_feeder ${PROJECT_NAME}_generate_messages_cpp)
+  set_target_properties(tabletop_bench_feeder PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/lib)
   set(TABLETOP_BENCH_TARGETS tabletop_bench_inproc tabletop_latency_probe tabletop_host_check tabletop_bench_driver)
 else()
   set(TABLETOP_BENCH_TARGETS tabletop_bench_inproc tabletop_latency_probe tabletop_host_check)
@@ -23,3 +30,6 @@ endif()
 set_target_properties(${TABLETOP_BENCH_TARGETS} PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 add_custom_target(tabletop_bench DEPENDS ${TABLETOP_BENCH_TARGETS})
+if(TARGET tabletop_bench_feeder)
+  add_dependencies(tabletop_bench tabletop_bench_feeder)
+endif()

@@ -3,6 +3,7 @@
 # own .cpp calls the core's explicitly instantiated stages.
 add_library(tabletop_nodelets
   src/nodelets/cloud.cpp
+  src/nodelets/cloud_subscriber.cpp
   src/nodelets/results.cpp
   src/nodelets/base.cpp
   src/nodelets/voxel_grid.cpp
@@ -70,6 +71,13 @@ if(CATKIN_ENABLE_TESTING)
       add_rostest(test/nodelets/${t}.test DEPENDENCIES ${TABLETOP_ROSTEST_DEPS})
     endif()
   endforeach()
+
+  # subscribeCloud() in one process (a master, no nodelet): both types handed over without a copy.
+  add_rostest_gtest(test_cloud_subscriber test/nodelets/cloud_subscriber.test test/nodelets/test_cloud_subscriber.cpp)
+  if(TARGET test_cloud_subscriber)
+    target_link_libraries(test_cloud_subscriber tabletop_nodelets ${catkin_LIBRARIES})
+    set_target_properties(test_cloud_subscriber PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  endif()
 
   # YAML defaults == .cfg defaults/ranges == the core's parameterTable() (no ROS master needed).
   catkin_add_gtest(test_param_consistency test/nodelets/test_param_consistency.cpp)

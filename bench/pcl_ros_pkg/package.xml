@@ -1,6 +1,7 @@
 <?xml version="1.0"?>
 <!-- Bench-only manifest (never built, never installed): exports ../pcl_ros_plugins.xml so that
-     pluginlib finds pcl_ros's nodelets in Debian's libraries. bench/run puts this folder first on
+     pluginlib finds pcl_ros's nodelets in Debian's libraries, and ../feeder_plugins.xml (the
+     benchmark driver as a nodelet, bench/run with feed manager). bench/run puts this folder first on
      ROS_PACKAGE_PATH. -->
 <package format="2">
   <name>bench_pcl_ros_plugins</name>
@@ -11,5 +12,6 @@
   <exec_depend>nodelet</exec_depend>
   <export>
     <nodelet plugin="${prefix}/../pcl_ros_plugins.xml"/>
+    <nodelet plugin="${prefix}/../feeder_plugins.xml"/>
   </export>
 </package>

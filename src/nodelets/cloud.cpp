@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstring>
 #include <sstream>
+#include <unordered_set>
 
 namespace tabletop
 {
@@ -164,6 +165,37 @@ bool parseLayoutRequest(const std::string& text, LayoutRequest& out)
   else
     return false;
   return true;
+}
+
+namespace
+{
+struct LiveMessages
+{
+  std::mutex mutex;
+  std::unordered_set<const void*> addresses;
+};
+LiveMessages& liveMessages()
+{
+  static LiveMessages* live = new LiveMessages;  // never destroyed: messages may outlive static destruction
+  return *live;
+}
+}  // namespace
+
+void CloudMessage::track(bool alive)
+{
+  LiveMessages& live = liveMessages();
+  std::lock_guard<std::mutex> lock(live.mutex);
+  if (alive)
+    live.addresses.insert(this);
+  else
+    live.addresses.erase(this);
+}
+
+bool CloudMessage::isLive(const void* address)
+{
+  LiveMessages& live = liveMessages();
+  std::lock_guard<std::mutex> lock(live.mutex);
+  return live.addresses.count(address) > 0;
 }
 
 const sensor_msgs::PointCloud2& CloudMessage::wire() const

@@ -18,6 +18,7 @@
 #include <std_srvs/Trigger.h>
 #include <tabletop_segmentation/fusion.h>
 #include <tabletop_segmentation/nodelets/cloud.h>
+#include <tabletop_segmentation/nodelets/cloud_subscriber.h>
 #include <tabletop_segmentation/nodelets/frames.h>
 
 #include <boost/make_shared.hpp>
@@ -81,7 +82,7 @@ protected:
     onInitPostProcess();
   }
 
-  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &CloudTransformerNodelet::onCloud, this); }
+  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
@@ -158,7 +159,7 @@ private:
     updater_->add("fusion", this, &CloudAccumulatorNodelet::report);
     diagnostics_timer_ =
         pnh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->force_update(); });
-    sub_ = pnh.subscribe("input", queue_size_, &CloudAccumulatorNodelet::onCloud, this);
+    sub_ = subscribeCloud(pnh, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); });
   }
 
   void onCloud(const CloudMessageConstPtr& msg)

@@ -14,7 +14,7 @@ class CropBoxNodelet : public StageNodelet
 protected:
   void initParams() override { params_ = makeParams<CropParams, tabletop_segmentation::CropConfig>("crop"); }
   void advertiseOutputs() override { pub_ = advertiseOutput<CloudMessage>("output"); }
-  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &CropBoxNodelet::onCloud, this); }
+  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:

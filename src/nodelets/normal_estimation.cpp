@@ -27,7 +27,7 @@ protected:
       updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
   }
   void advertiseOutputs() override { pub_ = advertiseOutput<CloudMessage>("output"); }
-  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &NormalEstimationNodelet::onCloud, this); }
+  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:

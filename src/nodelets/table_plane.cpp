@@ -26,7 +26,7 @@ protected:
     output_pub_ = advertiseOutput<CloudMessage>("output");
     table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
   }
-  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &TablePlaneNodelet::onCloud, this); }
+  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:

@@ -69,7 +69,7 @@ protected:
     prism_indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("prism/indices");
   }
 
-  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &TabletopSegmentationNodelet::onCloud, this); }
+  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:

@@ -19,7 +19,7 @@ protected:
     pub_ = advertiseOutput<CloudMessage>("output");
     full_pub_ = advertiseOutput<CloudMessage>("full_resolution");
   }
-  void subscribe() override { sub_ = pnh_->subscribe("input", queue_size_, &VoxelGridNodelet::onCloud, this); }
+  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <tabletop_segmentation/nodelets/cloud.h>
+#include <tabletop_segmentation/nodelets/cloud_subscriber.h>
 #include <tabletop_segmentation/nodelets/frames.h>
 #include <tabletop_segmentation/nodelets/params_ros.h>
 #include <tabletop_segmentation/nodelets/results.h>

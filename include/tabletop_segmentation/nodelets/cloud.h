@@ -119,7 +119,7 @@ struct VoxelLineage
 /// \brief The message the nodelets exchange (see the file comment).
 struct CloudMessage
 {
-  CloudMessage() = default;
+  CloudMessage() { track(true); }
   CloudMessage(const CloudMessage& other)
     : header(other.header),
       cloud(other.cloud),
@@ -128,7 +128,9 @@ struct CloudMessage
       decoded_layout(other.decoded_layout),
       lineage(other.lineage)
   {
+    track(true);
   }
+  ~CloudMessage() { track(false); }
   CloudMessage& operator=(const CloudMessage& other)
   {
     header = other.header;
@@ -161,7 +163,14 @@ struct CloudMessage
   /// \brief Number of points of the typed or raw cloud (width * height).
   std::size_t size() const;
 
+  /// \brief True when a CloudMessage lives at \p address. Every CloudMessage is registered from its
+  /// construction to its destruction, so that subscribeCloud() can tell the objects roscpp hands it
+  /// in process (one of ours, or a sensor_msgs::PointCloud2 of another nodelet) apart.
+  static bool isLive(const void* address);
+
 private:
+  void track(bool alive);
+
   mutable std::mutex wire_mutex_;
   mutable boost::shared_ptr<sensor_msgs::PointCloud2> wire_;
 };
