@@ -51,6 +51,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <malloc.h>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -178,6 +179,19 @@ public:
       axes_.push_back(axis);
     }
     if (clouds_.empty()) throw std::runtime_error("no scenes in " + o_.scenes);
+    // In the manager (the feeder nodelet), what loading freed would stay in the heap (the raised trim
+    // threshold) and count as the system's peak RSS: give it back before anything is measured.
+    // The loading's own peak is reset too (VmHWM from here on; "5" > clear_refs, Linux >= 4.0).
+    if (o_.manager_pid == 0)
+    {
+      malloc_trim(0);
+      std::FILE* f = std::fopen("/proc/self/clear_refs", "w");
+      if (f)
+      {
+        std::fputs("5", f);
+        std::fclose(f);
+      }
+    }
   }
 
   int run()
