@@ -78,6 +78,17 @@ struct Received
   }
 };
 
+/// A stage input (subscribeCloud) on `topic` that keeps every cloud it receives.
+struct Input : Received
+{
+  Input(const std::string& topic, uint32_t queue)
+    : sub(tabletop::subscribeCloud(nh, topic, queue, [this](const CloudMessageConstPtr& m) { add(m); }))
+  {
+  }
+  ros::NodeHandle nh;
+  ros::Subscriber sub;
+};
+
 template <class Pub>
 bool waitConnected(const Pub& pub, double seconds = 10.0)
 {
@@ -105,10 +116,8 @@ float firstX(const CloudMessage& m)
 // the input which type its publisher has); every later one is the publisher's own object.
 TEST(CloudSubscriber, PointCloud2InProcessWithoutCopy)
 {
+  Input got("/cs/pc2", 10);
   ros::NodeHandle nh;
-  Received got;
-  ros::Subscriber sub =
-      tabletop::subscribeCloud(nh, "/cs/pc2", 10, [&](const CloudMessageConstPtr& m) { got.add(m); });
   ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>("/cs/pc2", 10);
   ASSERT_TRUE(waitConnected(pub));
   std::vector<sensor_msgs::PointCloud2Ptr> sent;
@@ -156,10 +165,8 @@ TEST(CloudSubscriber, PointCloud2InProcessWithoutCopy)
 // One of our stages' CloudMessage in the same process: the very same object, from the first on.
 TEST(CloudSubscriber, CloudMessageInProcessIsTheSameObject)
 {
+  Input got("/cs/ours", 10);
   ros::NodeHandle nh;
-  Received got;
-  ros::Subscriber sub =
-      tabletop::subscribeCloud(nh, "/cs/ours", 10, [&](const CloudMessageConstPtr& m) { got.add(m); });
   ros::Publisher pub = nh.advertise<CloudMessage>("/cs/ours", 10);
   ASSERT_TRUE(waitConnected(pub));
   std::vector<tabletop::CloudMessagePtr> sent;
@@ -184,10 +191,8 @@ TEST(CloudSubscriber, CloudMessageInProcessIsTheSameObject)
 // settles after at most two switches; the clouds it then takes serialized are still right).
 TEST(CloudSubscriber, BothTypesOnOneTopic)
 {
+  Input got("/cs/mixed", 50);
   ros::NodeHandle nh;
-  Received got;
-  ros::Subscriber sub =
-      tabletop::subscribeCloud(nh, "/cs/mixed", 50, [&](const CloudMessageConstPtr& m) { got.add(m); });
   ros::Publisher pc2 = nh.advertise<sensor_msgs::PointCloud2>("/cs/mixed", 50);
   ros::Publisher ours = nh.advertise<CloudMessage>("/cs/mixed", 50);
   ASSERT_TRUE(waitConnected(pc2));
