@@ -2,12 +2,16 @@
 // This is the one translation unit that instantiates pcl's PointCloud2 conversions for the six types.
 #include <tabletop_segmentation/nodelets/cloud.h>
 
+#include "../core/parallel.h"
+
 #include <pcl/common/io.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
 #include <algorithm>
 #include <cstring>
+#include <memory>
+#include <mutex>
 #include <sstream>
 #include <unordered_set>
 
@@ -78,10 +82,86 @@ void copyField(const pcl::detail::FieldMapping& m, const uint8_t* src, uint32_t 
   }
 }
 
-// The PointCloud2's bytes straight into the typed cloud: one copy. (pcl::fromROSMsg first copies
-// the whole message into a pcl::PCLPointCloud2 and then converts that: a second 10 MB copy and
-// allocation per 640x480 frame.) The field matching is PCL's own (createMapping: same names, rgb
-// for rgba, adjacent fields coalesced); checkPointCloud2() has already bounded every offset.
+// Decoded clouds of one point type whose last holder let go, kept for the next frame of the same
+// size and field mapping: a 640x480 frame is then decoded into a cloud whose points exist already
+// (a new cloud's 9.8 MB would first be constructed, on one thread, then overwritten), so the
+// decoding is one parallel copy. A cloud comes back only when its last shared_ptr is gone, so no
+// holder ever sees it change. The bytes the mapping does not write (padding, fields the message
+// lacks) keep what PCL's constructor put there, because a kept cloud is reused only for the same
+// mapping. At most kKept clouds per type are kept (2 x 9.8 MB for 640x480 XYZRGB).
+template <typename PointT>
+class Recycler
+{
+public:
+  static Recycler& instance()
+  {
+    static Recycler* r = new Recycler;  // never destroyed: clouds may come back during static destruction
+    return *r;
+  }
+
+  boost::shared_ptr<pcl::PointCloud<PointT>> acquire(std::size_t points, uint64_t mapping)
+  {
+    std::unique_ptr<pcl::PointCloud<PointT>> cloud;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (auto it = kept_.begin(); it != kept_.end(); ++it)
+        if (it->mapping == mapping && it->cloud->points.size() == points)
+        {
+          cloud = std::move(it->cloud);
+          kept_.erase(it);
+          break;
+        }
+    }
+    if (!cloud)
+    {
+      cloud.reset(new pcl::PointCloud<PointT>);
+      cloud->points.resize(points);
+    }
+    return boost::shared_ptr<pcl::PointCloud<PointT>>(cloud.release(), GiveBack{mapping});
+  }
+
+private:
+  static constexpr std::size_t kKept = 2;
+  struct Kept
+  {
+    std::unique_ptr<pcl::PointCloud<PointT>> cloud;
+    uint64_t mapping;
+  };
+  struct GiveBack
+  {
+    uint64_t mapping;
+    void operator()(pcl::PointCloud<PointT>* cloud) const { instance().keep(cloud, mapping); }
+  };
+
+  void keep(pcl::PointCloud<PointT>* cloud, uint64_t mapping)
+  {
+    std::unique_ptr<pcl::PointCloud<PointT>> owned(cloud);
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (kept_.size() == kKept)
+      kept_.erase(kept_.begin());  // the oldest goes
+    kept_.push_back(Kept{std::move(owned), mapping});
+  }
+
+  std::mutex mutex_;
+  std::vector<Kept> kept_;
+};
+
+uint64_t mappingKey(const pcl::MsgFieldMap& map)
+{
+  uint64_t key = 1469598103934665603ull;  // FNV-1a over the mapping's numbers
+  for (const auto& m : map)
+    for (uint64_t v : {uint64_t(m.serialized_offset), uint64_t(m.struct_offset), uint64_t(m.size)})
+      key = (key ^ v) * 1099511628211ull;
+  return key;
+}
+
+constexpr std::size_t kMinPointsPerDecodeTask = 32768;
+
+// The PointCloud2's bytes straight into the typed cloud: one copy, in row bands on the process's
+// helper threads. (pcl::fromROSMsg first copies the whole message into a pcl::PCLPointCloud2 and
+// then converts that: a second 10 MB copy and allocation per 640x480 frame.) The field matching is
+// PCL's own (createMapping: same names, rgb for rgba, adjacent fields coalesced); checkLayout() has
+// already bounded every offset.
 template <typename PointT>
 std::string convert(const sensor_msgs::PointCloud2& raw, const uint8_t* data, AnyCloud& out)
 {
@@ -90,26 +170,30 @@ std::string convert(const sensor_msgs::PointCloud2& raw, const uint8_t* data, An
   pcl::MsgFieldMap map;
   pcl::createMapping<PointT>(fields, map);
 
-  auto cloud = boost::make_shared<pcl::PointCloud<PointT>>();
+  const std::size_t points = std::size_t(raw.width) * raw.height;
+  boost::shared_ptr<pcl::PointCloud<PointT>> cloud = Recycler<PointT>::instance().acquire(points, mappingKey(map));
   pcl_conversions::toPCL(raw.header, cloud->header);
-  // Row by row: each row's points are constructed (PCL's defaults, padding included) just before
-  // the bytes go in, while they are still in cache; constructing all 10 MB first and filling them
-  // after would write every byte twice to memory.
-  cloud->points.reserve(std::size_t(raw.width) * raw.height);
-  for (uint32_t row = 0; row < raw.height; ++row)
-  {
-    cloud->points.resize(std::size_t(row + 1) * raw.width);
-    auto* dst = reinterpret_cast<uint8_t*>(cloud->points.data() + std::size_t(row) * raw.width);
-    const uint8_t* src = data + std::size_t(row) * raw.row_step;
-    if (map.size() == 1)  // x y z (and rgb) in one run of bytes
-      copyField(map[0], src, raw.point_step, dst, sizeof(PointT), raw.width);
-    else
-      for (const auto& m : map)
-        copyField(m, src, raw.point_step, dst, sizeof(PointT), raw.width);
-  }
   cloud->width = raw.width;
   cloud->height = raw.height;
   cloud->is_dense = raw.is_dense != 0;
+  cloud->sensor_origin_.setZero();
+  cloud->sensor_orientation_.setIdentity();
+  const auto copyRows = [&](uint32_t first, uint32_t last) {
+    for (uint32_t row = first; row < last; ++row)
+    {
+      auto* dst = reinterpret_cast<uint8_t*>(cloud->points.data() + std::size_t(row) * raw.width);
+      const uint8_t* src = data + std::size_t(row) * raw.row_step;
+      for (const auto& m : map)
+        copyField(m, src, raw.point_step, dst, sizeof(PointT), raw.width);
+    }
+  };
+  const int tasks = static_cast<int>(std::min<std::size_t>({std::size_t(raw.height), points / kMinPointsPerDecodeTask + 1, 8}));
+  if (tasks <= 1)
+    copyRows(0, raw.height);
+  else
+    detail::parallelFor(detail::resolveThreads(0), tasks, [&](int t) {
+      copyRows(static_cast<uint32_t>(uint64_t(raw.height) * t / tasks), static_cast<uint32_t>(uint64_t(raw.height) * (t + 1) / tasks));
+    });
   out = CloudConstPtr<PointT>(cloud);
   return "";
 }

@@ -336,6 +336,124 @@ TEST(CloudMessageDecode, RequestsOnCloudsDecodedOnArrival)
   EXPECT_TRUE(std::holds_alternative<CloudConstPtr<pcl::PointXYZI>>(out));
 }
 
+// Every member of every point as pcl::fromROSMsg gives it, the fourth coordinates included (PCL's
+// constructor sets them; the bytes after rgba or curvature are padding it leaves unset).
+template <typename PointT>
+void expectSameBytes(const pcl::PointCloud<PointT>& reference, const pcl::PointCloud<PointT>& got)
+{
+  ASSERT_EQ(reference.size(), got.size());
+  EXPECT_EQ(reference.width, got.width);
+  EXPECT_EQ(reference.height, got.height);
+  EXPECT_EQ(reference.is_dense, got.is_dense);
+  EXPECT_EQ(reference.header.stamp, got.header.stamp);
+  EXPECT_EQ(reference.header.frame_id, got.header.frame_id);
+  EXPECT_TRUE(got.sensor_origin_.isZero());
+  EXPECT_TRUE(got.sensor_orientation_.coeffs().isApprox(Eigen::Quaternionf::Identity().coeffs()));
+  for (std::size_t i = 0; i < reference.size(); ++i)
+  {
+    ASSERT_EQ(std::memcmp(reference[i].data, got[i].data, 4 * sizeof(float)), 0) << "x y z 1 of point " << i;
+    if constexpr (pcl::traits::has_color_v<PointT>)
+      ASSERT_EQ(reference[i].rgba, got[i].rgba) << "point " << i;
+    if constexpr (pcl::traits::has_normal_v<PointT>)
+    {
+      ASSERT_EQ(std::memcmp(reference[i].data_n, got[i].data_n, 4 * sizeof(float)), 0) << "normal of point " << i;
+      ASSERT_EQ(std::memcmp(&reference[i].curvature, &got[i].curvature, sizeof(float)), 0) << "curvature of point " << i;
+    }
+  }
+}
+
+// 640x480 clouds are decoded on the helper threads in row bands, into a cloud of an earlier frame
+// when its last holder let it go: the result is still byte for byte pcl::fromROSMsg's, whatever the
+// previous frame held (another layout's bytes, other values), and a cloud still held never changes.
+TEST(CloudMessageDecode, FullFramesInBandsIntoRecycledClouds)
+{
+  using Cloud = pcl::PointCloud<pcl::PointXYZRGB>;
+  auto frame = [](unsigned seed, bool foreign) {
+    const auto truth = organized<pcl::PointXYZRGB>(640, 480, seed);
+    sensor_msgs::PointCloud2 msg;
+    if (foreign)
+      msg = foreignLayout(truth);
+    else
+      pcl::toROSMsg(truth, msg);
+    msg.header = header();
+    msg.header.seq = seed;
+    return msg;
+  };
+  auto decodeWire = [](const sensor_msgs::PointCloud2& msg) -> CloudConstPtr<pcl::PointXYZRGB> {
+    const CloudMessage m = wireMessage(msg);
+    EXPECT_EQ(m.error, "");
+    if (!std::holds_alternative<CloudConstPtr<pcl::PointXYZRGB>>(m.cloud))
+      return nullptr;
+    return std::get<CloudConstPtr<pcl::PointXYZRGB>>(m.cloud);
+  };
+  auto reference = [](const sensor_msgs::PointCloud2& msg) {
+    Cloud c;
+    pcl::fromROSMsg(msg, c);
+    return c;
+  };
+
+  const sensor_msgs::PointCloud2 a = frame(11, false), b = frame(12, false), c = frame(13, true), d = frame(14, false);
+  CloudConstPtr<pcl::PointXYZRGB> first = decodeWire(a);
+  ASSERT_TRUE(first);
+  expectSameBytes(reference(a), *first);
+  const Cloud* first_address = first.get();
+
+  // Held: the next frame gets another cloud, and the held one keeps frame a.
+  CloudConstPtr<pcl::PointXYZRGB> second = decodeWire(b);
+  ASSERT_TRUE(second);
+  EXPECT_NE(second.get(), first_address);
+  expectSameBytes(reference(b), *second);
+  expectSameBytes(reference(a), *first);
+
+  // Let go: a later frame of the same layout is decoded into one of them, and shows nothing of a or b.
+  const Cloud* second_address = second.get();
+  first.reset();
+  second.reset();
+  CloudConstPtr<pcl::PointXYZRGB> third = decodeWire(d);
+  ASSERT_TRUE(third);
+  EXPECT_TRUE(third.get() == first_address || third.get() == second_address) << "a cloud let go is decoded into again";
+  expectSameBytes(reference(d), *third);
+  third.reset();
+
+  // Another layout (rgba first, x y z reversed, row padding) after those: still pcl's bytes.
+  CloudConstPtr<pcl::PointXYZRGB> fourth = decodeWire(c);
+  ASSERT_TRUE(fourth);
+  expectSameBytes(reference(c), *fourth);
+  fourth.reset();
+  CloudConstPtr<pcl::PointXYZRGB> fifth = decodeWire(a);
+  ASSERT_TRUE(fifth);
+  expectSameBytes(reference(a), *fifth);
+
+  // Held by a message of this process (resolveCloud of a raw PointCloud2 decodes the same way).
+  CloudMessage held = rawMessage(b);
+  AnyCloud out;
+  ASSERT_EQ(tabletop::resolveCloud(held, LayoutRequest(), out), "");
+  ASSERT_TRUE(std::holds_alternative<CloudConstPtr<pcl::PointXYZRGB>>(out));
+  expectSameBytes(reference(b), *std::get<CloudConstPtr<pcl::PointXYZRGB>>(out));
+  expectSameBytes(reference(a), *fifth);
+
+  // A frame whose fields cover less of the point (normals without curvature) after one that covered
+  // it all: the curvature is PCL's default, not the last frame's.
+  const auto normals = organized<pcl::PointNormal>(640, 480, 15);
+  sensor_msgs::PointCloud2 with_curvature, without;
+  pcl::toROSMsg(normals, with_curvature);
+  with_curvature.header = header();
+  without = with_curvature;
+  without.fields.erase(std::remove_if(without.fields.begin(), without.fields.end(),
+                                      [](const sensor_msgs::PointField& f) { return f.name == "curvature"; }),
+                       without.fields.end());
+  for (int round = 0; round < 2; ++round)
+    for (const sensor_msgs::PointCloud2* msg : {&with_curvature, &without})
+    {
+      const CloudMessage m = wireMessage(*msg);
+      ASSERT_TRUE(std::holds_alternative<CloudConstPtr<pcl::PointNormal>>(m.cloud));
+      pcl::PointCloud<pcl::PointNormal> ref;
+      pcl::fromROSMsg(*msg, ref);
+      SCOPED_TRACE(msg == &without ? "without curvature" : "with curvature");
+      expectSameBytes(ref, *std::get<CloudConstPtr<pcl::PointNormal>>(m.cloud));
+    }
+}
+
 // VoxelLineage: the voxel of every point survives the stages' selections (crop, prism), a wire round
 // trip drops it, and only the lineage of one run pairs with that run's input.
 TEST(VoxelLineage, SelectionsPairingAndWire)
