@@ -25,6 +25,7 @@ int main(int argc, char** argv)
   }
   try
   {
+    if (!o.pair_input.empty()) return tabletop::bench::interleave(o, stdout);
     Driver d(o, stdout);
     d.load();
     return d.run();

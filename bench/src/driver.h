@@ -57,6 +57,7 @@
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <stdexcept>
 #include <string>
@@ -80,7 +81,13 @@ const char* const kUsage =
     "  --timeout S         seconds a frame may take before it counts as dropped (default 2)\n"
     "  --frames-out P      per-frame records of phase X (rate, max) in P_X.csv: frame,scene,latency_ms,objects,sent_s\n"
     "  --rss-out P         RSS samples of the manager in P_X.csv, every --rss-every frames (default 100)\n"
-    "  --frame-id ID       header frame_id (default camera_rgb_optical_frame)\n";
+    "  --frame-id ID       header frame_id (default camera_rgb_optical_frame)\n"
+    "Interleaved (two systems, frame by frame, closed loop; the phases above are then not run):\n"
+    "  --pair-input TOPIC --pair-result TOPIC --pair-pid PID   the second system (same kind as --system)\n"
+    "  --pair-frames N     frames each system gets (default 200): in turns of --pair-run frames (default 5),\n"
+    "                      the first system's turn, then the second's with the same scenes, and so on\n"
+    "  --pair-names A,B    the systems' names in the summary (default a,b)\n"
+    "  --pair-block N      frames per block for the per-block CPU ratio (default 25)\n";
 
 struct Options
 {
@@ -89,6 +96,9 @@ struct Options
   std::string summary_out;  // nodelet: where the summary lines go (else stdout)
   int manager_pid = 0, rate_frames = 300, max_frames = 300, warmup = 10, rss_every = 100;
   double rate = 30.0, timeout = 2.0;
+  // interleaved: a second system (see kUsage)
+  std::string pair_input, pair_result, pair_names = "a,b";
+  int pair_pid = 0, pair_frames = 200, pair_block = 25, pair_run = 5;
 };
 
 Options parse(const std::vector<std::string>& args)
@@ -117,6 +127,13 @@ Options parse(const std::vector<std::string>& args)
     else if (a == "--rss-every") o.rss_every = std::stoi(next());
     else if (a == "--frame-id") o.frame_id = next();
     else if (a == "--summary-out") o.summary_out = next();
+    else if (a == "--pair-input") o.pair_input = next();
+    else if (a == "--pair-result") o.pair_result = next();
+    else if (a == "--pair-pid") o.pair_pid = std::stoi(next());
+    else if (a == "--pair-frames") o.pair_frames = std::stoi(next());
+    else if (a == "--pair-names") o.pair_names = next();
+    else if (a == "--pair-block") o.pair_block = std::stoi(next());
+    else if (a == "--pair-run") o.pair_run = std::stoi(next());
     else if (a == "--help" || a == "-h")
     {
       std::cout << kUsage;
@@ -128,6 +145,11 @@ Options parse(const std::vector<std::string>& args)
   if (o.scenes.empty() || o.manager_pid < 0) throw std::invalid_argument("--scenes and --manager-pid are required");
   if (o.rate_frames < 0 || o.max_frames < 0 || o.warmup < 0 || o.rate <= 0 || o.timeout <= 0 || o.rss_every < 1)
     throw std::invalid_argument("bad numbers");
+  if (!o.pair_input.empty() &&
+      (o.pair_result.empty() || o.pair_pid <= 0 || o.pair_frames < 1 || o.pair_block < 1 || o.pair_run < 1 ||
+       o.pair_names.find(',') == std::string::npos || o.pair_input == o.input || o.pair_result == o.result))
+    throw std::invalid_argument("--pair-input needs --pair-result and --pair-pid of another system, "
+                                "--pair-frames, --pair-block and --pair-run >= 1, --pair-names A,B");
   return o;
 }
 
@@ -194,7 +216,14 @@ public:
     }
   }
 
-  int run()
+  ~Driver()
+  {
+    if (spinner_) spinner_->stop();
+  }
+
+  /// Connects to the system and warms it up (closed loop until --warmup results came back); false,
+  /// said on stderr, when it cannot.
+  bool prepare()
   {
     ros::NodeHandle nh;
     nh.setCallbackQueue(&queue_);  // its own spinner, whatever process it runs in
@@ -206,8 +235,8 @@ public:
     }
     else
       sub_ = nh.subscribe(o_.result, 10, &Driver::onObjects, this, ros::TransportHints().tcpNoDelay());
-    ros::AsyncSpinner spinner(1, &queue_);
-    spinner.start();
+    spinner_.reset(new ros::AsyncSpinner(1, &queue_));
+    spinner_->start();
 
     // Wait until the system is connected both ways (lazy nodelets subscribe their inputs once
     // their outputs have a subscriber).
@@ -217,7 +246,7 @@ public:
       if (now() > connect_deadline)
       {
         std::cerr << "tabletop_bench_driver: no connection to " << o_.input << " / " << o_.result << "\n";
-        return 1;
+        return false;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
@@ -229,9 +258,35 @@ public:
       got += sendAndWait(i % static_cast<int>(clouds_.size())) ? 1 : 0;
     if (got < o_.warmup)
     {
-      std::cerr << "tabletop_bench_driver: warm-up: only " << got << " of " << o_.warmup << " results\n";
-      return 1;
+      std::cerr << "tabletop_bench_driver: warm-up: only " << got << " of " << o_.warmup << " results from "
+                << o_.result << "\n";
+      return false;
     }
+    return true;
+  }
+
+  /// One closed-loop frame of scene k % scenes: true, and its record, when its result came back
+  /// within --timeout.
+  bool closedLoopFrame(int k, FrameRecord& record)
+  {
+    const int scene = k % static_cast<int>(clouds_.size());
+    const int frame = send(scene);
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!cv_.wait_for(lock, std::chrono::duration<double>(o_.timeout), [&] { return arrivals_.count(frame) > 0; }))
+      return false;
+    const double sent = sent_.back().second;
+    const Arrival& a = arrivals_[frame];
+    record = {frame, scene, (a.last - sent) * 1e3, a.objects, sent};
+    return true;
+  }
+
+  int managerPid() const { return o_.manager_pid; }
+  bool alive() const { return ros::ok() && !stop_; }
+  static double now() { return tabletop::bench::monotonicSeconds(); }
+
+  int run()
+  {
+    if (!prepare()) return 1;
     // One connection for both phases: pcl_ros 1.7.5's lazy nodelets do not come back after
     // their subscribers left and came again, so the phases share one driver.
     if (o_.rate_frames > 0) measure("rate", o_.rate, o_.rate_frames);
@@ -240,7 +295,7 @@ public:
       if (o_.rate_frames > 0) std::this_thread::sleep_for(std::chrono::seconds(1));
       measure("max", 0.0, o_.max_frames);
     }
-    spinner.stop();
+    spinner_->stop();
     return 0;
   }
 
@@ -333,9 +388,6 @@ private:
     std::fflush(out_);
   }
 
-  bool alive() const { return ros::ok() && !stop_; }
-
-  static double now() { return tabletop::bench::monotonicSeconds(); }
 
   /// Publishes frame number frame_counter_ (scene given); returns the frame number.
   int send(int scene)
@@ -432,6 +484,7 @@ private:
   std::FILE* out_;
   std::atomic<bool> stop_{false};
   ros::CallbackQueue queue_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
   std::size_t feeder_bytes_ = 0;  // the scenes' data held by the driver
   int copies_ = 0;                // frames published as a copy (the scene's message was still in use)
   std::vector<sensor_msgs::PointCloud2Ptr> clouds_;
@@ -447,6 +500,82 @@ private:
   int frame_counter_ = 0;
   int late_ = 0;                                   // result messages that matched no frame
 };
+
+/// \brief --pair-input: two systems of one kind, each in its own manager, closed loop, in turns of
+/// --pair-run frames: frames k .. k + run - 1 (scene k % scenes, ...) go to the first system, then the
+/// same scenes to the second, and so on. Both get the same scenes in the same host state, so their
+/// CPU per frame can be compared without the host's drift between rounds (bench/run --interleave);
+/// a turn of a few frames keeps most frames' caches as warm as in a round of their own (the first of
+/// a turn follows the other system's frames). Prints one summary line per system
+/// (mode=interleaved; its CPU is its manager's over the whole phase, the other system idle
+/// meanwhile) and one line `interleaved blocks=` with the first system's CPU over the second's per
+/// block of at least --pair-block frames each (whole turns).
+inline int interleave(const Options& o, std::FILE* out)
+{
+  Options ob = o;
+  ob.input = o.pair_input;
+  ob.result = o.pair_result;
+  ob.manager_pid = o.pair_pid;
+  const std::size_t comma = o.pair_names.find(',');
+  const std::string names[2] = {o.pair_names.substr(0, comma), o.pair_names.substr(comma + 1)};
+  Driver a(o, out), b(ob, out);
+  a.load();
+  b.load();
+  if (!a.prepare() || !b.prepare()) return 1;
+  Driver* d[2] = {&a, &b};
+  std::vector<FrameRecord> records[2];
+  int dropped[2] = {0, 0};
+  long rss_start[2];
+  double cpu0[2], block0[2];
+  for (int i = 0; i < 2; ++i)
+  {
+    rss_start[i] = processStatusKb(d[i]->managerPid(), "VmRSS");
+    cpu0[i] = block0[i] = processCpuSeconds(d[i]->managerPid());
+  }
+  std::vector<double> blocks;
+  const double t0 = Driver::now();
+  int in_block = 0;
+  for (int k0 = 0; k0 < o.pair_frames && a.alive(); k0 += o.pair_run)
+  {
+    const int k1 = std::min(o.pair_frames, k0 + o.pair_run);
+    for (int i = 0; i < 2; ++i)
+      for (int k = k0; k < k1; ++k)
+      {
+        FrameRecord r;
+        if (d[i]->closedLoopFrame(k, r))
+          records[i].push_back(r);
+        else
+          ++dropped[i];
+      }
+    in_block += k1 - k0;
+    if (in_block >= o.pair_block)
+    {
+      in_block = 0;
+      const double ca = processCpuSeconds(a.managerPid()), cb = processCpuSeconds(b.managerPid());
+      if (cb > block0[1]) blocks.push_back((ca - block0[0]) / (cb - block0[1]));
+      block0[0] = ca;
+      block0[1] = cb;
+    }
+  }
+  const double wall = Driver::now() - t0;
+  for (int i = 0; i < 2; ++i)
+  {
+    const double cpu = processCpuSeconds(d[i]->managerPid()) - cpu0[i];
+    const std::string frames_out = o.frames_out.empty() ? "" : o.frames_out + "_" + names[i] + "_interleaved.csv";
+    if (!frames_out.empty() && !writeFrames(frames_out, records[i]))
+      throw std::runtime_error("cannot write " + frames_out);
+    std::fprintf(out, "system=%s mode=interleaved frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld "
+                 "rss_start_kb=%ld rss_end_kb=%ld late_messages=0 feeder_kb=0 copies=0\n",
+                 names[i].c_str(), records[i].size(), dropped[i], wall, cpu,
+                 processStatusKb(d[i]->managerPid(), "VmHWM"), rss_start[i],
+                 processStatusKb(d[i]->managerPid(), "VmRSS"));
+  }
+  std::fprintf(out, "interleaved blocks=");
+  for (std::size_t i = 0; i < blocks.size(); ++i) std::fprintf(out, "%s%.4f", i ? ";" : "", blocks[i]);
+  std::fprintf(out, "\n");
+  std::fflush(out);
+  return dropped[0] + dropped[1] == 2 * o.pair_frames ? 1 : 0;
+}
 
 }  // namespace bench
 }  // namespace tabletop
