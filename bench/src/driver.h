@@ -45,6 +45,7 @@
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/UInt32.h>
 
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/conversions.h>
@@ -87,7 +88,12 @@ const char* const kUsage =
     "  --pair-frames N     frames each system gets (default 200): in turns of --pair-run frames (default 5),\n"
     "                      the first system's turn, then the second's with the same scenes, and so on\n"
     "  --pair-names A,B    the systems' names in the summary (default a,b)\n"
-    "  --pair-block N      frames per block for the per-block CPU ratio (default 25)\n";
+    "  --pair-block N      frames per block for the per-block CPU ratio (default 25)\n"
+    "Interleaved in turns between two feeders (bench/run --feed manager: a feeder nodelet in each system's\n"
+    "manager; the phases above are then not run):\n"
+    "  --turn-topic PREFIX each feeder says on PREFIX/<id> (latched) how many turns it has done\n"
+    "  --turn-id 0|1       0 takes the first turn; --turn-name NAME (the system's name in the summary)\n"
+    "  --turn-frames N, --turn-run N, --turn-block N   as --pair-frames, --pair-run, --pair-block\n";
 
 struct Options
 {
@@ -99,6 +105,9 @@ struct Options
   // interleaved: a second system (see kUsage)
   std::string pair_input, pair_result, pair_names = "a,b";
   int pair_pid = 0, pair_frames = 200, pair_block = 25, pair_run = 5;
+  // interleaved between two feeders (see kUsage)
+  std::string turn_topic, turn_name = "system";
+  int turn_id = 0, turn_frames = 200, turn_run = 5, turn_block = 25;
 };
 
 Options parse(const std::vector<std::string>& args)
@@ -134,6 +143,12 @@ Options parse(const std::vector<std::string>& args)
     else if (a == "--pair-names") o.pair_names = next();
     else if (a == "--pair-block") o.pair_block = std::stoi(next());
     else if (a == "--pair-run") o.pair_run = std::stoi(next());
+    else if (a == "--turn-topic") o.turn_topic = next();
+    else if (a == "--turn-id") o.turn_id = std::stoi(next());
+    else if (a == "--turn-name") o.turn_name = next();
+    else if (a == "--turn-frames") o.turn_frames = std::stoi(next());
+    else if (a == "--turn-run") o.turn_run = std::stoi(next());
+    else if (a == "--turn-block") o.turn_block = std::stoi(next());
     else if (a == "--help" || a == "-h")
     {
       std::cout << kUsage;
@@ -150,6 +165,9 @@ Options parse(const std::vector<std::string>& args)
        o.pair_names.find(',') == std::string::npos || o.pair_input == o.input || o.pair_result == o.result))
     throw std::invalid_argument("--pair-input needs --pair-result and --pair-pid of another system, "
                                 "--pair-frames, --pair-block and --pair-run >= 1, --pair-names A,B");
+  if (!o.turn_topic.empty() &&
+      ((o.turn_id != 0 && o.turn_id != 1) || o.turn_frames < 1 || o.turn_run < 1 || o.turn_block < 1))
+    throw std::invalid_argument("--turn-topic needs --turn-id 0 or 1, --turn-frames, --turn-run and --turn-block >= 1");
   return o;
 }
 
@@ -287,6 +305,7 @@ public:
   int run()
   {
     if (!prepare()) return 1;
+    if (!o_.turn_topic.empty()) return turns();
     // One connection for both phases: pcl_ros 1.7.5's lazy nodelets do not come back after
     // their subscribers left and came again, so the phases share one driver.
     if (o_.rate_frames > 0) measure("rate", o_.rate, o_.rate_frames);
@@ -300,6 +319,92 @@ public:
   }
 
 private:
+  /// --turn-topic: closed loop in turns with another feeder (another system's manager). Turn j covers
+  /// frames [j * run, (j + 1) * run); feeder 0 takes turn j once the other has done j turns, feeder 1
+  /// once the other has done j + 1. Prints the summary line (mode=interleaved) and
+  /// `interleaved_cpu_blocks=` (this manager's CPU seconds per block of whole turns, the same turns
+  /// for both feeders, so bench/run divides them block by block).
+  int turns()
+  {
+    ros::NodeHandle nh;
+    nh.setCallbackQueue(&queue_);
+    long other = -1;
+    const std::string mine = o_.turn_topic + "/" + std::to_string(o_.turn_id);
+    const std::string theirs = o_.turn_topic + "/" + std::to_string(1 - o_.turn_id);
+    ros::Publisher done_pub = nh.advertise<std_msgs::UInt32>(mine, 1, true);
+    ros::Subscriber other_sub = nh.subscribe<std_msgs::UInt32>(
+        theirs, 10, boost::function<void(const std_msgs::UInt32::ConstPtr&)>([&](const std_msgs::UInt32::ConstPtr& m) {
+          {
+            std::lock_guard<std::mutex> lock(mutex_);
+            other = std::max<long>(other, m->data);
+          }
+          cv_.notify_all();
+        }));
+    auto say = [&](uint32_t turns_done) {
+      std_msgs::UInt32 m;
+      m.data = turns_done;
+      done_pub.publish(m);
+    };
+    say(0);  // ready
+    const int n_turns = (o_.turn_frames + o_.turn_run - 1) / o_.turn_run;
+    std::vector<FrameRecord> records;
+    std::vector<double> blocks;
+    int dropped = 0, in_block = 0;
+    const long rss_start = processStatusKb(o_.manager_pid, "VmRSS");
+    double cpu0 = -1, block0 = -1, t0 = 0;
+    for (int j = 0; j < n_turns && alive(); ++j)
+    {
+      const long needed = o_.turn_id == 0 ? j : j + 1;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        if (!cv_.wait_for(lock, std::chrono::seconds(j == 0 ? 60 : 30), [&] { return other >= needed || !alive(); }))
+        {
+          std::cerr << "tabletop_bench_driver: " << theirs << " did not take its turn " << needed << "\n";
+          return 1;
+        }
+      }
+      if (j == 0)
+      {
+        cpu0 = block0 = processCpuSeconds(o_.manager_pid);
+        t0 = now();
+      }
+      const int k1 = std::min(o_.turn_frames, (j + 1) * o_.turn_run);
+      for (int k = j * o_.turn_run; k < k1; ++k)
+      {
+        FrameRecord r;
+        if (closedLoopFrame(k, r))
+          records.push_back(r);
+        else
+          ++dropped;
+      }
+      in_block += k1 - j * o_.turn_run;
+      if (in_block >= o_.turn_block)
+      {
+        const double c = processCpuSeconds(o_.manager_pid);
+        blocks.push_back(c - block0);
+        block0 = c;
+        in_block = 0;
+      }
+      say(static_cast<uint32_t>(j + 1));
+    }
+    const double wall = now() - t0;
+    const double cpu = processCpuSeconds(o_.manager_pid) - cpu0;
+    if (!o_.frames_out.empty() && !writeFrames(o_.frames_out + "_interleaved.csv", records))
+      throw std::runtime_error("cannot write " + o_.frames_out + "_interleaved.csv");
+    std::fprintf(out_, "system=%s mode=interleaved frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld "
+                 "rss_start_kb=%ld rss_end_kb=%ld scenes=%zu late_messages=%d feeder_kb=%zu copies=%d\n",
+                 o_.turn_name.c_str(), records.size(), dropped, wall, cpu, processStatusKb(o_.manager_pid, "VmHWM"),
+                 rss_start, processStatusKb(o_.manager_pid, "VmRSS"), clouds_.size(), late_,
+                 o_.manager_pid == 0 ? feeder_bytes_ / 1024 : std::size_t(0), copies_);
+    std::fprintf(out_, "interleaved_cpu_blocks=");
+    for (std::size_t i = 0; i < blocks.size(); ++i) std::fprintf(out_, "%s%.4f", i ? ";" : "", blocks[i]);
+    std::fprintf(out_, "\n");
+    std::fflush(out_);
+    // the other feeder may still wait for this one's last turn: it was said, and is latched
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    return records.empty() ? 1 : 0;
+  }
+
   /// One measured phase: rate > 0 fixed rate, else closed loop. Prints its summary line.
   void measure(const std::string& mode, double rate, int frames)
   {
