@@ -180,6 +180,15 @@ struct Arrival
   int objects = 0;     ///< objects in the ObjectArray, or number of cluster clouds
 };
 
+/// \brief One line `key=v1;v2;...` (per-block figures of the interleaved phase).
+inline void printList(std::FILE* out, const char* key, const std::vector<double>& values)
+{
+  std::fprintf(out, "%s=", key);
+  for (std::size_t i = 0; i < values.size(); ++i) std::fprintf(out, "%s%.4f", i ? ";" : "", values[i]);
+  std::fprintf(out, "\n");
+  std::fflush(out);
+}
+
 class Driver
 {
 public:
@@ -299,6 +308,17 @@ public:
   }
 
   int managerPid() const { return o_.manager_pid; }
+
+  /// One phase's summary line (what bench/run's parse_summary reads).
+  void summary(const std::string& system, const std::string& mode, std::size_t frames, int dropped, double wall,
+               double cpu, long hwm, long rss_start, long rss_end)
+  {
+    std::fprintf(out_, "system=%s mode=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld "
+                 "rss_end_kb=%ld scenes=%zu late_messages=%d feeder_kb=%zu copies=%d\n",
+                 system.c_str(), mode.c_str(), frames, dropped, wall, cpu, hwm, rss_start, rss_end, clouds_.size(), late_,
+                 o_.manager_pid == 0 ? feeder_bytes_ / 1024 : std::size_t(0), copies_);
+    std::fflush(out_);
+  }
   bool alive() const { return ros::ok() && !stop_; }
   static double now() { return tabletop::bench::monotonicSeconds(); }
 
@@ -391,15 +411,9 @@ private:
     const double cpu = processCpuSeconds(o_.manager_pid) - cpu0;
     if (!o_.frames_out.empty() && !writeFrames(o_.frames_out + "_interleaved.csv", records))
       throw std::runtime_error("cannot write " + o_.frames_out + "_interleaved.csv");
-    std::fprintf(out_, "system=%s mode=interleaved frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld "
-                 "rss_start_kb=%ld rss_end_kb=%ld scenes=%zu late_messages=%d feeder_kb=%zu copies=%d\n",
-                 o_.turn_name.c_str(), records.size(), dropped, wall, cpu, processStatusKb(o_.manager_pid, "VmHWM"),
-                 rss_start, processStatusKb(o_.manager_pid, "VmRSS"), clouds_.size(), late_,
-                 o_.manager_pid == 0 ? feeder_bytes_ / 1024 : std::size_t(0), copies_);
-    std::fprintf(out_, "interleaved_cpu_blocks=");
-    for (std::size_t i = 0; i < blocks.size(); ++i) std::fprintf(out_, "%s%.4f", i ? ";" : "", blocks[i]);
-    std::fprintf(out_, "\n");
-    std::fflush(out_);
+    summary(o_.turn_name, "interleaved", records.size(), dropped, wall, cpu, processStatusKb(o_.manager_pid, "VmHWM"),
+            rss_start, processStatusKb(o_.manager_pid, "VmRSS"));
+    printList(out_, "interleaved_cpu_blocks", blocks);
     // the other feeder may still wait for this one's last turn: it was said, and is latched
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     return records.empty() ? 1 : 0;
@@ -486,11 +500,7 @@ private:
       for (const auto& s : rss) std::fprintf(f, "%d,%ld\n", s.first, s.second);
       std::fclose(f);
     }
-    std::fprintf(out_, "system=%s mode=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld "
-                 "rss_end_kb=%ld scenes=%zu late_messages=%d feeder_kb=%zu copies=%d\n",
-                 o_.system.c_str(), mode.c_str(), records.size(), dropped, end - t0, cpu, hwm, rss_start, rss_end,
-                 clouds_.size(), late_, o_.manager_pid == 0 ? feeder_bytes_ / 1024 : std::size_t(0), copies_);
-    std::fflush(out_);
+    summary(o_.system, mode, records.size(), dropped, end - t0, cpu, hwm, rss_start, rss_end);
   }
 
 
@@ -669,16 +679,10 @@ inline int interleave(const Options& o, std::FILE* out)
     const std::string frames_out = o.frames_out.empty() ? "" : o.frames_out + "_" + names[i] + "_interleaved.csv";
     if (!frames_out.empty() && !writeFrames(frames_out, records[i]))
       throw std::runtime_error("cannot write " + frames_out);
-    std::fprintf(out, "system=%s mode=interleaved frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld "
-                 "rss_start_kb=%ld rss_end_kb=%ld late_messages=0 feeder_kb=0 copies=0\n",
-                 names[i].c_str(), records[i].size(), dropped[i], wall, cpu,
-                 processStatusKb(d[i]->managerPid(), "VmHWM"), rss_start[i],
-                 processStatusKb(d[i]->managerPid(), "VmRSS"));
+    d[i]->summary(names[i], "interleaved", records[i].size(), dropped[i], wall, cpu,
+                  processStatusKb(d[i]->managerPid(), "VmHWM"), rss_start[i], processStatusKb(d[i]->managerPid(), "VmRSS"));
   }
-  std::fprintf(out, "interleaved blocks=");
-  for (std::size_t i = 0; i < blocks.size(); ++i) std::fprintf(out, "%s%.4f", i ? ";" : "", blocks[i]);
-  std::fprintf(out, "\n");
-  std::fflush(out);
+  printList(out, "interleaved blocks", blocks);
   return dropped[0] + dropped[1] == 2 * o.pair_frames ? 1 : 0;
 }
 
