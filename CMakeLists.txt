@@ -13,7 +13,7 @@ if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 set(TABLETOP_CATKIN_DEPS
-  roscpp nodelet nodelet_topic_tools pluginlib dynamic_reconfigure
+  roscpp nodelet bondcpp nodelet_topic_tools pluginlib dynamic_reconfigure
   pcl_ros pcl_conversions pcl_msgs sensor_msgs geometry_msgs visualization_msgs std_msgs std_srvs
   message_generation message_runtime message_filters
   tf2 tf2_ros tf2_eigen tf2_sensor_msgs diagnostic_updater rosbag)
@@ -51,6 +51,9 @@ add_library(tabletop_core
   src/core/clusters.cpp
   src/core/refine.cpp
   src/core/objects.cpp
+  src/core/filters.cpp
+  src/core/steps.cpp
+  src/core/step_run.cpp
   src/core/pipeline.cpp
 )
 target_include_directories(tabletop_core PUBLIC include ${PCL_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})

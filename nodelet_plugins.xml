@@ -1,4 +1,7 @@
 <library path="lib/libtabletop_nodelets">
+  <class name="tabletop_segmentation/Step" type="tabletop::StepNodelet" base_class_type="nodelet::Nodelet">
+    <description>One step of a step list (~step_type: voxel_grid, crop, passthrough, outlier_removal, normals, plane, hull, prism, clusters; parameters in the private namespace): ~input -> ~output, carrying in process what earlier steps provided; with ~final the final outputs (~objects, ~labels, ~markers, ...). tabletop_pipeline_loader loads a list as a chain of them.</description>
+  </class>
   <class name="tabletop_segmentation/VoxelGrid" type="tabletop::VoxelGridNodelet" base_class_type="nodelet::Nodelet">
     <description>Voxel grid: ~input (PointCloud2: xyz, xyzrgb or xyzi) -> ~output (one point per voxel).</description>
   </class>

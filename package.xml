@@ -14,6 +14,7 @@
 
   <depend>roscpp</depend>
   <depend>nodelet</depend>
+  <depend>bondcpp</depend>
   <depend>nodelet_topic_tools</depend>
   <depend>pluginlib</depend>
   <depend>dynamic_reconfigure</depend>

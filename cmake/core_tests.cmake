@@ -11,3 +11,8 @@ if(TARGET tabletop_scene AND TARGET tabletop_metrics)
   catkin_add_gtest(test_generated_accuracy test/core/test_generated_accuracy.cpp)
   target_link_libraries(test_generated_accuracy tabletop_core tabletop_scene tabletop_metrics gtest_main)
 endif()
+
+# Step lists: registry checks, the default list against the stages one by one, the new steps.
+catkin_add_gtest(test_core_steps test/core/test_steps.cpp)
+target_link_libraries(test_core_steps tabletop_core gtest_main)
+target_compile_definitions(test_core_steps PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -8,7 +8,7 @@ add_message_files(DIRECTORY msg FILES
 )
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
-# One .cfg per stage; the composite nodelet hosts all seven, one per stage namespace.
+# One .cfg per step type; a nodelet hosts one per step of its list, in the step's namespace.
 generate_dynamic_reconfigure_options(
   cfg/VoxelGrid.cfg
   cfg/Crop.cfg
@@ -17,4 +17,6 @@ generate_dynamic_reconfigure_options(
   cfg/Hull.cfg
   cfg/Prism.cfg
   cfg/Clusters.cfg
+  cfg/Passthrough.cfg
+  cfg/OutlierRemoval.cfg
 )

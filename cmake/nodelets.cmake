@@ -16,6 +16,8 @@ add_library(tabletop_nodelets
   src/nodelets/tabletop_segmentation.cpp
   src/nodelets/cloud_file_source.cpp
   src/nodelets/frames.cpp
+  src/nodelets/step_params_ros.cpp
+  src/nodelets/step_nodelet.cpp
 )
 target_include_directories(tabletop_nodelets PUBLIC include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
 target_link_libraries(tabletop_nodelets PUBLIC tabletop_core ${catkin_LIBRARIES})
@@ -48,7 +50,13 @@ foreach(entry ${TABLETOP_STANDALONE})
   add_dependencies(tabletop_nodes ${exe})
 endforeach()
 
-install(TARGETS tabletop_nodelets ${TABLETOP_STANDALONE_TARGETS}
+# Loads a step list into a manager as a chain of Step nodelets (launch/tabletop.launch).
+add_executable(tabletop_pipeline_loader src/nodelets/pipeline_loader_main.cpp)
+target_link_libraries(tabletop_pipeline_loader tabletop_nodelets ${catkin_LIBRARIES})
+set_target_properties(tabletop_pipeline_loader PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+add_dependencies(tabletop_nodes tabletop_pipeline_loader)
+
+install(TARGETS tabletop_nodelets tabletop_pipeline_loader ${TABLETOP_STANDALONE_TARGETS}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -77,6 +85,15 @@ if(CATKIN_ENABLE_TESTING)
   if(TARGET test_cloud_subscriber)
     target_link_libraries(test_cloud_subscriber tabletop_nodelets ${catkin_LIBRARIES})
     set_target_properties(test_cloud_subscriber PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  endif()
+
+  # The shipped step lists in the chain, the composite and the core: the same objects.
+  add_rostest_gtest(test_pipelines test/nodelets/pipelines.test test/nodelets/test_pipelines.cpp)
+  if(TARGET test_pipelines)
+    target_include_directories(test_pipelines PRIVATE ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+    target_link_libraries(test_pipelines tabletop_core ${catkin_LIBRARIES})
+    add_dependencies(test_pipelines ${PROJECT_NAME}_generate_messages_cpp tabletop_nodelets tabletop_nodes)
+    set_target_properties(test_pipelines PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
   endif()
 
   # YAML defaults == .cfg defaults/ranges == the core's parameterTable() (no ROS master needed).

@@ -8,6 +8,7 @@ target_include_directories(tabletop_metrics PUBLIC include)
 add_library(tabletop_tools
   src/tools/cloud_io.cpp
   src/tools/eval.cpp
+  src/tools/pipeline_options.cpp
 )
 target_link_libraries(tabletop_tools PUBLIC tabletop_core tabletop_metrics ${PCL_LIBRARIES})
 

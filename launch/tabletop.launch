@@ -14,6 +14,7 @@
   <arg name="input" default="/camera/depth_registered/points"/>  <!-- PointCloud2 -->
   <arg name="manager" default=""/>        <!-- empty: start a manager /$(arg ns)/manager; else the name of a running one to join -->
   <arg name="config" default="$(find tabletop_segmentation)/config/tabletop.yaml"/>
+  <arg name="pipeline" default=""/>       <!-- a step list (config/pipelines/*.yaml); "" = the default list -->
   <arg name="composite" default="false"/> <!-- true: one TabletopSegmentation nodelet instead of the chain -->
   <arg name="rviz" default="false"/>
   <arg name="ns" default="tabletop"/>
@@ -68,7 +69,6 @@
         <param name="lazy" value="$(arg lazy)"/>
         <remap from="~input" to="$(arg input)"/>
       </node>
-      <param name="voxel_grid/queue_size" value="$(arg input_queue_size)"/>
       <group if="$(eval target_frame != '')">
         <param name="plane/axis_mode" value="fixed"/>
         <param name="plane/axis_x" value="$(arg up_x)"/>
@@ -80,67 +80,20 @@
         <param name="normals/tf_timeout" value="$(arg tf_timeout)"/>
         <param name="normals/tf_cache_time" value="$(arg tf_cache_time)"/>
       </group>
-      <include file="$(find tabletop_segmentation)/launch/stage_voxel_grid.launch">
-        <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="bond" value="$(arg bond)"/>
-        <arg name="input" value="$(eval input if target_frame == '' else 'transformer/output')"/>
-        <arg name="point_type" value="$(arg point_type)"/>
-        <arg name="lazy" value="$(arg lazy)"/>
-        <arg name="debug_addresses" value="$(arg debug_addresses)"/>
-      </include>
-      <include file="$(find tabletop_segmentation)/launch/stage_crop.launch">
-        <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="bond" value="$(arg bond)"/>
-        <arg name="input" value="voxel_grid/output"/>
-        <arg name="lazy" value="$(arg lazy)"/>
-        <arg name="debug_addresses" value="$(arg debug_addresses)"/>
-      </include>
-      <include file="$(find tabletop_segmentation)/launch/stage_normals.launch">
-        <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="bond" value="$(arg bond)"/>
-        <arg name="input" value="crop/output"/>
-        <arg name="lazy" value="$(arg lazy)"/>
-        <arg name="debug_addresses" value="$(arg debug_addresses)"/>
-      </include>
-      <include file="$(find tabletop_segmentation)/launch/stage_plane.launch">
-        <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="bond" value="$(arg bond)"/>
-        <arg name="input" value="normals/output"/>
-        <arg name="lazy" value="$(arg lazy)"/>
-        <arg name="debug_addresses" value="$(arg debug_addresses)"/>
-      </include>
-      <include file="$(find tabletop_segmentation)/launch/stage_hull.launch">
-        <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="bond" value="$(arg bond)"/>
-        <arg name="input" value="plane/output"/>
-        <arg name="plane" value="plane/table"/>
-        <arg name="lazy" value="$(arg lazy)"/>
-        <arg name="approximate_sync" value="$(arg approximate_sync)"/>
-        <arg name="debug_addresses" value="$(arg debug_addresses)"/>
-      </include>
-      <include file="$(find tabletop_segmentation)/launch/stage_prism.launch">
-        <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="bond" value="$(arg bond)"/>
-        <arg name="input" value="normals/output"/>
-        <arg name="table" value="hull/table"/>
-        <arg name="lazy" value="$(arg lazy)"/>
-        <arg name="approximate_sync" value="$(arg approximate_sync)"/>
-        <arg name="debug_addresses" value="$(arg debug_addresses)"/>
-      </include>
-      <include file="$(find tabletop_segmentation)/launch/stage_clusters.launch">
-        <arg name="manager" value="$(arg manager_name)"/>
-        <arg name="bond" value="$(arg bond)"/>
-        <arg name="input" value="prism/output"/>
-        <arg name="table" value="hull/table"/>
-        <arg name="full_resolution" value="voxel_grid/full_resolution"/>
-        <arg name="lazy" value="$(arg lazy)"/>
-        <arg name="approximate_sync" value="$(arg approximate_sync)"/>
-        <arg name="debug_addresses" value="$(arg debug_addresses)"/>
-      </include>
+      <!-- The chain: one Step nodelet per step of the list, loaded and wired in order by the loader. -->
+      <rosparam if="$(eval pipeline != '')" command="load" file="$(arg pipeline)"/>
+      <node pkg="tabletop_segmentation" type="tabletop_pipeline_loader" name="loader" output="screen">
+        <param name="manager" value="$(arg manager_name)"/>
+        <param name="input" value="$(eval input if target_frame == '' else 'transformer/output')"/>
+        <param name="bond" value="$(arg bond)"/>
+        <param name="input_queue_size" value="$(arg input_queue_size)"/>
+        <rosparam param="step_params" subst_value="true">{lazy: $(arg lazy), debug_addresses: $(arg debug_addresses), point_type: $(arg point_type)}</rosparam>
+      </node>
     </group>
 
     <group if="$(arg composite)">
       <rosparam command="load" file="$(arg config)" ns="segmentation"/>
+      <rosparam if="$(eval pipeline != '')" command="load" file="$(arg pipeline)" ns="segmentation"/>
       <group if="$(eval target_frame != '' or viewpoint_frame != '')">
         <param name="segmentation/tf_timeout" value="$(arg tf_timeout)"/>
         <param name="segmentation/tf_cache_time" value="$(arg tf_cache_time)"/>

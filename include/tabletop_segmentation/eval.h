@@ -85,4 +85,8 @@ TimingSummary summarizeTimes(const std::string& name, std::vector<double> values
 EvalReport evaluateDataset(const std::string& dir, const PipelineParams& params, const EvalOptions& options = {},
                            const std::function<void(const SceneResult&, std::size_t, std::size_t)>& on_scene = {});
 
+/// \brief evaluateDataset() of any step list.
+EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const EvalOptions& options = {},
+                           const std::function<void(const SceneResult&, std::size_t, std::size_t)>& on_scene = {});
+
 }  // namespace tabletop

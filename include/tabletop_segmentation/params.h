@@ -206,6 +206,55 @@ struct ClusterParams
   }
 };
 
+/// \brief Outlier removal: drops isolated points.
+///
+/// method "statistical": a point is kept when its mean distance to its mean_k nearest neighbours
+/// is at most (mean + stddev * standard deviation) of that distance over the cloud; method
+/// "radius": a point is kept when at least min_neighbors other points lie within radius.
+struct OutlierRemovalParams
+{
+  std::string method = "statistical";
+  int mean_k = 16;             ///< statistical: neighbours per point
+  double stddev = 1.0;         ///< statistical: multiplier of the standard deviation
+  double radius = 0.02;        ///< radius: neighbourhood radius, meters
+  int min_neighbors = 2;       ///< radius: fewer neighbours: outlier
+  bool negative = false;       ///< keep the outliers instead
+
+  template <class V>
+  void visit(V&& v)
+  {
+    v(method, ParamInfo{"method", 0, 0, "", "statistical (mean distance to k neighbours) or radius (neighbour count)", "statistical|radius"});
+    v(mean_k, ParamInfo{"mean_k", 1, 1000, "points", "Statistical: neighbours per point", nullptr});
+    v(stddev, ParamInfo{"stddev", 0, 100, "", "Statistical: points farther than mean + stddev * sigma are outliers", nullptr});
+    v(radius, ParamInfo{"radius", 0.001, 1.0, "m", "Radius: neighbourhood radius", nullptr});
+    v(min_neighbors, ParamInfo{"min_neighbors", 0, 1000, "points", "Radius: fewer neighbours within radius: outlier", nullptr});
+    v(negative, ParamInfo{"negative", 0, 1, "", "Keep the outliers instead of the inliers", nullptr});
+  }
+};
+
+/// \brief Passthrough: keeps the points whose field lies in [min, max] (or, negative, outside).
+///
+/// field is one of x y z (meters), r g b (0-255), intensity, normal_x normal_y normal_z, curvature.
+/// A field the cloud does not have (intensity of an XYZRGB cloud, a normal before the normals step)
+/// is refused when the list is checked against a point layout, else the frame's result is empty
+/// with a status naming it.
+struct PassthroughParams
+{
+  std::string field = "z";
+  double min = -5.0;
+  double max = 5.0;
+  bool negative = false;  ///< keep the points outside [min, max]
+
+  template <class V>
+  void visit(V&& v)
+  {
+    v(field, ParamInfo{"field", 0, 0, "", "Field to filter on", "x|y|z|r|g|b|intensity|normal_x|normal_y|normal_z|curvature"});
+    v(min, ParamInfo{"min", -100000, 100000, "", "Lowest kept value (meters for x y z)", nullptr});
+    v(max, ParamInfo{"max", -100000, 100000, "", "Highest kept value (meters for x y z)", nullptr});
+    v(negative, ParamInfo{"negative", 0, 1, "", "Keep the points outside [min, max]", nullptr});
+  }
+};
+
 /// \brief All stages' parameters, as one struct. The stage names are the YAML sections and
 ///        the nodelet names' parameter namespaces.
 struct PipelineParams
@@ -240,6 +289,8 @@ void validate(const PlaneParams& p);
 void validate(const HullParams& p);
 void validate(const PrismParams& p);
 void validate(const ClusterParams& p);
+void validate(const OutlierRemovalParams& p);
+void validate(const PassthroughParams& p);
 void validate(const PipelineParams& p);
 
 /// \brief One row of the flat parameter table: "stage.name", kind and default as text.
@@ -257,6 +308,16 @@ std::vector<ParamRow> parameterTable();
 /// \brief Sets one parameter from text, e.g. setParameter(p, "clusters", "tolerance", "0.015").
 /// Throws InvalidParameter for an unknown name or a value that does not parse. Does not validate ranges.
 void setParameter(PipelineParams& p, const std::string& stage, const std::string& name, const std::string& value);
+
+/// \brief Sets one field of one stage's parameters from text; `where` names the stage or step in
+/// messages. Throws InvalidParameter for an unknown name or a value that does not parse. Does not
+/// validate ranges. Instantiated for every Params struct of this file.
+template <class P>
+void setStageParameter(P& p, const std::string& where, const std::string& name, const std::string& value);
+
+/// \brief Names of the fields of a Params struct, in visit() order.
+template <class P>
+std::vector<std::string> parameterNames();
 
 /// \brief Loads a YAML file with the layout of config/tabletop.yaml (sections per stage; a top-level
 /// "tabletop:" wrapper is accepted) over the defaults, and validates. Throws InvalidParameter or

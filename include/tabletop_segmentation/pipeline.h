@@ -1,12 +1,15 @@
 /**
  * \file pipeline.h
- * \brief TabletopPipeline: the one place that chains the core stages. The offline tools, the
- * composite nodelet and (stage by stage) the chain nodelets all go through it.
+ * \brief TabletopPipeline: runs a step list (steps.h) on a cloud. The offline tools and the
+ * composite nodelet go through it; the chain's step nodelets run the same steps one per nodelet.
  */
 #pragma once
 
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/stages.h>
+#include <tabletop_segmentation/steps.h>
+
+#include <memory>
 
 #include <string>
 #include <vector>
@@ -14,31 +17,25 @@
 namespace tabletop
 {
 
-/// \brief Wall time of one stage, milliseconds.
-struct StageTiming
-{
-  std::string name;
-  double ms = 0.0;
-};
-
-/// \brief Everything the pipeline produced for one input cloud, intermediates included.
+/// \brief Everything a list produced for one input cloud, intermediates included. The shared
+/// pieces are never null after process() (empty when no step made them).
 template <typename PointT>
 struct PipelineResult
 {
   using PointNT = typename WithNormal<PointT>::type;
 
-  VoxelGridResult<PointT> voxels;          ///< downsampled input + point-to-voxel map
-  pcl::PointCloud<PointT> cropped;         ///< voxels inside the crop box
-  pcl::PointCloud<PointNT> normals;        ///< cropped points with normals; the indices below refer to it
+  std::shared_ptr<const VoxelGridResult<PointT>> voxels;   ///< the last voxel grid's output + point-to-voxel map
+  std::shared_ptr<const pcl::PointCloud<PointT>> cropped;  ///< the working cloud as the normals step got it (or at the end, without one)
+  std::shared_ptr<const pcl::PointCloud<PointNT>> normals; ///< the working cloud with normals; plane, above and clusters index it (cropped, without a normals step)
   TablePlane plane;                        ///< inliers index into normals
   TableHull hull;
   std::vector<int> above;                  ///< prism: indices into normals
   std::vector<std::vector<int>> clusters;  ///< indices into normals, largest first
   std::vector<uint32_t> labels;            ///< per input point: 0 or object label 1..N (full resolution)
   std::vector<ObjectInfo> objects;         ///< label i+1 is objects[i]
-  std::vector<StageTiming> timings;        ///< in pipeline order
+  std::vector<StageTiming> timings;        ///< in list order (clusters add "labels" and "objects")
   double total_ms = 0.0;
-  std::string status;                      ///< "ok" or why the result is empty ("empty input", "no table: ...")
+  std::string status;                      ///< "ok", "ok (no objects)" or why the result is empty ("empty input", "no table: ...")
 };
 
 /// \brief Per-input-point labels from per-voxel labels: label of the point's voxel, but 0 for
@@ -56,25 +53,40 @@ void propagateLabelsByGrid(const pcl::PointCloud<PointT>& input, const pcl::Poin
                            const std::vector<uint32_t>& voxel_labels, const VoxelGridParams& grid,
                            const TablePlane& plane, float min_height, std::vector<uint32_t>& labels);
 
-/// \brief The whole chain: voxel grid -> crop -> normals -> table plane -> hull -> prism ->
-/// clusters (+ refinement) -> full-resolution labels -> object properties.
+/// \brief Runs a step list (by default voxel grid -> crop -> normals -> table plane -> hull -> prism
+/// -> clusters (+ refinement) -> full-resolution labels -> object properties).
 class TabletopPipeline
 {
 public:
-  /// Validates params (throws InvalidParameter).
+  /// \brief The default list with these parameters. Validates (throws InvalidParameter).
   explicit TabletopPipeline(const PipelineParams& params = PipelineParams());
+  /// \brief Any checked list (throws InvalidParameter when it is not valid).
+  explicit TabletopPipeline(StepList steps);
 
-  /// Validates, then replaces the parameters (throws InvalidParameter, keeping the old ones).
+  /// \brief Validates, then makes the default list with these parameters (throws InvalidParameter,
+  /// keeping the old list).
   void setParams(const PipelineParams& params);
-  const PipelineParams& params() const { return params_; }
+  /// \brief Checks, then replaces the list (throws InvalidParameter, keeping the old one).
+  void setSteps(StepList steps);
+  const StepList& steps() const { return steps_; }
 
-  /// Runs every stage. Never throws for bad data: empty / all-NaN / no table give empty
+  /// \brief Runs every step. Never throws for bad data: empty / all-NaN / no table give empty
   /// objects and all-zero labels, with status saying why. out.labels has input.size() entries.
+  /// Without a reducing step in the list (voxel grid, crop, ...) out.cropped is `input` itself, held
+  /// without ownership: use the shared_ptr overload to keep the result past the input.
   template <typename PointT>
   void process(const pcl::PointCloud<PointT>& input, PipelineResult<PointT>& out) const;
 
+  /// \brief process() of a shared input: the result may share it, no copy.
+  template <typename PointT>
+  void process(const std::shared_ptr<const pcl::PointCloud<PointT>>& input, PipelineResult<PointT>& out) const;
+
+  /// \brief Every step on a frame, then finishFrame(): the same as process(), without the result struct.
+  template <typename PointT>
+  void run(Frame<PointT>& frame) const;
+
 private:
-  PipelineParams params_;
+  StepList steps_;
 };
 
 }  // namespace tabletop

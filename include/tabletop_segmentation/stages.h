@@ -46,6 +46,19 @@ std::vector<int> cropBoxIndices(const pcl::PointCloud<PointT>& input, const Crop
 template <typename PointT>
 void cropBox(const pcl::PointCloud<PointT>& input, const CropParams& params, pcl::PointCloud<PointT>& out);
 
+/// \brief Indices of the points kept by the outlier test (see OutlierRemovalParams), in order; points
+/// with a non-finite coordinate never pass. Work is bounded by mean_k (statistical) or
+/// min_neighbors (radius) neighbours per point.
+template <typename PointT>
+std::vector<int> outlierRemovalIndices(const pcl::PointCloud<PointT>& input, const OutlierRemovalParams& params);
+
+/// \brief Indices of the points whose `params.field` lies in [min, max] (outside with negative), in
+/// order; points with a non-finite coordinate or field never pass. Returns false, with `why`, when
+/// the point type has no such field.
+template <typename PointT>
+bool passthroughIndices(const pcl::PointCloud<PointT>& input, const PassthroughParams& params, std::vector<int>& out,
+                        std::string& why);
+
 /// \brief Normals (and curvature) for every point of input, oriented towards the viewpoint
 /// (input.sensor_origin_). Points without enough neighbours get NaN normals. If surface is
 /// non-null (and params.use_full_resolution_surface) neighbours are searched among its points.

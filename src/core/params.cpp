@@ -213,6 +213,15 @@ void validate(const ClusterParams& p)
          "is greater than clusters.max_cluster_size " + std::to_string(p.max_cluster_size));
 }
 
+void validate(const OutlierRemovalParams& p) { checkRanges("outlier_removal", p); }
+
+void validate(const PassthroughParams& p)
+{
+  checkRanges("passthrough", p);
+  if (p.min > p.max)
+    fail("passthrough", "min", formatNumber(p.min), "is greater than passthrough.max " + formatNumber(p.max));
+}
+
 void validate(const PipelineParams& p)
 {
   validate(p.voxel_grid);
@@ -241,6 +250,43 @@ void setParameter(PipelineParams& p, const std::string& stage, const std::string
   if (!s.found)
     throw InvalidParameter(stage + "." + name + ": unknown parameter");
 }
+
+template <class P>
+void setStageParameter(P& p, const std::string& where, const std::string& name, const std::string& value)
+{
+  Setter s{where, name, value};
+  p.visit(s);
+  if (!s.found)
+  {
+    std::string known;
+    for (const auto& n : parameterNames<P>())
+      known += (known.empty() ? "" : ", ") + n;
+    throw InvalidParameter(where + "." + name + ": unknown parameter (known: " + known + ")");
+  }
+}
+
+template <class P>
+std::vector<std::string> parameterNames()
+{
+  std::vector<std::string> names;
+  P p;
+  p.visit([&](auto&, const ParamInfo& i) { names.push_back(i.name); });
+  return names;
+}
+
+#define TABLETOP_INSTANTIATE_PARAMS(P)                                                                           \
+  template void setStageParameter<P>(P&, const std::string&, const std::string&, const std::string&);          \
+  template std::vector<std::string> parameterNames<P>();
+TABLETOP_INSTANTIATE_PARAMS(VoxelGridParams)
+TABLETOP_INSTANTIATE_PARAMS(CropParams)
+TABLETOP_INSTANTIATE_PARAMS(PassthroughParams)
+TABLETOP_INSTANTIATE_PARAMS(OutlierRemovalParams)
+TABLETOP_INSTANTIATE_PARAMS(NormalParams)
+TABLETOP_INSTANTIATE_PARAMS(PlaneParams)
+TABLETOP_INSTANTIATE_PARAMS(HullParams)
+TABLETOP_INSTANTIATE_PARAMS(PrismParams)
+TABLETOP_INSTANTIATE_PARAMS(ClusterParams)
+#undef TABLETOP_INSTANTIATE_PARAMS
 
 PipelineParams loadParamsYaml(const std::string& path)
 {

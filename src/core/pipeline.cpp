@@ -9,26 +9,6 @@
 
 namespace tabletop
 {
-namespace
-{
-
-class StageClock
-{
-public:
-  explicit StageClock(std::vector<StageTiming>& t) : timings_(t), last_(std::chrono::steady_clock::now()) {}
-  void lap(const char* name)
-  {
-    const auto now = std::chrono::steady_clock::now();
-    timings_.push_back({name, std::chrono::duration<double, std::milli>(now - last_).count()});
-    last_ = now;
-  }
-
-private:
-  std::vector<StageTiming>& timings_;
-  std::chrono::steady_clock::time_point last_;
-};
-
-}  // namespace
 
 template <typename PointT>
 void propagateLabels(const pcl::PointCloud<PointT>& input, const std::vector<int>& point_to_voxel,
@@ -107,91 +87,91 @@ void propagateLabelsByGrid(const pcl::PointCloud<PointT>& input, const pcl::Poin
   }
 }
 
-TabletopPipeline::TabletopPipeline(const PipelineParams& params) : params_(params) { validate(params_); }
+TabletopPipeline::TabletopPipeline(const PipelineParams& params) : steps_(StepList::defaults(params)) {}
 
-void TabletopPipeline::setParams(const PipelineParams& params)
+TabletopPipeline::TabletopPipeline(StepList steps) : steps_(std::move(steps)) { steps_.check(); }
+
+void TabletopPipeline::setParams(const PipelineParams& params) { steps_ = StepList::defaults(params); }
+
+void TabletopPipeline::setSteps(StepList steps)
 {
-  validate(params);
-  params_ = params;
+  steps.check();
+  steps_ = std::move(steps);
+}
+
+template <typename PointT>
+void TabletopPipeline::run(Frame<PointT>& frame) const
+{
+  for (const Step& step : steps_.steps())
+    runStep(step, frame);
+  finishFrame(frame);
+}
+
+namespace
+{
+
+/// The frame's piece, moved out when nobody else holds it (the runner made it), else copied.
+template <class T>
+void take(std::shared_ptr<const T>& piece, T& out)
+{
+  if (!piece)
+    out = T();
+  else if (piece.use_count() == 1)
+    out = std::move(const_cast<T&>(*piece));  // made non-const by make_shared in the step
+  else
+    out = *piece;
+  piece.reset();
+}
+
+template <class T>
+std::shared_ptr<const T> orEmpty(const std::shared_ptr<const T>& p)
+{
+  return p ? p : std::make_shared<const T>();
+}
+
+}  // namespace
+
+template <typename PointT>
+void TabletopPipeline::process(const std::shared_ptr<const pcl::PointCloud<PointT>>& input,
+                               PipelineResult<PointT>& out) const
+{
+  const auto start = std::chrono::steady_clock::now();
+  Frame<PointT> f = Frame<PointT>::begin(input);
+  for (const Step& step : steps_.steps())
+  {
+    if (step.type == StepType::Normals && !f.stopped)
+      out.cropped = f.points;
+    runStep(step, f);
+  }
+  finishFrame(f);
+  if (!f.normals)
+    out.cropped = f.points;
+  out.cropped = orEmpty(out.cropped);
+  out.voxels = orEmpty(f.voxels);
+  out.normals = orEmpty(f.normals);
+  take(f.plane, out.plane);
+  take(f.hull, out.hull);
+  take(f.selection, out.above);
+  take(f.clusters, out.clusters);
+  take(f.labels, out.labels);
+  take(f.objects, out.objects);
+  out.timings = std::move(f.timings);
+  out.status = f.status;
+  out.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
 
 template <typename PointT>
 void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineResult<PointT>& out) const
 {
-  const PipelineParams& P = params_;
-  const auto start = std::chrono::steady_clock::now();
-  out.timings.clear();
-  out.plane = TablePlane();
-  out.hull = TableHull();
-  out.above.clear();
-  out.clusters.clear();
-  out.objects.clear();
-  out.labels.assign(input.size(), 0u);
-  out.status = "ok";
-  StageClock clock(out.timings);
-
-  voxelGrid(input, P.voxel_grid, out.voxels);
-  clock.lap("voxel_grid");
-
-  // Crop the voxel centroids, remembering which voxel each kept point came from.
-  const std::vector<int> kept = cropBoxIndices(out.voxels.cloud, P.crop);
-  out.cropped.clear();
-  out.cropped.header = input.header;
-  out.cropped.sensor_origin_ = input.sensor_origin_;
-  out.cropped.sensor_orientation_ = input.sensor_orientation_;
-  out.cropped.reserve(kept.size());
-  for (int v : kept)
-    out.cropped.push_back(out.voxels.cloud[v]);
-  out.cropped.width = static_cast<uint32_t>(out.cropped.size());
-  out.cropped.height = 1;
-  clock.lap("crop");
-
-  estimateNormals(out.cropped, P.normals, out.normals, &input);
-  clock.lap("normals");
-
-  if (out.cropped.empty())
-  {
-    out.status = input.empty() ? "empty input" : "no valid points";
-    out.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    return;
-  }
-
-  out.plane = segmentTablePlane(out.normals, P.plane);
-  clock.lap("plane");
-  if (!out.plane.found)
-  {
-    out.status = "no table: " + out.plane.reason;
-    out.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    return;
-  }
-
-  out.hull = computeTableHull(out.normals, out.plane.inliers, out.plane, P.hull);
-  clock.lap("hull");
-
-  out.above = extractPrism(out.normals, out.plane, out.hull, P.prism);
-  clock.lap("prism");
-
-  if (!out.above.empty())  // (empty indices would mean "all points" to clusterObjects)
-    out.clusters = clusterObjects(out.normals, out.above, P.clusters, &out.plane);
-  clock.lap("clusters");
-
-  std::vector<uint32_t> voxel_labels(out.voxels.cloud.size(), 0u);
-  for (std::size_t k = 0; k < out.clusters.size(); ++k)
-    for (int i : out.clusters[k])
-      voxel_labels[kept[i]] = static_cast<uint32_t>(k + 1);
-  propagateLabels(input, out.voxels.point_to_voxel, voxel_labels, out.plane,
-                  static_cast<float>(0.5 * P.prism.height_min), out.labels);
-  clock.lap("labels");
-
-  out.objects = computeObjects(input, out.labels, static_cast<uint32_t>(out.clusters.size()), out.plane, out.hull);
-  clock.lap("objects");
-  if (out.clusters.empty())
-    out.status = "ok (no objects)";
-  out.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  // Held without ownership: the caller's cloud outlives this call.
+  process(std::shared_ptr<const pcl::PointCloud<PointT>>(&input, [](const pcl::PointCloud<PointT>*) {}), out);
 }
 
 #define TABLETOP_INSTANTIATE(T)                                                                                   \
   template void TabletopPipeline::process<T>(const pcl::PointCloud<T>&, PipelineResult<T>&) const;              \
+  template void TabletopPipeline::process<T>(const std::shared_ptr<const pcl::PointCloud<T>>&, PipelineResult<T>&) \
+      const;                                                                                                    \
+  template void TabletopPipeline::run<T>(Frame<T>&) const;                                                      \
   template void propagateLabels<T>(const pcl::PointCloud<T>&, const std::vector<int>&, const std::vector<uint32_t>&, \
                                    const TablePlane&, float, std::vector<uint32_t>&);
 TABLETOP_FOR_INPUT_TYPES(TABLETOP_INSTANTIATE)

@@ -1,20 +1,15 @@
-// tabletop_segmentation/TabletopSegmentation: the whole pipeline in one nodelet
-// (tabletop::TabletopPipeline::process). ~input -> the clusters stage's outputs (~objects, ~biggest,
-// ~labels, ~centroids, ~biggest_centroid, ~markers) and every stage's intermediates under
-// ~<stage>/... (voxel_grid/output, crop/output, normals/output, plane/{output,inliers,model,table},
-// hull/{output,polygon,table}, prism/{output,indices}). Parameters: one reconfigurable set per stage
-// in ~<stage>/ (the sections of config/tabletop.yaml).
-#include <tabletop_segmentation/ClustersConfig.h>
-#include <tabletop_segmentation/CropConfig.h>
-#include <tabletop_segmentation/HullConfig.h>
-#include <tabletop_segmentation/NormalsConfig.h>
-#include <tabletop_segmentation/PlaneConfig.h>
-#include <tabletop_segmentation/PrismConfig.h>
-#include <tabletop_segmentation/VoxelGridConfig.h>
+// tabletop_segmentation/TabletopSegmentation: a whole step list in one nodelet
+// (tabletop::TabletopPipeline). ~input -> the final outputs (~objects, ~biggest, ~labels, ~centroids,
+// ~biggest_centroid, ~markers) and the intermediates under ~<stage>/... (voxel_grid/output,
+// crop/output, normals/output, plane/{output,inliers,model,table}, hull/{output,polygon,table},
+// prism/{output,indices}). ~pipeline: the step list (config/pipelines/*.yaml; default: the list of
+// config/tabletop.yaml's stages); each step's parameters are reconfigurable in ~<step name>/.
 #include <tabletop_segmentation/nodelets/base.h>
 #include <tabletop_segmentation/nodelets/frames.h>
 #include <tabletop_segmentation/nodelets/results.h>
 #include <tabletop_segmentation/pipeline.h>
+
+#include "step_params_ros.h"
 
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PolygonStamped.h>
@@ -42,14 +37,19 @@ protected:
       use_frames_ = true;
     }
     viewpoint_.init(*nh_, *pnh_, getName());  // ~viewpoint_frame (unused when empty)
-    voxel_grid_ = makeParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>("voxel_grid", "voxel_grid");
-    crop_ = makeParams<CropParams, tabletop_segmentation::CropConfig>("crop", "crop");
-    normals_ = makeParams<NormalParams, tabletop_segmentation::NormalsConfig>("normals", "normals");
-    plane_ = makeParams<PlaneParams, tabletop_segmentation::PlaneConfig>("plane", "plane");
-    hull_ = makeParams<HullParams, tabletop_segmentation::HullConfig>("hull", "hull");
-    prism_ = makeParams<PrismParams, tabletop_segmentation::PrismConfig>("prism", "prism");
-    clusters_ = makeParams<ClusterParams, tabletop_segmentation::ClustersConfig>("clusters", "clusters");
-    validate(currentParams());
+    steps_ = loadStepListParam(*pnh_);  // throws InvalidParameter naming the step
+    if (!layout_request_.automatic)
+      steps_.check(layout_request_.layout);
+    for (const auto& note : steps_.notes())
+      NODELET_INFO("%s", note.c_str());
+    for (const Step& step : steps_.steps())
+    {
+      step_params_.push_back(makeStepParamsRos(step.type, step.name, ros::NodeHandle(*pnh_, step.name), config_mutex_));
+      StepParamsRos* raw = step_params_.back().get();
+      startLater([raw] { raw->start(); });
+    }
+    NODELET_INFO("pipeline: %s", steps_.describe().c_str());
+    currentSteps();  // every step's parameters valid together
   }
 
   void advertiseOutputs() override
@@ -73,18 +73,14 @@ protected:
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
-  PipelineParams currentParams()
+  /// The list with the parameters in force (taken under the lock; checked together).
+  StepList currentSteps()
   {
     boost::recursive_mutex::scoped_lock lock(config_mutex_);
-    PipelineParams p;
-    p.voxel_grid = voxel_grid_->get();
-    p.crop = crop_->get();
-    p.normals = normals_->get();
-    p.plane = plane_->get();
-    p.hull = hull_->get();
-    p.prism = prism_->get();
-    p.clusters = clusters_->get();
-    return p;
+    StepList list = steps_;
+    for (std::size_t i = 0; i < list.size(); ++i)
+      list.setParams(list[i].name, step_params_[i]->get());
+    return list;
   }
 
   void onCloud(const CloudMessageConstPtr& in_msg)
@@ -100,14 +96,13 @@ private:
       return;
     FrameTimer timer(stats_);
     publishAddress(*msg, true);
-    PipelineParams params = currentParams();
     AnyCloud in;
     bool ok = resolveInput(*msg, in);
     if (ok)
     {
       try
       {
-        const TabletopPipeline pipeline(params);  // the parameters were validated one by one already
+        const TabletopPipeline pipeline(currentSteps());  // the parameters were validated one by one already
         ok = visitInputTypes(in, [&](const auto& cloud) { run(pipeline, msg->header, cloud); });
         if (!ok)
           warnFrame("composite: input of type " + describe(in) + " has normals; expected xyz, xyzrgb or xyzi");
@@ -128,18 +123,18 @@ private:
   {
     using PointNT = typename WithNormal<PointT>::type;
     auto result = boost::make_shared<PipelineResult<PointT>>();
-    pipeline.process(*cloud, *result);
+    pipeline.process(std::shared_ptr<const pcl::PointCloud<PointT>>(cloud.get(), [cloud](const void*) {}), *result);
     if (result->status != "ok" && result->status != "ok (no objects)")
       warnFrame("composite: " + result->status);
     // Intermediates: aliases into the one result object, no copies.
-    voxel_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, &result->voxels.cloud))));
-    crop_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, &result->cropped))));
-    normals_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(result, &result->normals))));
+    voxel_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, &result->voxels->cloud))));
+    crop_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, result->cropped.get()))));
+    normals_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(result, result->normals.get()))));
     if (plane_output_pub_.getNumSubscribers() > 0)
     {
       auto inliers = boost::make_shared<pcl::PointCloud<PointNT>>();
       if (result->plane.found)
-        pcl::copyPointCloud(result->normals, result->plane.inliers, *inliers);
+        pcl::copyPointCloud(*result->normals, result->plane.inliers, *inliers);
       plane_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(inliers))));
     }
     auto indices = boost::make_shared<pcl_msgs::PointIndices>();
@@ -172,7 +167,7 @@ private:
     if (prism_output_pub_.getNumSubscribers() > 0)
     {
       auto above = boost::make_shared<pcl::PointCloud<PointNT>>();
-      pcl::copyPointCloud(result->normals, result->above, *above);
+      pcl::copyPointCloud(*result->normals, result->above, *above);
       prism_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(above))));
     }
     auto prism_indices = boost::make_shared<pcl_msgs::PointIndices>();
@@ -207,13 +202,8 @@ private:
     out_.publishEmpty(header, "invalid input");
   }
 
-  std::unique_ptr<ReconfigurableParams<VoxelGridParams, tabletop_segmentation::VoxelGridConfig>> voxel_grid_;
-  std::unique_ptr<ReconfigurableParams<CropParams, tabletop_segmentation::CropConfig>> crop_;
-  std::unique_ptr<ReconfigurableParams<NormalParams, tabletop_segmentation::NormalsConfig>> normals_;
-  std::unique_ptr<ReconfigurableParams<PlaneParams, tabletop_segmentation::PlaneConfig>> plane_;
-  std::unique_ptr<ReconfigurableParams<HullParams, tabletop_segmentation::HullConfig>> hull_;
-  std::unique_ptr<ReconfigurableParams<PrismParams, tabletop_segmentation::PrismConfig>> prism_;
-  std::unique_ptr<ReconfigurableParams<ClusterParams, tabletop_segmentation::ClustersConfig>> clusters_;
+  StepList steps_;  ///< the list's types and names (parameters: step_params_, one per step)
+  std::vector<std::unique_ptr<StepParamsRos>> step_params_;
   ros::Subscriber sub_;
   FinalOutputs out_;
   ros::Publisher voxel_pub_, crop_pub_, normals_pub_, plane_output_pub_, plane_inliers_pub_, plane_model_pub_,

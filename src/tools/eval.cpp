@@ -123,7 +123,13 @@ TimingSummary summarizeTimes(const std::string& name, std::vector<double> v)
 EvalReport evaluateDataset(const std::string& dir, const PipelineParams& params, const EvalOptions& options,
                            const std::function<void(const SceneResult&, std::size_t, std::size_t)>& on_scene)
 {
-  const TabletopPipeline pipeline(params);  // validates
+  return evaluateDataset(dir, StepList::defaults(params), options, on_scene);  // validates
+}
+
+EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const EvalOptions& options,
+                           const std::function<void(const SceneResult&, std::size_t, std::size_t)>& on_scene)
+{
+  const TabletopPipeline pipeline(steps);  // checks
   EvalReport report;
   std::vector<std::string> files = listLabelledPcds(dir, &report.skipped_unlabelled);
   if (options.limit > 0 && files.size() > options.limit) files.resize(options.limit);

@@ -3,6 +3,8 @@
 #include <tabletop_segmentation/eval.h>
 #include <tabletop_segmentation/params.h>
 
+#include "pipeline_options.h"
+
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -17,7 +19,8 @@ const char* const kTool = "tabletop_eval";
 void usage(std::ostream& os)
 {
   os << "usage: " << kTool
-     << " DATASET_DIR [--config FILE.yaml] [--csv OUT.csv] [--limit N] [--verbose]\n"
+     << " DATASET_DIR [--pipeline FILE.yaml | --steps A,B,C] [--config FILE.yaml] [--set STEP.PARAM=VALUE ...]\n"
+        "       [--csv OUT.csv] [--limit N] [--verbose]\n"
         "  Runs the pipeline on every .pcd of DATASET_DIR that has a `label` field (natural name order:\n"
         "  learn2 before learn10) and scores it against that ground truth (labels >= 20 are object\n"
         "  segments, 1..9 table; segments under 100 points ignored; match at IoU >= 0.5).\n"
@@ -25,7 +28,9 @@ void usage(std::ostream& os)
         "  under-segmented counts, % of table points labelled as object, F1 per mOSD category, and the\n"
         "  median and p95 time of each stage and of the whole. --csv writes one row per scene.\n"
         "  --verbose also lists, per scene, the missed / unmatched / split / merged segment labels.\n"
-        "  Exit: 0 ok, 1 no labelled scene or a scene could not be loaded, 2 usage, directory or config error.\n";
+        "  The pipeline:\n"
+     << tabletop::PipelineOptions::help()
+     << "  Exit: 0 ok, 1 no labelled scene or a scene could not be loaded, 2 usage, directory or config error.\n";
 }
 
 std::string csvField(const std::string& s)
@@ -95,7 +100,8 @@ std::string csvReport(const tabletop::EvalReport& rep)
 int main(int argc, char** argv)
 {
   tabletop::keepLargeBuffersMapped();
-  std::string dir, config, csv;
+  std::string dir, csv;
+  tabletop::PipelineOptions pipeline;
   std::size_t limit = 0;
   bool verbose = false;
   for (int i = 1; i < argc; ++i)
@@ -115,8 +121,6 @@ int main(int argc, char** argv)
       usage(std::cout);
       return 0;
     }
-    else if (a == "--config" || a == "-c")
-      config = value("--config");
     else if (a == "--csv")
       csv = value("--csv");
     else if (a == "--limit")
@@ -135,6 +139,18 @@ int main(int argc, char** argv)
       verbose = true;
     else if (a.size() > 1 && a[0] == '-')
     {
+      bool taken = false;
+      try
+      {
+        taken = pipeline.take(argc, argv, i);
+      }
+      catch (const std::exception& e)
+      {
+        std::cerr << kTool << ": " << e.what() << std::endl;
+        return 2;
+      }
+      if (taken)
+        continue;
       std::cerr << kTool << ": unknown option " << a << " (see --help)" << std::endl;
       return 2;
     }
@@ -152,21 +168,17 @@ int main(int argc, char** argv)
     return 2;
   }
 
-  tabletop::PipelineParams params;
-  if (!config.empty())
+  tabletop::StepList steps;
+  try
   {
-    try
-    {
-      params = tabletop::loadParamsYaml(config);
-    }
-    catch (const std::exception& e)
-    {
-      // loadParamsYaml's file errors already start with the path.
-      const std::string what = e.what();
-      std::cerr << kTool << ": " << (what.rfind(config, 0) == 0 ? what : config + ": " + what) << std::endl;
-      return 2;
-    }
+    steps = pipeline.build();
   }
+  catch (const std::exception& e)
+  {
+    std::cerr << kTool << ": " << e.what() << std::endl;
+    return 2;
+  }
+  std::printf("pipeline: %s\n", steps.describe().c_str());
 
   tabletop::EvalOptions options;
   options.limit = limit;
@@ -174,7 +186,7 @@ int main(int argc, char** argv)
   try
   {
     rep = tabletop::evaluateDataset(
-        dir, params, options,
+        dir, steps, options,
         [&](const tabletop::SceneResult& r, std::size_t i, std::size_t n)
         {
           if (!r.error.empty())
@@ -201,8 +213,7 @@ int main(int argc, char** argv)
   }
   catch (const std::exception& e)  // InvalidParameter from the pipeline's constructor
   {
-    std::cerr << kTool << ": " << (config.empty() ? std::string("parameters") : config) << ": " << e.what()
-              << std::endl;
+    std::cerr << kTool << ": " << e.what() << std::endl;
     return 2;
   }
 

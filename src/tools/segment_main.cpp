@@ -5,6 +5,8 @@
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
 
+#include "pipeline_options.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -27,21 +29,25 @@ const char* const kTool = "tabletop_segment";
 void usage(std::ostream& os)
 {
   os << "usage: " << kTool
-     << " --input SCENE.pcd|.ply [--input ...] [--output LABELS.pcd] [--config FILE.yaml]\n"
-        "       [--objects OBJECTS.json] [--quiet]\n"
+     << " --input SCENE.pcd|.ply [--input ...] [--output LABELS.pcd] [--objects OBJECTS.json] [--quiet]\n"
+        "       [--pipeline FILE.yaml | --steps A,B,C] [--config FILE.yaml] [--set STEP.PARAM=VALUE ...]\n"
         "  Finds the table and the objects on it. Inputs may also be given without --input, and may be\n"
         "  directories (their .pcd and .ply files). With one input file, --output and --objects are files;\n"
         "  with several inputs or a directory they are directories (created if missing) that receive\n"
         "  <name>_labels.pcd and <name>_objects.json per input.\n"
         "  The label PCD has fields x y z label (uint32: 0 = not an object, 1..N = objects) and the\n"
         "  input's width, height and point order. Without --output nothing is written.\n"
-        "  Exit: 0 ok, 1 an input could not be processed (nothing written for it), 2 usage or config error.\n";
+        "  --list-steps prints the step types and their parameters (doc/pipelines.md's reference).\n"
+        "  The pipeline:\n"
+     << tabletop::PipelineOptions::help()
+     << "  Exit: 0 ok, 1 an input could not be processed (nothing written for it), 2 usage or config error.\n";
 }
 
 struct Options
 {
   std::vector<std::string> inputs;
-  std::string output, config, objects;
+  std::string output, objects;
+  tabletop::PipelineOptions pipeline;
   bool quiet = false;
 };
 
@@ -98,7 +104,7 @@ void printResult(const std::string& name, const tabletop::LoadedCloud& cloud, co
         "table: plane %.4f %.4f %.4f %.4f (a b c d, m), axis (%.3f, %.3f, %.3f) %s, "
         "size %.2f x %.2f m, %zu inliers (of %zu downsampled points)\n",
         p.coefficients[0], p.coefficients[1], p.coefficients[2], p.coefficients[3], p.axis_used.x(), p.axis_used.y(),
-        p.axis_used.z(), p.axis_source.c_str(), r.hull.size.x(), r.hull.size.y(), p.inliers.size(), r.normals.size());
+        p.axis_used.z(), p.axis_source.c_str(), r.hull.size.x(), r.hull.size.y(), p.inliers.size(), r.normals->size());
   }
   else
   {
@@ -232,18 +238,33 @@ int main(int argc, char** argv)
       usage(std::cout);
       return 0;
     }
+    else if (a == "--list-steps")
+    {
+      std::cout << tabletop::stepReferenceMarkdown();
+      return 0;
+    }
     else if (a == "--input" || a == "-i")
       opt.inputs.push_back(value("--input"));
     else if (a == "--output" || a == "-o")
       opt.output = value("--output");
-    else if (a == "--config" || a == "-c")
-      opt.config = value("--config");
     else if (a == "--objects")
       opt.objects = value("--objects");
     else if (a == "--quiet" || a == "-q")
       opt.quiet = true;
     else if (a.size() > 1 && a[0] == '-')
     {
+      bool taken = false;
+      try
+      {
+        taken = opt.pipeline.take(argc, argv, i);
+      }
+      catch (const std::exception& e)
+      {
+        std::cerr << kTool << ": " << e.what() << std::endl;
+        return 2;
+      }
+      if (taken)
+        continue;
       std::cerr << kTool << ": unknown option " << a << " (see --help)" << std::endl;
       return 2;
     }
@@ -256,31 +277,21 @@ int main(int argc, char** argv)
     return 2;
   }
 
-  tabletop::PipelineParams params;
-  if (!opt.config.empty())
-  {
-    try
-    {
-      params = tabletop::loadParamsYaml(opt.config);
-    }
-    catch (const std::exception& e)
-    {
-      // loadParamsYaml's file errors already start with the path.
-      const std::string what = e.what();
-      std::cerr << kTool << ": " << (what.rfind(opt.config, 0) == 0 ? what : opt.config + ": " + what) << std::endl;
-      return 2;
-    }
-  }
   std::unique_ptr<tabletop::TabletopPipeline> pipeline;
   try
   {
-    pipeline = std::make_unique<tabletop::TabletopPipeline>(params);
+    pipeline = std::make_unique<tabletop::TabletopPipeline>(opt.pipeline.build());
   }
   catch (const std::exception& e)
   {
-    std::cerr << kTool << ": " << (opt.config.empty() ? std::string("parameters") : opt.config) << ": " << e.what()
-              << std::endl;
+    std::cerr << kTool << ": " << e.what() << std::endl;
     return 2;
+  }
+  if (!opt.quiet)
+  {
+    std::printf("pipeline: %s\n", pipeline->steps().describe().c_str());
+    for (const auto& note : pipeline->steps().notes())
+      std::printf("  note: %s\n", note.c_str());
   }
 
   // Expand directories.

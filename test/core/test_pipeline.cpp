@@ -210,7 +210,8 @@ TEST(Pipeline, InvalidParametersAreRefusedAndOldOnesKept)
   EXPECT_THROW(tabletop::TabletopPipeline{bad}, tabletop::InvalidParameter);
   tabletop::TabletopPipeline pipe;
   EXPECT_THROW(pipe.setParams(bad), tabletop::InvalidParameter);
-  EXPECT_DOUBLE_EQ(pipe.params().voxel_grid.leaf_y, tabletop::VoxelGridParams().leaf_y);
+  EXPECT_DOUBLE_EQ(std::get<tabletop::VoxelGridParams>(pipe.steps().find("voxel_grid")->params).leaf_y,
+                   tabletop::VoxelGridParams().leaf_y);
 }
 
 TEST(Pipeline, LabelsByGridMatchLabelsByVoxelIndex)
@@ -228,12 +229,13 @@ TEST(Pipeline, LabelsByGridMatchLabelsByVoxelIndex)
   for (std::size_t k = 0; k < r.clusters.size(); ++k)
     for (int i : r.clusters[k])
     {
-      labelled.push_back(r.normals[i]);
+      labelled.push_back((*r.normals)[i]);
       vl.push_back(static_cast<uint32_t>(k + 1));
     }
   std::vector<uint32_t> by_grid;
-  tabletop::propagateLabelsByGrid(scene.cloud, labelled, vl, pipe.params().voxel_grid, r.plane,
-                                  static_cast<float>(0.5 * pipe.params().prism.height_min), by_grid);
+  const tabletop::PipelineParams defaults;
+  tabletop::propagateLabelsByGrid(scene.cloud, labelled, vl, defaults.voxel_grid, r.plane,
+                                  static_cast<float>(0.5 * defaults.prism.height_min), by_grid);
   EXPECT_EQ(by_grid, r.labels);
 }
 

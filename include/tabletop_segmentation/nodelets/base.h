@@ -140,6 +140,9 @@ protected:
     return params;
   }
 
+  /// \brief Runs `start` once every parameter of the nodelet proved valid (a reconfigure server).
+  void startLater(std::function<void()> start) { starters_.push_back(std::move(start)); }
+
   boost::recursive_mutex config_mutex_;  ///< shared by every reconfigure server of the nodelet
   LayoutRequest layout_request_;         ///< ~point_type
   bool approximate_sync_ = false;        ///< ~approximate_sync

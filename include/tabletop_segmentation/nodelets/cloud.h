@@ -26,6 +26,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <variant>
@@ -126,7 +127,9 @@ struct CloudMessage
       raw(other.raw),
       error(other.error),
       decoded_layout(other.decoded_layout),
-      lineage(other.lineage)
+      lineage(other.lineage),
+      frame(other.frame),
+      frame_layout(other.frame_layout)
   {
     track(true);
   }
@@ -139,6 +142,8 @@ struct CloudMessage
     error = other.error;
     decoded_layout = other.decoded_layout;
     lineage = other.lineage;
+    frame = other.frame;
+    frame_layout = other.frame_layout;
     std::lock_guard<std::mutex> lock(wire_mutex_);
     wire_.reset();
     return *this;
@@ -153,6 +158,11 @@ struct CloudMessage
   /// two); `raw` then holds the PointCloud2's header and fields but not its bytes. -1 otherwise.
   int decoded_layout = -1;
   VoxelLineage lineage;     ///< in process only (see VoxelLineage)
+  /// In process only: the step-list frame (tabletop::Frame<PointT>, steps.h) whose working cloud
+  /// `cloud` is, for PointT of the PointLayout frame_layout; null when the cloud came over the wire
+  /// or from a nodelet that is no step (the next step then starts a frame from the cloud).
+  std::shared_ptr<const void> frame;
+  int frame_layout = -1;
 
   /// \brief The cloud as a PointCloud2 with `header`; converted once, on first use (serialization only).
   const sensor_msgs::PointCloud2& wire() const;

@@ -1,0 +1,349 @@
+// runStep(): what each step type does to a frame. One implementation for the offline tools, the
+// composite nodelet and the chain's step nodelets.
+#include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/steps.h>
+
+#include "point_access.h"
+
+#include <pcl/common/io.h>
+
+#include <chrono>
+
+namespace tabletop
+{
+namespace
+{
+
+template <class T>
+using Ptr = std::shared_ptr<const T>;
+
+template <typename PointT>
+void stop(Frame<PointT>& f, const std::string& why)
+{
+  f.stopped = true;
+  f.status = why;
+}
+
+/// The points of `cloud` at `kept`, in that order, with its header and viewpoint.
+template <typename PointT>
+Ptr<pcl::PointCloud<PointT>> subCloud(const pcl::PointCloud<PointT>& cloud, const std::vector<int>& kept)
+{
+  auto out = std::make_shared<pcl::PointCloud<PointT>>();
+  out->header = cloud.header;
+  out->sensor_origin_ = cloud.sensor_origin_;
+  out->sensor_orientation_ = cloud.sensor_orientation_;
+  out->reserve(kept.size());
+  for (int i : kept)
+    out->push_back(cloud[i]);
+  out->width = static_cast<uint32_t>(out->size());
+  out->height = 1;
+  return out;
+}
+
+/// Working point i of the frame after a filter kept `kept` (indices into the working cloud) is the
+/// base point origin[kept[i]].
+template <typename PointT>
+Ptr<std::vector<int>> composeOrigin(const Frame<PointT>& f, const std::vector<int>& kept)
+{
+  auto origin = std::make_shared<std::vector<int>>(kept.size());
+  for (std::size_t i = 0; i < kept.size(); ++i)
+    (*origin)[i] = f.origin ? (*f.origin)[kept[i]] : kept[i];
+  return origin;
+}
+
+/// A filter step: `indicesOf(cloud)` gives the indices of the kept points of a cloud (or false and a
+/// reason). Before a table the working cloud shrinks to the kept points; from a table on (whose
+/// inliers index the working cloud) the selection shrinks instead, and the cloud stays as it is.
+template <typename PointT, class IndicesOf>
+void filterStep(Frame<PointT>& f, const char* what, IndicesOf&& indicesOf)
+{
+  std::string why;
+  auto apply = [&](const auto& cloud) {
+    using CloudT = std::decay_t<decltype(cloud)>;
+    std::vector<int> kept;
+    if (f.plane || f.selection)
+    {
+      // Filter the selected points only, then map back.
+      std::vector<int> sel;
+      if (f.selection)
+        sel = *f.selection;
+      else
+      {
+        sel.resize(cloud.size());
+        for (std::size_t i = 0; i < sel.size(); ++i)
+          sel[i] = static_cast<int>(i);
+      }
+      const Ptr<CloudT> part = subCloud(cloud, sel);
+      if (!indicesOf(*part, kept, why))
+        return false;
+      auto narrowed = std::make_shared<std::vector<int>>(kept.size());
+      for (std::size_t i = 0; i < kept.size(); ++i)
+        (*narrowed)[i] = sel[kept[i]];
+      f.selection = narrowed;
+      return true;
+    }
+    if (!indicesOf(cloud, kept, why))
+      return false;
+    f.origin = composeOrigin(f, kept);
+    using P = typename CloudT::PointType;
+    if constexpr (std::is_same_v<P, PointT>)
+      f.points = subCloud(cloud, kept);
+    else
+      f.normals = subCloud(cloud, kept);
+    return true;
+  };
+  const bool ok = f.normals ? apply(*f.normals) : apply(*f.points);
+  if (!ok)
+    stop(f, std::string(what) + ": " + why);
+}
+
+/// Full-resolution labels: each input point takes the label of its base point, unless it lies
+/// lower than frame.label_min_height above the table.
+template <typename PointT>
+void labelInput(const Frame<PointT>& f, const std::vector<std::vector<int>>& clusters, std::vector<uint32_t>& labels)
+{
+  const pcl::PointCloud<PointT>& input = *f.input;
+  std::vector<uint32_t> base_labels(f.base_size, 0u);
+  for (std::size_t k = 0; k < clusters.size(); ++k)
+    for (int i : clusters[k])
+    {
+      const int b = f.origin ? (*f.origin)[i] : i;
+      if (b >= 0 && static_cast<std::size_t>(b) < base_labels.size())
+        base_labels[b] = static_cast<uint32_t>(k + 1);
+    }
+  if (f.input_to_base && f.plane)
+  {
+    // The common case (a voxel grid, then a table): the same loop as propagateLabels.
+    propagateLabels(input, *f.input_to_base, base_labels, *f.plane, f.label_min_height, labels);
+    return;
+  }
+  labels.assign(input.size(), 0u);
+  const bool height_test = f.plane && std::isfinite(f.label_min_height);
+  const Eigen::Vector4f coefficients = f.plane ? f.plane->coefficients : Eigen::Vector4f::Zero();
+  const Eigen::Vector3f n = coefficients.head<3>();
+  const float d = coefficients[3];
+  for (std::size_t j = 0; j < input.size(); ++j)
+  {
+    const int b = f.input_to_base ? (j < f.input_to_base->size() ? (*f.input_to_base)[j] : -1) : static_cast<int>(j);
+    if (b < 0 || static_cast<std::size_t>(b) >= base_labels.size() || base_labels[b] == 0)
+      continue;
+    const PointT& p = input[j];
+    if (height_test && !(n.x() * p.x + n.y() * p.y + n.z() * p.z + d >= f.label_min_height))
+      continue;
+    labels[j] = base_labels[b];
+  }
+}
+
+template <typename PointT>
+void clustersStep(Frame<PointT>& f, const ClusterParams& params)
+{
+  using PointNT = typename WithNormal<PointT>::type;
+  auto clusters = std::make_shared<std::vector<std::vector<int>>>();
+  const bool empty_selection = f.selection && f.selection->empty();  // (empty indices mean "all points")
+  if (!empty_selection)
+  {
+    const std::vector<int> no_indices;
+    const std::vector<int>& indices = f.selection ? *f.selection : no_indices;
+    const TablePlane* plane = f.plane.get();
+    if (f.normals)
+      *clusters = clusterObjects(*f.normals, indices, params, plane);
+    else
+    {
+      // Without normals there is nothing to refine with: plain Euclidean clusters.
+      pcl::PointCloud<PointNT> points;
+      pcl::copyPointCloud(*f.points, points);
+      ClusterParams plain = params;
+      plain.refine = false;
+      *clusters = clusterObjects(points, indices, plain, plane);
+    }
+  }
+  const auto lap = std::chrono::steady_clock::now();
+  auto labels = std::make_shared<std::vector<uint32_t>>();
+  labelInput(f, *clusters, *labels);
+  const auto lap2 = std::chrono::steady_clock::now();
+  TablePlane plane;
+  TableHull hull;
+  if (f.plane)
+    plane = *f.plane;
+  else
+  {
+    // No table: the boxes take the camera's usual up (-y) as their z.
+    plane.coefficients = Eigen::Vector4f(0.f, -1.f, 0.f, 0.f);
+  }
+  if (f.hull)
+    hull = *f.hull;
+  auto objects = std::make_shared<std::vector<ObjectInfo>>(
+      computeObjects(*f.input, *labels, static_cast<uint32_t>(clusters->size()), plane, hull));
+  const auto end = std::chrono::steady_clock::now();
+  // The step's own timing is the clustering; labels and objects get theirs.
+  f.timings.push_back({"labels", std::chrono::duration<double, std::milli>(lap2 - lap).count()});
+  f.timings.push_back({"objects", std::chrono::duration<double, std::milli>(end - lap2).count()});
+  if (clusters->empty())
+    f.status = "ok (no objects)";
+  f.clusters = clusters;
+  f.labels = labels;
+  f.objects = objects;
+}
+
+template <typename PointT>
+void run(const Step& step, Frame<PointT>& f)
+{
+  using PointNT = typename WithNormal<PointT>::type;
+  switch (step.type)
+  {
+    case StepType::VoxelGrid:
+    {
+      const auto& p = std::get<VoxelGridParams>(step.params);
+      auto result = std::make_shared<VoxelGridResult<PointT>>();
+      voxelGrid(*f.points, p, *result);
+      const Ptr<VoxelGridResult<PointT>> held = result;
+      if (f.points == f.input && !f.origin)
+        f.input_to_base = Ptr<std::vector<int>>(held, &held->point_to_voxel);
+      else
+      {
+        // The voxel grid ran on an already reduced cloud: input point -> old base -> working
+        // point -> voxel.
+        std::vector<int> base_to_working(f.base_size, -1);
+        for (std::size_t i = 0; i < f.points->size(); ++i)
+        {
+          const int b = f.origin ? (*f.origin)[i] : static_cast<int>(i);
+          if (b >= 0 && static_cast<std::size_t>(b) < base_to_working.size())
+            base_to_working[b] = static_cast<int>(i);
+        }
+        auto map = std::make_shared<std::vector<int>>(f.input->size(), -1);
+        for (std::size_t j = 0; j < map->size(); ++j)
+        {
+          const int b = f.input_to_base ? (*f.input_to_base)[j] : static_cast<int>(j);
+          const int w = b >= 0 && static_cast<std::size_t>(b) < base_to_working.size() ? base_to_working[b] : -1;
+          (*map)[j] = w >= 0 ? held->point_to_voxel[w] : -1;
+        }
+        f.input_to_base = map;
+      }
+      f.base_size = held->cloud.size();
+      f.origin.reset();
+      f.voxels = held;
+      f.points = Ptr<pcl::PointCloud<PointT>>(held, &held->cloud);
+      break;
+    }
+    case StepType::Crop:
+    {
+      const auto& p = std::get<CropParams>(step.params);
+      filterStep(f, "crop", [&](const auto& cloud, std::vector<int>& kept, std::string&) {
+        kept = cropBoxIndices(cloud, p);
+        return true;
+      });
+      break;
+    }
+    case StepType::Passthrough:
+    {
+      const auto& p = std::get<PassthroughParams>(step.params);
+      filterStep(f, "passthrough", [&](const auto& cloud, std::vector<int>& kept, std::string& why) {
+        return passthroughIndices(cloud, p, kept, why);
+      });
+      break;
+    }
+    case StepType::OutlierRemoval:
+    {
+      const auto& p = std::get<OutlierRemovalParams>(step.params);
+      filterStep(f, "outlier_removal", [&](const auto& cloud, std::vector<int>& kept, std::string&) {
+        kept = outlierRemovalIndices(cloud, p);
+        return true;
+      });
+      break;
+    }
+    case StepType::Normals:
+    {
+      const auto& p = std::get<NormalParams>(step.params);
+      auto normals = std::make_shared<pcl::PointCloud<PointNT>>();
+      estimateNormals(*f.points, p, *normals, f.input.get());
+      f.normals = normals;
+      break;
+    }
+    case StepType::Plane:
+    {
+      auto plane = std::make_shared<TablePlane>(segmentTablePlane(*f.normals, std::get<PlaneParams>(step.params)));
+      if (!plane->found)
+      {
+        stop(f, "no table: " + plane->reason);
+        break;
+      }
+      f.plane = plane;
+      break;
+    }
+    case StepType::Hull:
+    {
+      const auto& p = std::get<HullParams>(step.params);
+      auto hull = std::make_shared<TableHull>(f.normals ? computeTableHull(*f.normals, f.plane->inliers, *f.plane, p)
+                                                        : computeTableHull(*f.points, f.plane->inliers, *f.plane, p));
+      f.hull = hull;
+      break;
+    }
+    case StepType::Prism:
+    {
+      const auto& p = std::get<PrismParams>(step.params);
+      auto above = std::make_shared<std::vector<int>>(f.normals ? extractPrism(*f.normals, *f.plane, *f.hull, p)
+                                                                : extractPrism(*f.points, *f.plane, *f.hull, p));
+      f.selection = above;
+      f.label_min_height = static_cast<float>(0.5 * p.height_min);
+      break;
+    }
+    case StepType::Clusters:
+      clustersStep(f, std::get<ClusterParams>(step.params));
+      break;
+  }
+}
+
+}  // namespace
+
+template <typename PointT>
+void runStep(const Step& step, Frame<PointT>& f)
+{
+  if (f.stopped)
+    return;
+  if (!f.input || !f.points)
+  {
+    stop(f, step.name + ": no input cloud");
+    return;
+  }
+  const unsigned missing = step.info().needs & ~f.capabilities();
+  if (missing)
+  {
+    stop(f, step.name + ": the frame has no " + describeCapabilities(missing));
+    return;
+  }
+  if (step.params.index() != static_cast<std::size_t>(step.type))
+  {
+    stop(f, step.name + ": parameters of another step type");
+    return;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const std::size_t timing_slot = f.timings.size();
+  run(step, f);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  // Clusters add "labels" and "objects" after their own entry: the step's entry comes first.
+  double others = 0;
+  for (std::size_t i = timing_slot; i < f.timings.size(); ++i)
+    others += f.timings[i].ms;
+  f.timings.insert(f.timings.begin() + static_cast<std::ptrdiff_t>(timing_slot), StageTiming{step.name, ms - others});
+  if (!f.stopped && f.size() == 0 && step.type != StepType::Clusters && !f.selection)
+    stop(f, f.input->empty() ? "empty input" : "no valid points");
+}
+
+template <typename PointT>
+void finishFrame(Frame<PointT>& f)
+{
+  if (!f.labels)
+    f.labels = std::make_shared<std::vector<uint32_t>>(f.input ? f.input->size() : 0u, 0u);
+  if (!f.objects)
+    f.objects = std::make_shared<std::vector<ObjectInfo>>();
+  if (!f.clusters)
+    f.clusters = std::make_shared<std::vector<std::vector<int>>>();
+}
+
+#define TABLETOP_INSTANTIATE(T)                           \
+  template void runStep<T>(const Step&, Frame<T>&); \
+  template void finishFrame<T>(Frame<T>&);
+TABLETOP_FOR_INPUT_TYPES(TABLETOP_INSTANTIATE)
+#undef TABLETOP_INSTANTIATE
+
+}  // namespace tabletop
