@@ -28,6 +28,7 @@ struct SceneResult
   SceneScore score;
   std::vector<StageTiming> timings;  ///< per stage, milliseconds
   double total_ms = 0.0;
+  uint64_t labels_hash = 0;          ///< labelsHash() of the predicted labels
 };
 
 /// \brief Median and 95th percentile (nearest rank) of one stage's time over the scenes, milliseconds.
@@ -54,7 +55,12 @@ struct EvalReport
   std::vector<TimingSummary> timings;      ///< per stage in pipeline order, then "total"
   std::size_t failed = 0;                  ///< scenes that could not be loaded
   std::size_t skipped_unlabelled = 0;      ///< .pcd files without a label field
+  uint64_t labels_hash = 0;                ///< the scenes' labels_hash folded in order: same labels, same hash
 };
+
+/// \brief FNV-1a (64 bit) of the labels' little-endian bytes, continuing from `seed` (so scenes fold
+/// in order). Identical labels give identical hashes; a change in any label changes it.
+uint64_t labelsHash(const std::vector<uint32_t>& labels, uint64_t seed = 14695981039346656037ull);
 
 /// \brief What evaluateDataset does besides the defaults.
 struct EvalOptions

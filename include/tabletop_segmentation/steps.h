@@ -128,10 +128,14 @@ public:
   /// \brief A list from YAML text: either a sequence of steps or a map with a `pipeline` sequence.
   /// The map may also hold sections named after steps (`clusters: {tolerance: 0.015}`, the layout of
   /// config/tabletop.yaml), applied over the list's own values. `where` names the source in messages.
-  static StepList fromYaml(const std::string& yaml_text, const std::string& where = "pipeline");
+  /// `base_sections` (YAML text of sections, e.g. a --config file, named `base_where`) sets the steps
+  /// of the same name below the list's own values: defaults < base sections < list < its sections.
+  static StepList fromYaml(const std::string& yaml_text, const std::string& where = "pipeline",
+                           const std::string& base_sections = "", const std::string& base_where = "");
 
   /// \brief fromYaml() of a file's contents (std::runtime_error when it cannot be read).
-  static StepList fromFile(const std::string& path);
+  static StepList fromFile(const std::string& path, const std::string& base_sections = "",
+                           const std::string& base_where = "");
 
   /// \brief A list of step types with default parameters, e.g. "voxel_grid,crop,clusters".
   static StepList fromNames(const std::string& comma_separated);
@@ -182,6 +186,7 @@ public:
 
 private:
   Step* findMutable(const std::string& name);
+  void applySectionsUnchecked(const std::string& yaml_text, const std::string& where);
   std::vector<Step> steps_;
 };
 

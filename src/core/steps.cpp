@@ -117,7 +117,8 @@ Step makeStep(const std::string& type_name, const std::string& name, const std::
   return s;
 }
 
-Step parseStep(const YAML::Node& item, std::size_t pos, const std::string& where)
+/// One step of a list: its type and name, and (in `params`) the parameters it gives, applied later.
+Step parseStep(const YAML::Node& item, std::size_t pos, const std::string& where, YAML::Node& params)
 {
   const std::string at = where + " step " + std::to_string(pos + 1);
   if (item.IsScalar())
@@ -125,7 +126,6 @@ Step parseStep(const YAML::Node& item, std::size_t pos, const std::string& where
   if (!item.IsMap())
     throw InvalidParameter(at + ": expected TYPE, {TYPE: {params}} or {name: NAME, TYPE: {params}}");
   std::string name, type;
-  YAML::Node params;
   for (const auto& kv : item)
   {
     const std::string key = kv.first.as<std::string>();
@@ -143,18 +143,20 @@ Step parseStep(const YAML::Node& item, std::size_t pos, const std::string& where
   if (type.empty())
     throw InvalidParameter(at + ": no step type (only a name)");
   Step s = makeStep(type, name, at);
-  const std::string at_named = at + " '" + s.name + "'";
-  if (params && !params.IsNull())
-  {
-    if (!params.IsMap())
-      throw InvalidParameter(at_named + ": the parameters of " + type + " must be a map ({param: value})");
-    for (const auto& kv : params)
-    {
-      const std::string key = kv.first.as<std::string>();
-      withPrefix(at_named, [&] { setFromText(s, key, scalarText(kv.second, s.name + "." + key)); });
-    }
-  }
+  if (params && !params.IsNull() && !params.IsMap())
+    throw InvalidParameter(at + " '" + s.name + "': the parameters of " + type + " must be a map ({param: value})");
   return s;
+}
+
+void applyParams(Step& s, const YAML::Node& params, const std::string& at)
+{
+  if (!params || params.IsNull())
+    return;
+  for (const auto& kv : params)
+  {
+    const std::string key = kv.first.as<std::string>();
+    withPrefix(at, [&] { setFromText(s, key, scalarText(kv.second, s.name + "." + key)); });
+  }
 }
 
 std::string numberText(double v)
@@ -269,7 +271,8 @@ StepList StepList::defaults(const PipelineParams& p)
   return list;
 }
 
-StepList StepList::fromYaml(const std::string& text, const std::string& where)
+StepList StepList::fromYaml(const std::string& text, const std::string& where, const std::string& base_sections,
+                            const std::string& base_where)
 {
   const YAML::Node root = parseText(text, where);
   // (const nodes throughout: assigning one yaml-cpp node to another rebinds what the first refers to)
@@ -281,11 +284,18 @@ StepList StepList::fromYaml(const std::string& text, const std::string& where)
   if (seq.size() == 0)
     throw InvalidParameter(where + ": the list of steps is empty");
   StepList list;
+  std::vector<YAML::Node> inline_params(seq.size());
   for (std::size_t i = 0; i < seq.size(); ++i)
-    list.steps_.push_back(parseStep(seq[i], i, where));
+    list.steps_.push_back(parseStep(seq[i], i, where, inline_params[i]));
+  // Lowest first: the core's defaults, the base sections (a config file), the list's own values,
+  // then the sections next to the list.
+  if (!base_sections.empty())
+    list.applySectionsUnchecked(base_sections, base_where);
+  for (std::size_t i = 0; i < list.steps_.size(); ++i)
+    applyParams(list.steps_[i], inline_params[i],
+                where + " step " + std::to_string(i + 1) + " '" + list.steps_[i].name + "'");
   if (root.IsMap())
   {
-    // Sections next to the list (config/tabletop.yaml's layout) set the steps of the same name.
     for (const auto& kv : root)
     {
       const std::string key = kv.first.as<std::string>();
@@ -295,20 +305,20 @@ StepList StepList::fromYaml(const std::string& text, const std::string& where)
         throw InvalidParameter(where + ": '" + key + "' is neither 'pipeline' nor the name of one of its steps (" +
                                list.describe() + ")");
     }
-    list.applySections(text, where);
+    list.applySectionsUnchecked(text, where);
   }
   list.check();
   return list;
 }
 
-StepList StepList::fromFile(const std::string& path)
+StepList StepList::fromFile(const std::string& path, const std::string& base_sections, const std::string& base_where)
 {
   std::ifstream in(path);
   if (!in)
     throw std::runtime_error(path + ": cannot read the file");
   std::stringstream ss;
   ss << in.rdbuf();
-  return fromYaml(ss.str(), path);
+  return fromYaml(ss.str(), path, base_sections, base_where);
 }
 
 StepList StepList::fromNames(const std::string& comma_separated)
@@ -366,29 +376,30 @@ void StepList::set(const std::string& step, const std::string& param, const std:
 
 void StepList::applySections(const std::string& text, const std::string& where)
 {
+  StepList candidate = *this;
+  candidate.applySectionsUnchecked(text, where);
+  candidate.check();
+  *this = std::move(candidate);
+}
+
+void StepList::applySectionsUnchecked(const std::string& text, const std::string& where)
+{
   const YAML::Node root = parseText(text, where);
   if (!root || root.IsNull())
     return;
   if (!root.IsMap())
     throw InvalidParameter(where + ": expected a map of sections (step name: {param: value})");
   const YAML::Node sections = root["tabletop"] && root["tabletop"].IsMap() ? root["tabletop"] : root;
-  StepList candidate = *this;
   for (const auto& kv : sections)
   {
     const std::string key = kv.first.as<std::string>();
-    Step* s = candidate.findMutable(key);
+    Step* s = findMutable(key);
     if (!s || key == "pipeline")
       continue;
     if (!kv.second.IsMap())
       throw InvalidParameter(where + ": section '" + key + "' must be a map of parameters");
-    for (const auto& p : kv.second)
-    {
-      const std::string param = p.first.as<std::string>();
-      withPrefix(where, [&] { setFromText(*s, param, scalarText(p.second, key + "." + param)); });
-    }
+    applyParams(*s, kv.second, where);
   }
-  candidate.check();
-  *this = std::move(candidate);
 }
 
 void StepList::check() const

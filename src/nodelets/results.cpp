@@ -119,6 +119,21 @@ void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane
   hull.size = Eigen::Vector2f(float(msg.size_x), float(msg.size_y));
 }
 
+geometry_msgs::PolygonStampedPtr toPolygonMessage(const std_msgs::Header& header, const TableHull& hull)
+{
+  auto polygon = boost::make_shared<geometry_msgs::PolygonStamped>();
+  polygon->header = header;
+  for (const auto& v : hull.vertices)
+  {
+    geometry_msgs::Point32 q;
+    q.x = v.x();
+    q.y = v.y();
+    q.z = v.z();
+    polygon->polygon.points.push_back(q);
+  }
+  return polygon;
+}
+
 tabletop_segmentation::Object toObjectMessage(const std_msgs::Header& header, const ObjectInfo& o)
 {
   tabletop_segmentation::Object m;

@@ -62,6 +62,7 @@ protected:
       throw InvalidParameter(pnh_->resolveName("step_type") + ": unknown step type '" + type_name + "'");
     const std::string full = getName();
     name_ = full.substr(full.rfind('/') + 1);
+    mark_out_ = name_ + "_out";
     type_ = info->type;
     pnh_->param("final", final_, false);
     params_ = makeStepParamsRos(type_, name_, *pnh_, config_mutex_);
@@ -190,6 +191,7 @@ private:
     out->frame = std::make_shared<const Frame<PointT>>(std::move(frame));
     publishAddress(*out, false);
     pub_.publish(CloudMessageConstPtr(out));
+    traceMark(mark_out_.c_str(), header);
   }
 
   template <typename PointT>
@@ -216,17 +218,7 @@ private:
     {
       const TablePlane plane = f.plane ? *f.plane : TablePlane();
       const TableHull hull = f.hull ? *f.hull : TableHull();
-      auto polygon = boost::make_shared<geometry_msgs::PolygonStamped>();
-      polygon->header = header;
-      for (const auto& v : hull.vertices)
-      {
-        geometry_msgs::Point32 q;
-        q.x = v.x();
-        q.y = v.y();
-        q.z = v.z();
-        polygon->polygon.points.push_back(q);
-      }
-      polygon_pub_.publish(polygon);
+      polygon_pub_.publish(toPolygonMessage(header, hull));
       table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, plane, hull)));
     }
     else if (type_ == StepType::Prism)
@@ -257,7 +249,7 @@ private:
     pub_.publish(CloudMessageConstPtr(out));
   }
 
-  std::string name_;
+  std::string name_, mark_out_;  ///< the step's name; its latency-trace mark at the exit
   StepType type_ = StepType::VoxelGrid;
   bool final_ = false;
   std::unique_ptr<StepParamsRos> params_;

@@ -148,19 +148,10 @@ private:
     plane_model_pub_.publish(model);
     plane_table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, TableHull())));
 
-    auto polygon = boost::make_shared<geometry_msgs::PolygonStamped>();
-    polygon->header = header;
     auto vertices = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
     for (const auto& v : result->hull.vertices)
-    {
-      geometry_msgs::Point32 q;
-      q.x = v.x();
-      q.y = v.y();
-      q.z = v.z();
-      polygon->polygon.points.push_back(q);
       vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
-    }
-    hull_polygon_pub_.publish(polygon);
+    hull_polygon_pub_.publish(toPolygonMessage(header, result->hull));
     hull_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<pcl::PointXYZ>(header, CloudConstPtr<pcl::PointXYZ>(vertices))));
     hull_table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, result->hull)));
 

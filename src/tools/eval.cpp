@@ -107,6 +107,17 @@ std::vector<std::string> listLabelledPcds(const std::string& dir, std::size_t* u
   return out;
 }
 
+uint64_t labelsHash(const std::vector<uint32_t>& labels, uint64_t h)
+{
+  for (uint32_t l : labels)
+    for (int b = 0; b < 4; ++b)
+    {
+      h ^= (l >> (8 * b)) & 0xffu;
+      h *= 1099511628211ull;
+    }
+  return h;
+}
+
 TimingSummary summarizeTimes(const std::string& name, std::vector<double> v)
 {
   TimingSummary s;
@@ -131,6 +142,7 @@ EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const 
 {
   const TabletopPipeline pipeline(steps);  // checks
   EvalReport report;
+  report.labels_hash = labelsHash({});
   std::vector<std::string> files = listLabelledPcds(dir, &report.skipped_unlabelled);
   if (options.limit > 0 && files.size() > options.limit) files.resize(options.limit);
 
@@ -159,6 +171,7 @@ EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const 
                        r.timings = result.timings;
                        r.total_ms = result.total_ms;
                        r.score = scoreScene(cloud.labels, result.labels, options.metric);
+                       r.labels_hash = labelsHash(result.labels);
                      });
     }
     catch (const std::exception& e)  // CloudIoError, or a size mismatch from scoreScene
@@ -176,6 +189,8 @@ EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const 
         stage_times[t.name].push_back(t.ms);
       }
       totals.push_back(r.total_ms);
+      report.labels_hash = labelsHash({static_cast<uint32_t>(r.labels_hash), static_cast<uint32_t>(r.labels_hash >> 32)},
+                                      report.labels_hash);
     }
     else
     {

@@ -232,6 +232,8 @@ int main(int argc, char** argv)
   std::printf("\n");
   std::printf("timing (ms over %zu scenes, median / p95):\n", ok);
   for (const auto& t : rep.timings) std::printf("  %-14s %8.1f / %8.1f\n", t.name.c_str(), t.median_ms, t.p95_ms);
+  std::printf("labels hash: %016llx (the predicted labels of every scene, in order)\n",
+              static_cast<unsigned long long>(rep.labels_hash));
   if (rep.skipped_unlabelled) std::printf("skipped %zu .pcd files without a label field\n", rep.skipped_unlabelled);
   if (rep.failed) std::printf("%zu scenes could not be loaded\n", rep.failed);
 

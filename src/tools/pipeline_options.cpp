@@ -71,11 +71,13 @@ StepList PipelineOptions::build() const
     if (config_is_list && (!pipeline_file.empty() || !steps.empty()))
       throw InvalidParameter(config + ": holds a pipeline list, and --pipeline or --steps gives another: use one");
   }
-  StepList list = !pipeline_file.empty() ? StepList::fromFile(pipeline_file)
-                  : !steps.empty()       ? StepList::fromNames(steps)
+  // A config's sections lie below a list's own values (and --set above both).
+  const std::string base = config_is_list ? std::string() : config_text;
+  StepList list = !pipeline_file.empty() ? StepList::fromFile(pipeline_file, base, config)
                   : config_is_list       ? StepList::fromYaml(config_text, config)
+                  : !steps.empty()       ? StepList::fromNames(steps)
                                          : StepList::defaults();
-  if (!config.empty() && !config_is_list)
+  if (pipeline_file.empty() && !config_is_list && !config.empty())
     list.applySections(config_text, config);
   for (const auto& s : sets)
     list.set(s);

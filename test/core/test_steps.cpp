@@ -418,3 +418,22 @@ TEST(StepList, ShippedExampleListsLoadAndRun)
   EXPECT_EQ(StepList::fromFile(TABLETOP_SOURCE_DIR "/config/pipelines/default.yaml").toYaml(),
             StepList::defaults().toYaml());
 }
+
+TEST(StepList, ConfigSectionsLieBelowTheListsOwnValues)
+{
+  // defaults < a config's sections < the list's own values < the sections next to the list < --set
+  StepList list = StepList::fromYaml("pipeline: [{crop: {max_z: 1.6}}, clusters]\nclusters: {tolerance: 0.03}", "list",
+                                     "crop: {max_z: 5.0, min_z: 0.5}\nclusters: {tolerance: 0.01, min_cluster_size: 50}\n"
+                                     "normals: {radius: 0.03}",
+                                     "config");
+  const auto& crop = std::get<tabletop::CropParams>(list.find("crop")->params);
+  EXPECT_DOUBLE_EQ(crop.max_z, 1.6);
+  EXPECT_DOUBLE_EQ(crop.min_z, 0.5);
+  const auto& clusters = std::get<tabletop::ClusterParams>(list.find("clusters")->params);
+  EXPECT_DOUBLE_EQ(clusters.tolerance, 0.03);
+  EXPECT_EQ(clusters.min_cluster_size, 50);
+  // A misspelt key in a config section of a step of the list is refused, naming the config.
+  const std::string why =
+      refusal([] { StepList::fromYaml("[crop, clusters]", "list", "clusters: {tolerence: 0.01}", "config.yaml"); });
+  EXPECT_TRUE(contains(why, "config.yaml") && contains(why, "tolerence")) << why;
+}

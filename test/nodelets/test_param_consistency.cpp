@@ -4,11 +4,14 @@
 #include <tabletop_segmentation/CropConfig.h>
 #include <tabletop_segmentation/HullConfig.h>
 #include <tabletop_segmentation/NormalsConfig.h>
+#include <tabletop_segmentation/OutlierRemovalConfig.h>
+#include <tabletop_segmentation/PassthroughConfig.h>
 #include <tabletop_segmentation/PlaneConfig.h>
 #include <tabletop_segmentation/PrismConfig.h>
 #include <tabletop_segmentation/VoxelGridConfig.h>
 #include <tabletop_segmentation/nodelets/params_ros.h>
 #include <tabletop_segmentation/params.h>
+#include <tabletop_segmentation/steps.h>
 
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
@@ -92,7 +95,52 @@ void checkStage(const std::string& stage)
   }
 }
 
+/// A step type outside the default list (no section in config/tabletop.yaml): its .cfg against the
+/// core's parameters, name by name, default and range.
+template <class ConfigT>
+void checkStepType(tabletop::StepType type)
+{
+  SCOPED_TRACE(tabletop::stepTypeInfo(type).name);
+  dynamic_reconfigure::Config dflt, min, max;
+  ConfigT::__getDefault__().__toMessage__(dflt);
+  ConfigT::__getMin__().__toMessage__(min);
+  ConfigT::__getMax__().__toMessage__(max);
+  const Flat d = flatten(dflt), lo = flatten(min), hi = flatten(max);
+  std::size_t fields = 0;
+  std::visit(
+      [&](auto p) {
+        p.visit([&](auto& field, const tabletop::ParamInfo& info) {
+          using T = std::decay_t<decltype(field)>;
+          ++fields;
+          SCOPED_TRACE(info.name);
+          if constexpr (std::is_same_v<T, std::string>)
+          {
+            ASSERT_TRUE(d.strings.count(info.name)) << "missing in the .cfg";
+            EXPECT_EQ(d.strings.at(info.name), field);
+          }
+          else
+          {
+            ASSERT_TRUE(d.numbers.count(info.name)) << "missing in the .cfg";
+            EXPECT_DOUBLE_EQ(d.numbers.at(info.name), static_cast<double>(field)) << "cfg default";
+            if constexpr (!std::is_same_v<T, bool>)
+            {
+              EXPECT_DOUBLE_EQ(lo.numbers.at(info.name), info.min) << "cfg min";
+              EXPECT_DOUBLE_EQ(hi.numbers.at(info.name), info.max) << "cfg max";
+            }
+          }
+        });
+      },
+      tabletop::defaultStepParams(type));
+  EXPECT_EQ(d.numbers.size() + d.strings.size(), fields) << "the .cfg and the core list different parameters";
+}
+
 }  // namespace
+
+TEST(ParamConsistency, Passthrough) { checkStepType<tabletop_segmentation::PassthroughConfig>(tabletop::StepType::Passthrough); }
+TEST(ParamConsistency, OutlierRemoval)
+{
+  checkStepType<tabletop_segmentation::OutlierRemovalConfig>(tabletop::StepType::OutlierRemoval);
+}
 
 TEST(ParamConsistency, VoxelGrid) { checkStage<tabletop_segmentation::VoxelGridConfig>("voxel_grid"); }
 TEST(ParamConsistency, Crop) { checkStage<tabletop_segmentation::CropConfig>("crop"); }

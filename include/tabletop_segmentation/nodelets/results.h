@@ -10,6 +10,7 @@
 #include <tabletop_segmentation/nodelets/cloud.h>
 #include <tabletop_segmentation/stages.h>
 
+#include <geometry_msgs/PolygonStamped.h>
 #include <ros/ros.h>
 #include <std_msgs/Header.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -27,6 +28,9 @@ tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, cons
 
 /// \brief Plane and hull back from a Table message (plane.inliers stays empty).
 void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane, TableHull& hull);
+
+/// \brief The hull's vertices as a polygon with `header` (no points when the hull is invalid).
+geometry_msgs::PolygonStampedPtr toPolygonMessage(const std_msgs::Header& header, const TableHull& hull);
 
 /// \brief Object message; indices as given (into the cloud the labels refer to).
 tabletop_segmentation::Object toObjectMessage(const std_msgs::Header& header, const ObjectInfo& object);
