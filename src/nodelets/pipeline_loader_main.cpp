@@ -1,6 +1,6 @@
 // tabletop_pipeline_loader: loads a step list into a nodelet manager as a chain, one
 // tabletop_segmentation/Step nodelet per step, wired in order (step i's ~input is step i-1's
-// ~output, the first step's is ~input of this node), and unloads them when it stops.
+// ~frame, the first step's is ~input of this node), and unloads them when it stops.
 //
 // Parameters (in this node's namespace, e.g. /tabletop):
 //   pipeline         the step list (config/pipelines/*.yaml); absent: the default list
@@ -130,11 +130,12 @@ int main(int argc, char** argv)
       break;
     }
     loaded.push_back(name);
-    previous_output = name + "/output";
+    previous_output = name + "/frame";
   }
   if (!failed)
-    ROS_INFO("%s: loaded %s into %s, input %s, results under %s", pnh.getNamespace().c_str(), list.describe().c_str(),
-             manager.c_str(), input.c_str(), previous_output.substr(0, previous_output.rfind('/')).c_str());
+    ROS_INFO("%s: loaded %s into %s, input %s, final outputs under %s", pnh.getNamespace().c_str(),
+             list.describe().c_str(), manager.c_str(), input.c_str(),
+             outputs_public ? nh.getNamespace().c_str() : loaded.back().c_str());
 
   // Until stopped, or until the manager goes (then every bond is broken and there is nothing to unload).
   while (!failed && !g_stop && ros::ok())

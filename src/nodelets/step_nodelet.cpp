@@ -1,9 +1,11 @@
 // tabletop_segmentation/Step: one step of a step list (~step_type, parameters in the private namespace,
-// live in dynamic_reconfigure). ~input -> ~output: the working cloud, carrying in process the frame
-// of everything earlier steps provided (steps.h), so a step never matches two topics by stamp.
-// A cloud that comes without a frame (the list's first step, or over the wire) starts one.
-// Extras, lazily: plane ~inliers ~model ~table; hull ~polygon ~table; prism ~indices. With ~final
-// (the list's last step) also the final outputs (~objects, ~labels, ~markers, ...), one set per frame.
+// live in dynamic_reconfigure). ~input -> ~frame: the working cloud, carrying in process the frame of
+// everything earlier steps provided (steps.h), so a step never matches two topics by stamp; the next
+// step's ~input. A cloud that comes without a frame (the list's first step, or over the wire) starts
+// one. ~output: what the step made (the working cloud; plane: the table's inliers; hull: its
+// vertices; prism: the points above the table; clusters: the clustered points). Extras, lazily:
+// plane ~inliers ~model ~table; hull ~polygon ~table; prism ~indices. With ~final (the list's last
+// step) also the final outputs (~objects, ~labels, ~markers, ...), one set per frame.
 #include <tabletop_segmentation/nodelets/base.h>
 #include <tabletop_segmentation/nodelets/frames.h>
 #include <tabletop_segmentation/nodelets/results.h>
@@ -74,7 +76,8 @@ protected:
 
   void advertiseOutputs() override
   {
-    pub_ = advertiseOutput<CloudMessage>("output");
+    frame_pub_ = advertiseOutput<CloudMessage>("frame");
+    output_pub_ = advertiseOutput<CloudMessage>("output");
     if (type_ == StepType::Plane)
     {
       inliers_pub_ = advertiseOutput<pcl_msgs::PointIndices>("inliers");
@@ -188,10 +191,58 @@ private:
     else
       out->cloud = toBoost(frame.points);
     out->frame_layout = static_cast<int>(layoutOf<PointT>());
-    out->frame = std::make_shared<const Frame<PointT>>(std::move(frame));
+    auto held = std::make_shared<const Frame<PointT>>(std::move(frame));
+    out->frame = held;
     publishAddress(*out, false);
-    pub_.publish(CloudMessageConstPtr(out));
+    frame_pub_.publish(CloudMessageConstPtr(out));
+    publishOutput(*held, out);
     traceMark(mark_out_.c_str(), header);
+  }
+
+  /// ~output: what the step made, as the fixed-stage nodelets publish it (the table's inliers, the
+  /// hull's vertices, the points above the table, the clustered points), else the working cloud
+  /// itself (the frame's message, no copy). Subsets are copied only while someone listens.
+  template <typename PointT>
+  void publishOutput(const Frame<PointT>& f, const CloudMessagePtr& frame_msg)
+  {
+    const bool subset = type_ == StepType::Plane || type_ == StepType::Hull || type_ == StepType::Prism ||
+                        type_ == StepType::Clusters;
+    if (!subset)
+    {
+      output_pub_.publish(CloudMessageConstPtr(frame_msg));
+      return;
+    }
+    if (output_pub_.getNumSubscribers() == 0)
+      return;
+    std::vector<int> idx;
+    if (type_ == StepType::Hull)
+    {
+      auto vertices = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+      if (f.hull)
+        for (const auto& v : f.hull->vertices)
+          vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
+      output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<pcl::PointXYZ>(frame_msg->header, vertices)));
+      return;
+    }
+    if (type_ == StepType::Plane && f.plane)
+      idx = f.plane->inliers;
+    else if (type_ == StepType::Prism && f.selection)
+      idx = *f.selection;
+    else if (type_ == StepType::Clusters && f.clusters)
+      for (const auto& c : *f.clusters)
+        idx.insert(idx.end(), c.begin(), c.end());
+    auto pick = [&](const auto& cloud) {
+      using P = typename std::decay_t<decltype(*cloud)>::PointType;
+      auto part = boost::make_shared<pcl::PointCloud<P>>();
+      if (cloud && !f.stopped)
+        for (int i : idx)
+          part->push_back((*cloud)[i]);
+      output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<P>(frame_msg->header, part)));
+    };
+    if (f.normals)
+      pick(f.normals);
+    else
+      pick(f.points);
   }
 
   template <typename PointT>
@@ -246,7 +297,8 @@ private:
     out->cloud = toBoost(frame.points);
     out->frame_layout = static_cast<int>(PointLayout::XYZ);
     out->frame = std::make_shared<const Frame<pcl::PointXYZ>>(std::move(frame));
-    pub_.publish(CloudMessageConstPtr(out));
+    frame_pub_.publish(CloudMessageConstPtr(out));
+    output_pub_.publish(CloudMessageConstPtr(out));
   }
 
   std::string name_, mark_out_;  ///< the step's name; its latency-trace mark at the exit
@@ -255,7 +307,7 @@ private:
   std::unique_ptr<StepParamsRos> params_;
   ViewpointSource viewpoint_;
   ros::Subscriber sub_;
-  ros::Publisher pub_, inliers_pub_, model_pub_, table_pub_, polygon_pub_, indices_pub_;
+  ros::Publisher frame_pub_, output_pub_, inliers_pub_, model_pub_, table_pub_, polygon_pub_, indices_pub_;
   FinalOutputs out_;
 };
 

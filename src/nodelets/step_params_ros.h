@@ -1,6 +1,6 @@
 /**
  * \file step_params_ros.h
- * \brief A step list as ROS parameters: `~pipeline` (a list of steps, as in config/pipelines/*.yaml)
+ * \brief A step list as ROS parameters: `~pipeline` (a list of steps, as in the files of config/pipelines/)
  * read into a StepList, each step's parameters in the namespace named after the step and live in
  * dynamic_reconfigure with its type's .cfg. Used by the composite nodelet, the chain's Step
  * nodelets and the chain loader, so a list means the same in all three.

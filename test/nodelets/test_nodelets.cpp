@@ -256,15 +256,15 @@ TEST(Scene, ChainAndComposite)
     }
   }
 
-  // In one manager the chain's clusters stage maps its labels through the voxel grid's index (the
-  // same labels as the composite, checked above), never by the grid lookup; a chain whose voxels
-  // come over the wire (~grid_labelled, e.g. split over two managers) by the grid lookup only.
-  std::vector<std::string> grid_labelled;
+  // A chain of the fixed-stage nodelets (~fixed_stage_chains): in one manager its clusters stage maps
+  // its labels through the voxel grid's index (the same labels as the composite, checked above),
+  // never by the grid lookup; a chain whose voxels come over the wire (~grid_labelled, e.g. split over
+  // two managers) by the grid lookup only. (A step chain's labels travel with the frame.)
+  std::vector<std::string> grid_labelled, fixed_stage_chains;
   ros::param::get("~grid_labelled", grid_labelled);
-  for (const auto& p : ps)
+  ros::param::get("~fixed_stage_chains", fixed_stage_chains);
+  for (const auto& p : fixed_stage_chains)
   {
-    if (p == "/composite")
-      continue;
     const bool by_wire = std::count(grid_labelled.begin(), grid_labelled.end(), p) > 0;
     const std::string name = p.substr(1) + "/clusters: labels";  // diagnostic names have no leading '/'
     std::mutex mutex;
