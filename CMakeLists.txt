@@ -7,6 +7,12 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
 endif()
 add_compile_options(-Wall -Wextra)
+# Installed binaries find our own libraries next to them (lib/ for the libraries and the nodelets,
+# lib/<package>/ for the executables) without LD_LIBRARY_PATH; the build tree keeps CMake's own RPATH.
+set(CMAKE_INSTALL_RPATH "$ORIGIN:$ORIGIN/..")
+# scripts/ (setup, demo, test) and bench/ (run, trace, leakcheck) are run from the source tree by
+# developers and CI; they are not part of the installed package.
+#catkin_lint: ignore UNINSTALLED_SCRIPT
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
@@ -14,9 +20,9 @@ endif()
 
 set(TABLETOP_CATKIN_DEPS
   roscpp nodelet nodelet_topic_tools pluginlib dynamic_reconfigure
-  pcl_ros pcl_conversions pcl_msgs sensor_msgs geometry_msgs visualization_msgs std_msgs std_srvs
+  pcl_conversions pcl_msgs sensor_msgs geometry_msgs visualization_msgs std_msgs std_srvs
   message_generation message_runtime message_filters
-  tf2 tf2_ros tf2_eigen tf2_sensor_msgs diagnostic_updater rosbag)
+  tf2 tf2_ros tf2_eigen diagnostic_updater rosbag)
 # message_runtime is run-only (package.xml exec_depend): catkin refuses it find_package()-ed.
 set(TABLETOP_BUILD_DEPS ${TABLETOP_CATKIN_DEPS})
 list(REMOVE_ITEM TABLETOP_BUILD_DEPS message_runtime)
@@ -33,7 +39,7 @@ set(TABLETOP_RUN_DEPS ${TABLETOP_CATKIN_DEPS})
 list(REMOVE_ITEM TABLETOP_RUN_DEPS message_generation)
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES tabletop_core
+  LIBRARIES tabletop_core tabletop_fusion
   CATKIN_DEPENDS ${TABLETOP_RUN_DEPS}
 )
 
@@ -53,9 +59,10 @@ add_library(tabletop_core
   src/core/objects.cpp
   src/core/pipeline.cpp
 )
-target_include_directories(tabletop_core PUBLIC include ${PCL_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
+# PCL's and Eigen's include paths come with their imported targets.
+target_include_directories(tabletop_core PUBLIC include)
 target_compile_definitions(tabletop_core PUBLIC ${PCL_DEFINITIONS})
-target_link_libraries(tabletop_core PUBLIC ${PCL_LIBRARIES} yaml-cpp)
+target_link_libraries(tabletop_core PUBLIC ${PCL_LIBRARIES} Eigen3::Eigen yaml-cpp)
 
 # TABLETOP_CORE_ONLY: build just the core and its unit tests (fast iteration on the algorithms).
 option(TABLETOP_CORE_ONLY "Build only tabletop_core and its unit tests" OFF)
@@ -64,8 +71,15 @@ if(NOT TABLETOP_CORE_ONLY)
   include(cmake/tools.cmake OPTIONAL)
   include(cmake/nodelets.cmake OPTIONAL)
   include(cmake/frames.cmake OPTIONAL)
-  include(cmake/bench.cmake OPTIONAL)
+  # The benchmarks are built only when asked (bench/run configures its own build with this ON).
+  option(TABLETOP_BUILD_BENCH "Build the benchmarks in bench/" OFF)
+  if(TABLETOP_BUILD_BENCH)
+    # The benchmarks are development tools, never installed (catkin_lint would want them installed).
+    #catkin_lint: skip
+    include(cmake/bench.cmake OPTIONAL)
+  endif()
 endif()
+include(cmake/install.cmake)
 
 if(CATKIN_ENABLE_TESTING)
   include(cmake/core_tests.cmake OPTIONAL)

@@ -17,7 +17,6 @@
   <depend>nodelet_topic_tools</depend>
   <depend>pluginlib</depend>
   <depend>dynamic_reconfigure</depend>
-  <depend>pcl_ros</depend>
   <depend>pcl_conversions</depend>
   <depend>pcl_msgs</depend>
   <depend>sensor_msgs</depend>
@@ -29,7 +28,6 @@
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_eigen</depend>
-  <depend>tf2_sensor_msgs</depend>
   <depend>diagnostic_updater</depend>
   <depend>rosbag</depend>
   <depend>libpcl-all-dev</depend>
@@ -37,6 +35,7 @@
   <depend>eigen</depend>
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
+  <exec_depend>rviz</exec_depend>  <!-- tabletop.launch / demo.launch rviz:=true -->
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
 

@@ -13,13 +13,13 @@ add_executable(tabletop_host_check bench/src/host_check.cpp)
 # tabletop_bench_driver: a ROS node that feeds clouds to a nodelet manager and records result stamps.
 if(TARGET tabletop_nodelets AND EXISTS ${PROJECT_SOURCE_DIR}/bench/src/bench_driver.cpp)
   add_executable(tabletop_bench_driver bench/src/bench_driver.cpp)
-  target_include_directories(tabletop_bench_driver PRIVATE include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+  target_include_directories(tabletop_bench_driver PRIVATE include ${catkin_INCLUDE_DIRS})
   target_link_libraries(tabletop_bench_driver PRIVATE tabletop_tools ${catkin_LIBRARIES})
   add_dependencies(tabletop_bench_driver ${PROJECT_NAME}_generate_messages_cpp)
   # tabletop_bench_feeder: the same driver as a nodelet in the manager measured (bench/run --feed manager,
   # bench/feeder_plugins.xml).
   add_library(tabletop_bench_feeder SHARED bench/src/feeder_nodelet.cpp)
-  target_include_directories(tabletop_bench_feeder PRIVATE include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+  target_include_directories(tabletop_bench_feeder PRIVATE include ${catkin_INCLUDE_DIRS})
   target_link_libraries(tabletop_bench_feeder PRIVATE tabletop_tools ${catkin_LIBRARIES})
   add_dependencies(tabletop_bench_feeder ${PROJECT_NAME}_generate_messages_cpp)
   set_target_properties(tabletop_bench_feeder PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/lib)

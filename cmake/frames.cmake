@@ -2,7 +2,7 @@
 
 # ROS-free voxel-merged fusion of views already in one frame.
 add_library(tabletop_fusion src/core/fusion.cpp)
-target_include_directories(tabletop_fusion PUBLIC ${PROJECT_SOURCE_DIR}/include ${PCL_INCLUDE_DIRS})
+target_include_directories(tabletop_fusion PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_definitions(tabletop_fusion PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(tabletop_fusion PUBLIC ${PCL_COMMON_LIBRARIES})
 
@@ -42,7 +42,6 @@ if(CATKIN_ENABLE_TESTING)
   endif()
 
   if(TARGET tabletop_frames_nodelets AND TARGET tabletop_make_bag)
-    find_package(rostest REQUIRED)
     # The bags are generated at build time by tabletop_make_bag, never downloaded.
     set(FRAMES_BAG_DIR ${CMAKE_CURRENT_BINARY_DIR}/frames_bags)
     set(_bag_cmds

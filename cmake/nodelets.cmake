@@ -17,28 +17,21 @@ add_library(tabletop_nodelets
   src/nodelets/cloud_file_source.cpp
   src/nodelets/frames.cpp
 )
-target_include_directories(tabletop_nodelets PUBLIC include ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+# The nodelet headers include roscpp's, so what links tabletop_nodelets in this build (the frames
+# nodelets, the tests) needs roscpp's include path too; no other package links it through CMake.
+#catkin_lint: ignore_once EXTERNAL_INTERFACE_PATH
+target_include_directories(tabletop_nodelets PUBLIC include ${catkin_INCLUDE_DIRS})
 target_link_libraries(tabletop_nodelets PUBLIC tabletop_core ${catkin_LIBRARIES})
+# CloudFileSource's ~file: generated:SEED renders the scene generator's scene.
+target_link_libraries(tabletop_nodelets PRIVATE tabletop_scene)
 # An unresolved template instance must fail the build, not the manager at the first frame that needs it.
 target_link_options(tabletop_nodelets PRIVATE -Wl,--no-undefined)
 add_dependencies(tabletop_nodelets ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
 
-# Every nodelet also runs as its own node.
-set(TABLETOP_STANDALONE
-  "tabletop_voxel_grid:tabletop_segmentation/VoxelGrid"
-  "tabletop_crop_box:tabletop_segmentation/CropBox"
-  "tabletop_normal_estimation:tabletop_segmentation/NormalEstimation"
-  "tabletop_table_plane:tabletop_segmentation/TablePlane"
-  "tabletop_table_hull:tabletop_segmentation/TableHull"
-  "tabletop_polygonal_prism:tabletop_segmentation/PolygonalPrism"
-  "tabletop_euclidean_clusters:tabletop_segmentation/EuclideanClusters"
-  "tabletop_segmentation_node:tabletop_segmentation/TabletopSegmentation"
-  "tabletop_cloud_file_source:tabletop_segmentation/CloudFileSource")
+# Every nodelet also runs as its own node (one small main, the nodelet type compiled in).
 add_custom_target(tabletop_nodes)
-foreach(entry ${TABLETOP_STANDALONE})
-  string(REPLACE ":" ";" parts ${entry})
-  list(GET parts 0 exe)
-  list(GET parts 1 type)
+set(TABLETOP_STANDALONE_TARGETS)
+function(tabletop_add_standalone exe type)
   string(REPLACE "tabletop_" "" node_name ${exe})
   add_executable(${exe} src/nodelets/standalone_main.cpp)
   target_compile_definitions(${exe} PRIVATE TABLETOP_NODELET_TYPE="${type}" TABLETOP_NODELET_NAME="${node_name}")
@@ -46,20 +39,30 @@ foreach(entry ${TABLETOP_STANDALONE})
   target_link_libraries(${exe} ${catkin_LIBRARIES})
   set_target_properties(${exe} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
   add_dependencies(tabletop_nodes ${exe})
-endforeach()
+  set(TABLETOP_STANDALONE_TARGETS ${TABLETOP_STANDALONE_TARGETS} ${exe} PARENT_SCOPE)
+endfunction()
+tabletop_add_standalone(tabletop_voxel_grid ${PROJECT_NAME}/VoxelGrid)
+tabletop_add_standalone(tabletop_crop_box ${PROJECT_NAME}/CropBox)
+tabletop_add_standalone(tabletop_normal_estimation ${PROJECT_NAME}/NormalEstimation)
+tabletop_add_standalone(tabletop_table_plane ${PROJECT_NAME}/TablePlane)
+tabletop_add_standalone(tabletop_table_hull ${PROJECT_NAME}/TableHull)
+tabletop_add_standalone(tabletop_polygonal_prism ${PROJECT_NAME}/PolygonalPrism)
+tabletop_add_standalone(tabletop_euclidean_clusters ${PROJECT_NAME}/EuclideanClusters)
+tabletop_add_standalone(tabletop_segmentation_node ${PROJECT_NAME}/TabletopSegmentation)
+tabletop_add_standalone(tabletop_cloud_file_source ${PROJECT_NAME}/CloudFileSource)
 
 install(TARGETS tabletop_nodelets ${TABLETOP_STANDALONE_TARGETS}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
-install(DIRECTORY launch config rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY config launch rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
   # One rostest client binary; each .test file picks its cases with --gtest_filter.
   add_executable(test_nodelets EXCLUDE_FROM_ALL test/nodelets/test_nodelets.cpp)
-  target_include_directories(test_nodelets PRIVATE ${GTEST_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
+  target_include_directories(test_nodelets PRIVATE ${GTEST_INCLUDE_DIRS} ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
   target_link_libraries(test_nodelets ${GTEST_LIBRARIES} ${catkin_LIBRARIES})
   add_dependencies(test_nodelets ${PROJECT_NAME}_generate_messages_cpp)
   if(TARGET tests)
@@ -67,7 +70,7 @@ if(CATKIN_ENABLE_TESTING)
   endif()
   set(TABLETOP_ROSTEST_DEPS test_nodelets tabletop_nodelets tabletop_nodes ${PROJECT_NAME}_generate_messages)
   foreach(t chain_composite reconfigure zero_copy two_process bad_input lazy unload file_source sim_time_diagnostics)
-    if(EXISTS ${PROJECT_SOURCE_DIR}/test/nodelets/${t}.test)
+    if(EXISTS "${PROJECT_SOURCE_DIR}/test/nodelets/${t}.test")
       add_rostest(test/nodelets/${t}.test DEPENDENCIES ${TABLETOP_ROSTEST_DEPS})
     endif()
   endforeach()
@@ -82,7 +85,7 @@ if(CATKIN_ENABLE_TESTING)
   # YAML defaults == .cfg defaults/ranges == the core's parameterTable() (no ROS master needed).
   catkin_add_gtest(test_param_consistency test/nodelets/test_param_consistency.cpp)
   if(TARGET test_param_consistency)
-    target_include_directories(test_param_consistency PRIVATE ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+    target_include_directories(test_param_consistency PRIVATE ${catkin_INCLUDE_DIRS})
     target_link_libraries(test_param_consistency tabletop_core ${catkin_LIBRARIES} yaml-cpp)
     target_compile_definitions(test_param_consistency PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     add_dependencies(test_param_consistency ${PROJECT_NAME}_gencfg)

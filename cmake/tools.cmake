@@ -17,10 +17,14 @@ target_link_libraries(tabletop_segment PRIVATE tabletop_tools)
 add_executable(tabletop_eval src/tools/eval_main.cpp)
 target_link_libraries(tabletop_eval PRIVATE tabletop_tools)
 
+# tabletop_param_table: doc/nodelets.md's parameter tables from the code's parameter list.
+add_executable(tabletop_param_table src/tools/param_table_main.cpp src/tools/param_docs.cpp)
+target_link_libraries(tabletop_param_table PRIVATE tabletop_core)
+
 # Put the tools where rosrun finds them.
-set_target_properties(tabletop_segment tabletop_eval PROPERTIES
+set_target_properties(tabletop_eval tabletop_param_table tabletop_segment PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
-install(TARGETS tabletop_segment tabletop_eval
+install(TARGETS tabletop_eval tabletop_param_table tabletop_segment
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(TARGETS tabletop_metrics tabletop_tools
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -40,6 +44,13 @@ if(CATKIN_ENABLE_TESTING)
       TABLETOP_SEGMENT_EXE="$<TARGET_FILE:tabletop_segment>"
       TABLETOP_EVAL_EXE="$<TARGET_FILE:tabletop_eval>"
       TABLETOP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  endif()
+
+  # doc/nodelets.md's parameter tables == the code's parameter list.
+  catkin_add_gtest(test_param_docs test/core/test_param_docs.cpp src/tools/param_docs.cpp)
+  if(TARGET test_param_docs)
+    target_link_libraries(test_param_docs tabletop_core gtest_main)
+    target_compile_definitions(test_param_docs PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   endif()
 
   catkin_add_gtest(test_mosd_accuracy test/test_mosd_accuracy.cpp)

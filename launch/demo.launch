@@ -1,9 +1,9 @@
 <!-- Demo: a point cloud file (or a directory of them) -> tabletop segmentation -> optional RViz.
      roslaunch tabletop_segmentation demo.launch file:=/path/to/scene.pcd rviz:=true
-     (a synthetic scene: rosrun tabletop_segmentation tabletop_make_scene ...; real Kinect scenes:
-     the MOSD learn/*.pcd files, the default below when the shared data sits next to the repo). -->
+     Without file:=, the package's own synthetic scene (seed 7, as scripts/demo's); generated:SEED
+     picks another (the scene that tabletop_make_scene writes for that seed). -->
 <launch>
-  <arg name="file" default="$(find tabletop_segmentation)/../shared/data/mosd/learn/learn0.pcd"/>
+  <arg name="file" default="generated:7"/>
   <arg name="frame_id" default="camera_rgb_optical_frame"/>
   <arg name="rate" default="1.0"/>        <!-- Hz; 0 = each file once, latched -->
   <arg name="loop" default="true"/>
@@ -23,6 +23,7 @@
     <arg name="manager" value="/tabletop_manager"/>
     <arg name="composite" value="$(arg composite)"/>
     <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="rviz_fixed_frame" value="$(arg frame_id)"/>  <!-- no tf here: the file's own frame -->
     <arg name="lazy" value="$(arg lazy)"/>
   </include>
 </launch>

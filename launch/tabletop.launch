@@ -12,10 +12,14 @@
      a PointCloud2 has none), the normal stage (or the composite) takes the viewpoint from tf2. -->
 <launch>
   <arg name="input" default="/camera/depth_registered/points"/>  <!-- PointCloud2 -->
-  <arg name="manager" default=""/>        <!-- empty: start a manager /$(arg ns)/manager; else the name of a running one to join -->
+  <arg name="manager" default=""/>        <!-- empty: start a manager /$(arg ns)/manager; else the name of a running one to
+                                             join, a global name ("my_manager" is /my_manager, not /$(arg ns)/my_manager) -->
   <arg name="config" default="$(find tabletop_segmentation)/config/tabletop.yaml"/>
   <arg name="composite" default="false"/> <!-- true: one TabletopSegmentation nodelet instead of the chain -->
   <arg name="rviz" default="false"/>
+  <!-- RViz's fixed frame: target_frame when set, else base_link (a robot's); a camera without tf: its frame -->
+  <arg name="rviz_fixed_frame" default="$(eval target_frame if target_frame != '' else 'base_link')"/>
+  <arg name="use_sim_time" default="false"/>  <!-- true: sets /use_sim_time (a bag played with clock) -->
   <arg name="ns" default="tabletop"/>
   <arg name="point_type" default="auto"/> <!-- auto | xyz | xyzrgb | xyzi -->
   <arg name="lazy" default="true"/>
@@ -44,8 +48,10 @@
        can overlap, and a stage waiting for tf2 (target_frame, viewpoint_frame) does not hold up the rest. -->
   <arg name="manager_threads" default="4"/>
 
+  <param if="$(arg use_sim_time)" name="/use_sim_time" value="true"/>
+
   <group ns="$(arg ns)">
-    <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else manager)"/>
+    <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else ('' if manager.startswith('/') else '/') + manager)"/>
     <node if="$(eval manager == '')" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen">
       <param name="num_worker_threads" value="$(arg manager_threads)"/>
       <!-- glibc returns every buffer over 128 KiB to the kernel on free, so each 640x480 frame's
@@ -164,6 +170,12 @@
       </include>
     </group>
 
-    <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find tabletop_segmentation)/rviz/tabletop.rviz"/>
+    <!-- The .rviz topics are relative to this namespace; the composite's intermediates live under segmentation/. -->
+    <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+          args="-d $(find tabletop_segmentation)/rviz/tabletop.rviz -f $(arg rviz_fixed_frame)">
+      <remap if="$(arg composite)" from="voxel_grid/output" to="segmentation/voxel_grid/output"/>
+      <remap if="$(arg composite)" from="plane/output" to="segmentation/plane/output"/>
+      <remap if="$(arg composite)" from="hull/polygon" to="segmentation/hull/polygon"/>
+    </node>
   </group>
 </launch>

@@ -1,8 +1,12 @@
 # The table found in one input frame. All geometry in header.frame_id (the input cloud's frame).
 std_msgs/Header header
 
-# true when a table was found; false: every other field is zero / empty
+# true when a table was found; false: every other field is zero / empty (but reason)
 bool found
+
+# Why found is false ("" when a table was found): the plane stage's reason, "no valid points" when no
+# point reached it
+string reason
 
 # Plane a*x + b*y + c*z + d = 0, (a, b, c) a unit normal pointing up (towards the sensor side)
 float64[4] coefficients

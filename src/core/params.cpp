@@ -239,7 +239,13 @@ void setParameter(PipelineParams& p, const std::string& stage, const std::string
   if (!s.stage_found)
     throw InvalidParameter(stage + ": unknown stage (expected voxel_grid, crop, normals, plane, hull, prism, clusters)");
   if (!s.found)
-    throw InvalidParameter(stage + "." + name + ": unknown parameter");
+  {
+    std::string known;
+    for (const auto& r : parameterTable())
+      if (r.stage == stage)
+        known += (known.empty() ? "" : ", ") + std::string(r.info.name);
+    throw InvalidParameter(stage + "." + name + ": unknown parameter (the parameters of " + stage + ": " + known + ")");
+  }
 }
 
 PipelineParams loadParamsYaml(const std::string& path)
@@ -271,9 +277,16 @@ PipelineParams loadParamsYaml(const std::string& path)
     bool known = false;
     for (const char* k : kStages)
       known = known || stage_name == k;
+    if (!known && stage.second.IsMap())
+    {
+      // A section that is not a stage is a misspelt stage name ("cluster:"): its values would be
+      // ignored, so it is refused.
+      throw InvalidParameter(path + ": '" + stage_name +
+                             "' is not a stage (the stages: voxel_grid, crop, normals, plane, hull, prism, clusters)");
+    }
     if (!known || !stage.second.IsMap())
     {
-      // Other keys (nodelet-only settings such as "lazy" or "point_type") are not the core's.
+      // Top-level scalars are the nodelets' own settings ("lazy", "point_type"), not the core's.
       continue;
     }
     for (const auto& kv : stage.second)

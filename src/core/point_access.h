@@ -5,7 +5,7 @@
  */
 #pragma once
 
-#include <pcl/point_traits.h>
+#include <pcl/type_traits.h>
 #include <pcl/point_types.h>
 
 #include <cmath>

@@ -1,8 +1,10 @@
 // tabletop_segmentation/CloudFileSource: publishes a PCD or PLY file, or every such file of a
 // directory (sorted by name), as a point cloud on ~output, at ~rate Hz or once (latched), optionally
 // looping. The file's fields are kept as they are (e.g. x y z rgba label); the stamp is the time of
-// publication, the frame_id is ~frame_id.
+// publication, the frame_id is ~frame_id. `~file: generated:SEED` publishes the package's own
+// synthetic scene for that seed (tabletop_make_scene --seed SEED), so a demo needs no data file.
 #include <tabletop_segmentation/nodelets/cloud.h>
+#include <tabletop_segmentation/scene_generator.h>
 
 #include <boost/filesystem.hpp>
 #include <nodelet/nodelet.h>
@@ -12,7 +14,11 @@
 #include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -31,7 +37,10 @@ private:
     ros::NodeHandle& pnh = getPrivateNodeHandle();
     std::string path;
     if (!pnh.getParam("file", path) || path.empty())
-      fail(pnh.resolveName("file") + " is not set (a .pcd / .ply file or a directory)");
+      fail(pnh.resolveName("file") + " is not set (a .pcd / .ply file, a directory or generated:SEED)");
+    const bool generated = path.compare(0, 10, "generated:") == 0;
+    if (generated)
+      path = generatedScene(pnh, path.substr(10));
     pnh.param<std::string>("frame_id", frame_id_, "camera_rgb_optical_frame");
     pnh.param("rate", rate_, 1.0);
     pnh.param("loop", loop_, true);
@@ -58,6 +67,8 @@ private:
     // Load the first file now, so that an unreadable one is reported at start-up.
     clouds_.resize(files_.size());
     load(0);
+    if (generated)
+      std::remove(path.c_str());  // loaded (and kept) above: the file is not needed any more
 
     pub_ = pnh.advertise<CloudMessage>("output", 1, rate_ == 0.0);
     if (rate_ == 0.0)
@@ -74,6 +85,36 @@ private:
   {
     NODELET_FATAL("%s", why.c_str());
     throw std::runtime_error(why);
+  }
+
+  /// Renders the scene of `seed` into a PCD file in $TMPDIR (else /tmp) and returns its path: it
+  /// is then loaded like any file (the generator writes the same fields as tabletop_make_scene).
+  std::string generatedScene(const ros::NodeHandle& pnh, const std::string& seed_text)
+  {
+    std::size_t used = 0;
+    unsigned long seed = 0;
+    try
+    {
+      seed = std::stoul(seed_text, &used);
+    }
+    catch (const std::exception&)
+    {
+      used = 0;
+    }
+    if (used == 0 || used != seed_text.size() || seed > 0xffffffffUL)
+      fail(pnh.resolveName("file") + " = 'generated:" + seed_text + "': the seed must be a number (0 .. 4294967295)");
+    const char* tmp = std::getenv("TMPDIR");
+    const std::string path = std::string(tmp && *tmp ? tmp : "/tmp") + "/tabletop_generated_scene_" + seed_text + "_" +
+                             std::to_string(::getpid()) + ".pcd";
+    try
+    {
+      scene::writeScenePcd(scene::generateScene(static_cast<uint32_t>(seed)), path);
+    }
+    catch (const std::exception& e)
+    {
+      fail("cannot write the generated scene to " + path + ": " + e.what());
+    }
+    return path;
   }
 
   void load(std::size_t i)

@@ -113,7 +113,7 @@ private:
         for (int i : clusters[k])
           voxel_labels[i] = static_cast<uint32_t>(k + 1);
       const auto num = static_cast<uint32_t>(clusters.size());
-      const std::string status = !plane.found ? std::string("no table") : num == 0 ? "ok (no objects)" : "ok";
+      const std::string status = !plane.found ? noTableStatus(plane.reason, false) : num == 0 ? "ok (no objects)" : "ok";
 
       if (output_pub_.getNumSubscribers() > 0)
       {
@@ -161,7 +161,10 @@ private:
         traceMark("clusters_labelled", msg->header);
         const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
         traceMark("clusters_objects", msg->header);
-        out_.publish<PointT>(msg->header, input, labels, objects, plane, hull, status, table->inlier_count);
+        // Only the full-resolution input tells an empty input from one without valid points.
+        out_.publish<PointT>(msg->header, input, labels, objects, plane, hull,
+                             !plane.found && input->empty() ? noTableStatus(plane.reason, true) : status,
+                             table->inlier_count);
         traceMark("clusters_out", msg->header);
       });
     });

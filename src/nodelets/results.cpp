@@ -65,6 +65,7 @@ tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, cons
   t.found = plane.found;
   if (!plane.found)
   {
+    t.reason = plane.reason;
     t.pose.orientation.w = 1.0;
     t.axis_source = plane.axis_source;
     return t;
@@ -102,6 +103,15 @@ tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, cons
   return t;
 }
 
+std::string noTableStatus(const std::string& plane_reason, bool input_empty)
+{
+  if (input_empty)
+    return "empty input";
+  if (plane_reason == "no valid points")
+    return plane_reason;
+  return "no table: " + plane_reason;
+}
+
 void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane, TableHull& hull)
 {
   plane = TablePlane();
@@ -112,7 +122,7 @@ void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane
   plane.axis_used = Eigen::Vector3f(float(msg.axis_used.x), float(msg.axis_used.y), float(msg.axis_used.z));
   plane.axis_source = msg.axis_source;
   if (!msg.found)
-    plane.reason = "no table";
+    plane.reason = msg.reason.empty() ? std::string("no table") : msg.reason;
   for (const auto& p : msg.convex_hull.points)
     hull.vertices.emplace_back(p.x, p.y, p.z);
   hull.pose = fromPose(msg.pose);

@@ -42,6 +42,8 @@ private:
     if (resolveInput(*msg, in) && !visitNormalTypes(in, [&](const auto& cloud) {
           using PointNT = typename std::decay_t<decltype(*cloud)>::PointType;
           plane = segmentTablePlane(*cloud, p);
+          if (cloud->empty())
+            plane.reason = "no valid points";  // the pipeline's words when nothing reaches the plane
           auto inliers = boost::make_shared<pcl::PointCloud<PointNT>>();
           if (plane.found)
             pcl::copyPointCloud(*cloud, plane.inliers, *inliers);

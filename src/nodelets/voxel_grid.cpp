@@ -54,8 +54,7 @@ private:
     if (full_pub_.getNumSubscribers() > 0)
     {
       if (bad)
-        full_pub_.publish(CloudMessageConstPtr(
-            makeCloudMessage<pcl::PointXYZ>(msg->header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>())));
+        full_pub_.publish(msg);  // the unreadable input itself: the clusters stage then says "invalid input" too
       else
       {
         // The very same cloud (no copy), with the voxel of each point for the clusters stage.

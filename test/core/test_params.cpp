@@ -143,3 +143,24 @@ TEST(Params, YamlOverridesDefaultsAndValidates)
   std::remove(garbage.c_str());
   EXPECT_THROW(tabletop::loadParamsYaml("/nonexistent/file.yaml"), std::runtime_error);
 }
+
+// A misspelt key is refused with the keys that exist, and so is a misspelt stage section (its values
+// would otherwise be ignored); top-level scalars (the nodelets' own settings) are not the core's.
+TEST(Params, YamlMisspeltKeysRefusedWithTheKnownKeys)
+{
+  const std::string typo = writeTemp("clusters:\n  tolerence: 0.1\n");
+  const std::string why = errorOf([&] { tabletop::loadParamsYaml(typo); });
+  std::remove(typo.c_str());
+  EXPECT_NE(why.find("tolerence"), std::string::npos) << why;
+  EXPECT_NE(why.find("tolerance, min_cluster_size"), std::string::npos) << "the known keys must be listed: " << why;
+
+  const std::string stage = writeTemp("cluster:\n  tolerance: 0.1\n");
+  const std::string why_stage = errorOf([&] { tabletop::loadParamsYaml(stage); });
+  std::remove(stage.c_str());
+  EXPECT_NE(why_stage.find("'cluster' is not a stage"), std::string::npos) << why_stage;
+  EXPECT_NE(why_stage.find("clusters"), std::string::npos) << why_stage;
+
+  const std::string scalars = writeTemp("lazy: false\npoint_type: xyz\nclusters:\n  tolerance: 0.03\n");
+  EXPECT_DOUBLE_EQ(tabletop::loadParamsYaml(scalars).clusters.tolerance, 0.03);
+  std::remove(scalars.c_str());
+}

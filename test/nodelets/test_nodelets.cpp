@@ -539,6 +539,12 @@ TEST(Reconfigure, PrismHeightMax)
     double on_server = 0;
     ASSERT_TRUE(ros::param::get(node + "/height_min", on_server));
     EXPECT_DOUBLE_EQ(on_server, 0.01) << "the server's config must be reset to the valid one";
+
+    // Outside its range ([-1, 10] m): refused as sent, not clamped to -1 and adopted.
+    ASSERT_TRUE(reconfigure(node, "height_min", -5.0, &applied)) << node;
+    EXPECT_DOUBLE_EQ(configValue(applied, "height_min"), 0.01) << node << ": a value outside the range must be refused";
+    ASSERT_TRUE(ros::param::get(node + "/height_min", on_server));
+    EXPECT_DOUBLE_EQ(on_server, 0.01) << node << ": the server's config must keep the valid one";
   }
   frame(2002, {0, 1}, "after the refused change");
   for (const auto& node : prism_nodes)
@@ -709,6 +715,7 @@ TEST(BadInput, EmptyResultsAndRecovery)
     SCOPED_TRACE(c.first);
     const ros::Time stamp(++sec, 408474291);
     pub.publish(c.second, stamp);
+    std::vector<std::string> statuses;
     for (std::size_t k = 0; k < ps.size(); ++k)
     {
       auto a = objects[k]->waitFor(stamp);
@@ -717,7 +724,23 @@ TEST(BadInput, EmptyResultsAndRecovery)
       EXPECT_TRUE(a->objects.empty());
       EXPECT_FALSE(a->table.found);
       EXPECT_NE(a->status.rfind("ok", 0), 0u) << "status must say why: " << a->status;
+      statuses.push_back(a->status);
     }
+    // The chain and the composite say the same (README lists the values).
+    for (std::size_t k = 1; k < statuses.size(); ++k)
+      EXPECT_EQ(statuses[k], statuses[0]) << ps[k] << " vs " << ps[0];
+    const std::map<std::string, std::string> expected = {{"empty cloud", "empty input"},
+                                                         {"all-NaN cloud", "no valid points"},
+                                                         {"no x/y/z fields", "invalid input"},
+                                                         {"data shorter than row_step * height", "invalid input"},
+                                                         {"point_step smaller than the fields", "invalid input"},
+                                                         {"data shorter (again)", "invalid input"}};
+    if (expected.count(c.first))
+      for (std::size_t k = 0; k < statuses.size(); ++k)
+        EXPECT_EQ(statuses[k], expected.at(c.first)) << ps[k];
+    if (c.first == "no table")
+      for (std::size_t k = 0; k < statuses.size(); ++k)
+        EXPECT_EQ(statuses[k].rfind("no table: ", 0), 0u) << ps[k] << ": " << statuses[k];
     // Every stage answers the frame; with no table only the stages from the plane on are empty.
     const bool has_points = c.first == "no table";
     for (auto& cl : clouds)
@@ -925,6 +948,16 @@ TEST(Unload, WhileDataFlowsAndCleanStop)
     ASSERT_TRUE(ros::service::call("/child/manager/list", list)) << "the manager must survive the refused load";
     EXPECT_TRUE(list.response.nodelets.empty());
 
+    // A misspelt key in a stage's namespace is refused at start-up too (it would be ignored).
+    ros::param::set("/child/bad_clusters/tolerence", 0.01);
+    nodelet::NodeletLoad typo;
+    typo.request.name = "/child/bad_clusters";
+    typo.request.type = "tabletop_segmentation/EuclideanClusters";
+    const bool typo_called = ros::service::call("/child/manager/load_nodelet", typo);
+    EXPECT_FALSE(typo_called && typo.response.success) << "a nodelet with a parameter 'tolerence' must not load";
+    ASSERT_TRUE(ros::service::call("/child/manager/list", list)) << "the manager must survive the refused load";
+    EXPECT_TRUE(list.response.nodelets.empty());
+
     launch.interrupt();
     ASSERT_TRUE(launch.waitExit(60.0)) << "roslaunch did not stop";
     const std::string out = launch.output();
@@ -933,6 +966,10 @@ TEST(Unload, WhileDataFlowsAndCleanStop)
     EXPECT_EQ(out.find("terminate called"), std::string::npos) << out;
     EXPECT_EQ(out.find("Segmentation fault"), std::string::npos) << out;
     EXPECT_NE(out.find("leaf_x"), std::string::npos) << "the refusal must name the parameter:\n" << out;
+    EXPECT_NE(out.find("/child/bad_clusters/tolerence is not a parameter"), std::string::npos)
+        << "the refusal must name the misspelt key:\n"
+        << out;
+    EXPECT_NE(out.find("tolerance, min_cluster_size"), std::string::npos) << "and list the known keys:\n" << out;
   }
   std::remove(log.c_str());
 }

@@ -5,17 +5,19 @@
  */
 #pragma once
 
+#include <tabletop_segmentation/nodelets/strict_reconfigure_server.h>
 #include <tabletop_segmentation/params.h>
 
 #include <boost/thread/recursive_mutex.hpp>
 #include <dynamic_reconfigure/Config.h>
-#include <dynamic_reconfigure/server.h>
 #include <ros/ros.h>
 
 #include <memory>
+#include <set>
 #include <sstream>
 #include <string>
 #include <type_traits>
+#include <vector>
 
 namespace tabletop
 {
@@ -70,6 +72,48 @@ void readParams(const ros::NodeHandle& nh, P& p)
     }
     field = value;
   });
+}
+
+/// \brief The plain ROS parameters (not the core's) that our stage nodelets read from their own
+/// namespace: StageNodelet's common ones, the tf2 gate's, the viewpoint's and the clusters stage's.
+inline const std::vector<std::string>& nodeletParameterNames()
+{
+  static const std::vector<std::string> names = {
+      "lazy",         "point_type", "approximate_sync", "queue_size",      "debug_addresses",     "keep_buffers_mapped",
+      "target_frame", "tf_timeout", "tf_cache_time",    "viewpoint_frame", "use_full_resolution", "voxel_grid_ns",
+      "prism_ns"};
+  return names;
+}
+
+/// \brief Refuses a parameter set in nh's namespace that is neither a field of P nor one of
+/// `others` (a misspelt key such as `tolerence` would otherwise be ignored). Throws
+/// InvalidParameter naming it and listing the known keys. Sub-namespaces count by their first name.
+template <class P>
+void checkKnownKeys(const ros::NodeHandle& nh, P p, const std::vector<std::string>& others)
+{
+  std::vector<std::string> names;
+  if (!nh.getParamNames(names))
+    return;  // no master answer: nothing to compare with (the reads that follow fail clearly)
+  std::set<std::string> known(others.begin(), others.end());
+  std::string fields;
+  p.visit([&](auto&, const ParamInfo& info) {
+    known.insert(info.name);
+    fields += (fields.empty() ? "" : ", ") + std::string(info.name);
+  });
+  const std::string ns = nh.getNamespace() == "/" ? "/" : nh.getNamespace() + "/";
+  for (const auto& full : names)
+  {
+    if (full.compare(0, ns.size(), ns) != 0)
+      continue;
+    const std::string key = full.substr(ns.size(), full.find('/', ns.size()) - ns.size());
+    if (known.count(key))
+      continue;
+    std::string rest;
+    for (const auto& o : others)
+      rest += (rest.empty() ? "" : ", ") + o;
+    throw InvalidParameter(ns + key + " is not a parameter (the parameters here: " + fields +
+                           (rest.empty() ? std::string() : "; and the nodelet's own: " + rest) + ")");
+  }
 }
 
 /// \brief Copies the fields of p named in a dynamic_reconfigure::Config (doubles, ints, bools, strs).
@@ -144,8 +188,10 @@ void toConfigMessage(P p, dynamic_reconfigure::Config& msg)
 
 /// \brief One stage's parameters in a nodelet: read from a namespace at start-up (invalid: throws,
 /// naming the parameter), then live in a dynamic_reconfigure server that shares the nodelet's
-/// mutex. The callback validates a candidate and either adopts it or refuses it with a clear
-/// error, keeping (and re-publishing) the previous valid configuration.
+/// mutex. The callback validates the request as sent (a value outside its range is refused, not
+/// clamped: StrictReconfigureServer) and either adopts it or refuses it with an error naming the
+/// node; a refused request leaves the previous configuration in force, and the reconfigure
+/// response carries it.
 template <class P, class ConfigT>
 class ReconfigurableParams
 {
@@ -159,6 +205,7 @@ public:
   void load(const ros::NodeHandle& nh)
   {
     P p;
+    checkKnownKeys(nh, p, nodeletParameterNames());
     readParams(nh, p);
     checkRanges(p, nh.getNamespace() + "/");
     validate(p);
@@ -170,8 +217,15 @@ public:
   /// \brief Starts the dynamic_reconfigure server in the namespace given to load().
   void start()
   {
-    server_ = std::make_unique<dynamic_reconfigure::Server<ConfigT>>(mutex_, nh_);
-    server_->setCallback([this](ConfigT& c, uint32_t level) { onReconfigure(c, level); });
+    ConfigT initial = ConfigT::__getDefault__();
+    {
+      boost::recursive_mutex::scoped_lock lock(mutex_);
+      dynamic_reconfigure::Config msg;
+      toConfigMessage(params_, msg);
+      initial.__fromMessage__(msg);
+    }
+    server_ = std::make_unique<StrictReconfigureServer<ConfigT>>(mutex_, nh_, initial,
+                                                                 [this](ConfigT& c) { return onReconfigure(c); });
   }
 
   /// \brief load() then start().
@@ -196,7 +250,7 @@ public:
   }
 
 private:
-  void onReconfigure(ConfigT& config, uint32_t /*level*/)
+  bool onReconfigure(const ConfigT& config)
   {
     // The server holds mutex_ while it calls us.
     dynamic_reconfigure::Config msg;
@@ -205,35 +259,26 @@ private:
     fromConfigMessage(msg, candidate);
     try
     {
-      checkRanges(candidate, stage_ + ".");
+      checkRanges(candidate, nh_.getNamespace() + "/");
       validate(candidate);
       params_ = candidate;
-      accepted_ = config;
-      have_accepted_ = true;
+      return true;
     }
     catch (const InvalidParameter& e)
     {
       ++refused_;
-      ROS_ERROR("%s: reconfigure refused: %s; the previous configuration stays in force", stage_.c_str(), e.what());
-      if (have_accepted_)
-        config = accepted_;
-      else
-      {
-        dynamic_reconfigure::Config previous;
-        toConfigMessage(params_, previous);
-        config.__fromMessage__(previous);
-      }
+      ROS_ERROR("%s: reconfigure refused: %s; the previous configuration stays in force", nh_.getNamespace().c_str(),
+                e.what());
+      return false;
     }
   }
 
   std::string stage_;
   boost::recursive_mutex& mutex_;
   P params_;
-  ConfigT accepted_;
-  bool have_accepted_ = false;
   int refused_ = 0;
   ros::NodeHandle nh_;
-  std::unique_ptr<dynamic_reconfigure::Server<ConfigT>> server_;
+  std::unique_ptr<StrictReconfigureServer<ConfigT>> server_;
 };
 
 }  // namespace tabletop

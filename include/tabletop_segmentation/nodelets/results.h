@@ -28,6 +28,12 @@ tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, cons
 /// \brief Plane and hull back from a Table message (plane.inliers stays empty).
 void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane, TableHull& hull);
 
+/// \brief The status of a result without a table in TabletopPipeline's words, so that the chain's
+/// last stage says what the composite says for the same input: "empty input", "no valid points"
+/// (no point reached the plane stage: all NaN, or cropped away), else "no table: <the plane stage's
+/// reason>".
+std::string noTableStatus(const std::string& plane_reason, bool input_empty);
+
 /// \brief Object message; indices as given (into the cloud the labels refer to).
 tabletop_segmentation::Object toObjectMessage(const std_msgs::Header& header, const ObjectInfo& object);
 
