@@ -17,8 +17,6 @@
   <arg name="config" default="$(find tabletop_segmentation)/config/tabletop.yaml"/>
   <arg name="composite" default="false"/> <!-- true: one TabletopSegmentation nodelet instead of the chain -->
   <arg name="rviz" default="false"/>
-  <!-- RViz's fixed frame: target_frame when set, else base_link (a robot's); a camera without tf: its frame -->
-  <arg name="rviz_fixed_frame" default="$(eval target_frame if target_frame != '' else 'base_link')"/>
   <arg name="use_sim_time" default="false"/>  <!-- true: sets /use_sim_time (a bag played with clock) -->
   <arg name="ns" default="tabletop"/>
   <arg name="point_type" default="auto"/> <!-- auto | xyz | xyzrgb | xyzi -->
@@ -36,6 +34,8 @@
        backlogs of 100-300 ms seen in bench/ happened with 1 as well (bench 2026-12-15, doc/benchmarks.md). -->
   <arg name="input_queue_size" default="5"/>
   <arg name="target_frame" default=""/>   <!-- "" = the cloud's own frame (plane axis estimated) -->
+  <!-- RViz's fixed frame: target_frame when set, else base_link (a robot's); a camera without tf: its frame -->
+  <arg name="rviz_fixed_frame" default="$(eval target_frame if target_frame != '' else 'base_link')"/>
   <arg name="tf_timeout" default="0.3"/>  <!-- wall seconds to wait for a transform -->
   <arg name="tf_cache_time" default="30.0"/>  <!-- seconds of tf history the gate keeps -->
   <arg name="viewpoint_frame" default=""/>  <!-- normals face this frame's origin (tf2 at the stamp); "" = the

@@ -95,7 +95,9 @@ private:
     TableHull hull;
     fromTableMessage(*table, plane, hull);
     AnyCloud in, full_cloud;
-    if (!resolveInput(*msg, in) || (full && !resolveInput(*full, full_cloud, "full_resolution")))
+    // An unreadable full-resolution cloud is the input the voxel grid refused (it passes it on so that
+    // this stage says "invalid input" too); the voxel grid warned about it already.
+    if (!resolveInput(*msg, in) || (full && !resolveCloud(*full, layout_request_, full_cloud).empty()))
     {
       publishEmptyFrame(msg->header, "invalid input");
       timer.done(true);

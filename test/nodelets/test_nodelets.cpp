@@ -848,7 +848,9 @@ public:
     if (pid_ == 0)
     {
       setpgid(0, 0);
-      if (!freopen(log.c_str(), "w", stdout) || !freopen(log.c_str(), "a", stderr))
+      // Both in append mode: with stdout at its own offset ("w"), later stdout lines overwrote the
+      // stderr lines (the errors and warnings) appended in between.
+      if (!freopen(log.c_str(), "w", stdout) || !freopen(log.c_str(), "a", stdout) || !freopen(log.c_str(), "a", stderr))
         _exit(127);
       std::vector<char*> argv;
       for (const auto& a : args)
