@@ -22,12 +22,16 @@ export PATH=/usr/bin:/bin:$PATH
 
 cases=()   # pre-formatted <testcase> elements
 failed_any=0
-pids=()
 
+roscore_group=""
 cleanup()
 {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done
-  for p in "${pids[@]}"; do wait "$p" 2>/dev/null; done
+  if [ -n "$roscore_group" ]; then
+    kill -INT -- "-$roscore_group" 2>/dev/null
+    for _ in $(seq 1 20); do kill -0 -- "-$roscore_group" 2>/dev/null || break; sleep 0.5; done
+    kill -KILL -- "-$roscore_group" 2>/dev/null
+    wait "$roscore_group" 2>/dev/null
+  fi
   if [ "${TABLETOP_KEEP_INSTALL_TEST:-0}" != 1 ]; then rm -rf "$tmp"; else echo "kept $tmp"; fi
 }
 trap cleanup EXIT
@@ -122,8 +126,11 @@ if ! run_step build_install build_and_install; then
 fi
 
 # ---- 2. a master for the ROS checks ----
-in_install "exec roscore -p $port" >"$tmp/roscore.log" 2>&1 &
-pids+=($!)
+# The master alone (no rosout: nothing here reads /rosout), in its own session (setsid; bash execs
+# rosmaster), so that ending its group ends it (roscore's children live in sessions of their own).
+setsid env -i HOME="$tmp/home" PATH=/usr/bin:/bin LANG=C.UTF-8 ROS_HOME="$tmp/ros_home" \
+  bash --noprofile --norc -c "source '$prefix/setup.bash' && exec rosmaster --core -p $port" >"$tmp/roscore.log" 2>&1 &
+roscore_group=$!
 wait_master()
 {
   in_install 'set +e; for i in $(seq 1 60); do rostopic list >/dev/null 2>&1 && exit 0; sleep 0.5; done; echo "no master"; exit 1'
