@@ -12,11 +12,13 @@
      a PointCloud2 has none), the normal stage (or the composite) takes the viewpoint from tf2. -->
 <launch>
   <arg name="input" default="/camera/depth_registered/points"/>  <!-- PointCloud2 -->
-  <arg name="manager" default=""/>        <!-- empty: start a manager /$(arg ns)/manager; else the name of a running one to join -->
+  <arg name="manager" default=""/>        <!-- empty: start a manager /$(arg ns)/manager; else the name of a running one to
+                                             join, a global name ("my_manager" is /my_manager, not /$(arg ns)/my_manager) -->
   <arg name="config" default="$(find tabletop_segmentation)/config/tabletop.yaml"/>
   <arg name="pipeline" default=""/>       <!-- a step list (config/pipelines/*.yaml); "" = the default list -->
   <arg name="composite" default="false"/> <!-- true: one TabletopSegmentation nodelet instead of the chain -->
   <arg name="rviz" default="false"/>
+  <arg name="use_sim_time" default="false"/>  <!-- true: sets /use_sim_time (a bag played with clock) -->
   <arg name="ns" default="tabletop"/>
   <arg name="point_type" default="auto"/> <!-- auto | xyz | xyzrgb | xyzi -->
   <arg name="lazy" default="true"/>
@@ -33,6 +35,8 @@
        backlogs of 100-300 ms seen in bench/ happened with 1 as well (bench 2026-12-15, doc/benchmarks.md). -->
   <arg name="input_queue_size" default="5"/>
   <arg name="target_frame" default=""/>   <!-- "" = the cloud's own frame (plane axis estimated) -->
+  <!-- RViz's fixed frame: target_frame when set, else base_link (a robot's); a camera without tf: its frame -->
+  <arg name="rviz_fixed_frame" default="$(eval target_frame if target_frame != '' else 'base_link')"/>
   <arg name="tf_timeout" default="0.3"/>  <!-- wall seconds to wait for a transform -->
   <arg name="tf_cache_time" default="30.0"/>  <!-- seconds of tf history the gate keeps -->
   <arg name="viewpoint_frame" default=""/>  <!-- normals face this frame's origin (tf2 at the stamp); "" = the
@@ -45,8 +49,10 @@
        can overlap, and a stage waiting for tf2 (target_frame, viewpoint_frame) does not hold up the rest. -->
   <arg name="manager_threads" default="4"/>
 
+  <param if="$(arg use_sim_time)" name="/use_sim_time" value="true"/>
+
   <group ns="$(arg ns)">
-    <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else manager)"/>
+    <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else ('' if manager.startswith('/') else '/') + manager)"/>
     <node if="$(eval manager == '')" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen">
       <param name="num_worker_threads" value="$(arg manager_threads)"/>
       <!-- glibc returns every buffer over 128 KiB to the kernel on free, so each 640x480 frame's
@@ -117,6 +123,12 @@
       </include>
     </group>
 
-    <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find tabletop_segmentation)/rviz/tabletop.rviz"/>
+    <!-- The .rviz topics are relative to this namespace; the composite's intermediates live under segmentation/. -->
+    <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+          args="-d $(find tabletop_segmentation)/rviz/tabletop.rviz -f $(arg rviz_fixed_frame)">
+      <remap if="$(arg composite)" from="voxel_grid/output" to="segmentation/voxel_grid/output"/>
+      <remap if="$(arg composite)" from="plane/output" to="segmentation/plane/output"/>
+      <remap if="$(arg composite)" from="hull/polygon" to="segmentation/hull/polygon"/>
+    </node>
   </group>
 </launch>

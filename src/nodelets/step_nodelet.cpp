@@ -131,16 +131,15 @@ private:
     else
     {
       AnyCloud in;
-      if (!resolveInput(*msg, in))
-        publishStopped(msg->header, name_ + ": invalid input: " + resolveCloud(*msg, layout_request_, in));
+      if (!resolveInput(*msg, in))  // (resolveInput warned with the reason)
+        publishStopped(msg->header, "invalid input");
       else if (!visitInputTypes(in, [&](const auto& cloud) {
                  using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
                  runAndPublish(step, Frame<PointT>::begin(toStd(cloud)), msg->header);
                }))
       {
         warnFrame(name_ + ": input of type " + describe(in) + " has normals; a list starts from xyz, xyzrgb or xyzi");
-        publishStopped(msg->header, name_ + ": invalid input: a list starts from xyz, xyzrgb or xyzi, got " +
-                                        describe(in));
+        publishStopped(msg->header, "invalid input");
       }
       else
         done = true;
