@@ -46,6 +46,7 @@ add_library(tabletop_core
   src/core/normals.cpp
   src/core/parallel.cpp
   src/core/table_plane.cpp
+  src/core/table_search.cpp
   src/core/table_hull.cpp
   src/core/prism.cpp
   src/core/clusters.cpp

@@ -5,6 +5,8 @@ catkin_add_gtest(test_core_stages test/core/test_stages.cpp)
 target_link_libraries(test_core_stages tabletop_core gtest_main)
 catkin_add_gtest(test_core_pipeline test/core/test_pipeline.cpp)
 target_link_libraries(test_core_pipeline tabletop_core gtest_main)
+catkin_add_gtest(test_core_table_search test/core/test_table_search.cpp)
+target_link_libraries(test_core_table_search tabletop_core gtest_main)
 
 # Accuracy on the project's own generated scenes (needs the scene generator and the metric).
 if(TARGET tabletop_scene AND TARGET tabletop_metrics)

@@ -48,4 +48,13 @@ if(CATKIN_ENABLE_TESTING)
     target_compile_definitions(test_mosd_accuracy PRIVATE
       TABLETOP_DEFAULT_MOSD_DIR="${CMAKE_SOURCE_DIR}/../shared/data/mosd/learn")
   endif()
+
+  # Seed independence of the table on the mOSD learn set (short seed list; TABLETOP_PLANE_SEEDS=30
+  # runs the full sweep as its own slow command).
+  catkin_add_gtest(test_plane_seeds test/test_plane_seeds.cpp)
+  if(TARGET test_plane_seeds)
+    target_link_libraries(test_plane_seeds tabletop_tools gtest_main)
+    target_compile_definitions(test_plane_seeds PRIVATE
+      TABLETOP_DEFAULT_MOSD_DIR="${CMAKE_SOURCE_DIR}/../shared/data/mosd/learn")
+  endif()
 endif()

@@ -71,9 +71,19 @@ struct TablePlane
 
 /// \brief RANSAC for a plane whose normal is parallel to the (estimated or fixed) axis, with a
 /// normal-weighted inlier distance as PCL's SACMODEL_NORMAL_PARALLEL_PLANE, then a least-squares
-/// refit on the inliers. Deterministic for a given params.seed.
+/// refit on the inliers. The densest heights (along the axis) of the points whose normals are
+/// parallel to the axis are scored first, so random samples only improve on a deterministic start
+/// and the table does not depend on the seed; the early stop's estimate is clamped to
+/// max_iterations. Deterministic for a given params.seed.
 template <typename PointNT>
 TablePlane segmentTablePlane(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& params);
+
+/// \brief Up to max_planes planes parallel to the axis, largest first: each is searched as
+/// segmentTablePlane does among the points the planes before it did not take. Every returned plane
+/// is found, except a lone first entry that says why there is none.
+template <typename PointNT>
+std::vector<TablePlane> segmentTablePlanes(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& params,
+                                           int max_planes);
 
 /// \brief The axis auto mode would use: dominant normal within auto_axis_max_angle_deg of the prior.
 /// Returns false when there are too few valid normals.

@@ -1,4 +1,5 @@
 #include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/table_search.h>
 
 #include "grid.h"
 #include "point_access.h"
@@ -156,7 +157,7 @@ void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineRes
     return;
   }
 
-  out.plane = segmentTablePlane(out.normals, P.plane);
+  out.plane = findTablePlane(out.normals, P);
   clock.lap("plane");
   if (!out.plane.found)
   {

@@ -2,6 +2,7 @@
 
 #include "plane_distance.h"
 #include "point_access.h"
+#include "ransac_iterations.h"
 
 #include <Eigen/Eigenvalues>
 
@@ -123,39 +124,49 @@ bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& pa
   return true;
 }
 
-template <typename PointNT>
-TablePlane segmentTablePlane(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& params)
+namespace
 {
-  validate(params);
-  TablePlane result;
-  Eigen::Vector3f axis(params.axis_x, params.axis_y, params.axis_z);
-  axis.normalize();
-  result.axis_source = "fixed";
-  if (params.axis_mode == "auto")
+
+/// Heights along the axis of the points whose normals are parallel to it, and the densest
+/// windows of them: deterministic plane candidates that make the result independent of the seed
+/// (random samples only improve on them).
+std::vector<float> heightPeaks(std::vector<float> h, float window, std::size_t max_peaks)
+{
+  std::vector<float> peaks;
+  if (h.empty())
+    return peaks;
+  std::sort(h.begin(), h.end());
+  std::vector<uint8_t> used(h.size(), 0);
+  for (std::size_t k = 0; k < max_peaks; ++k)
   {
-    Eigen::Vector3f est;
-    if (estimateUpAxis(cloud, params, est))
+    std::size_t best_i = 0, best_n = 0;
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < h.size(); ++i)
     {
-      axis = est;
-      result.axis_source = "estimated";
+      if (used[i])
+        continue;
+      j = std::max(j, i);
+      while (j < h.size() && !used[j] && h[j] <= h[i] + window)
+        ++j;
+      if (j - i > best_n)
+        best_n = j - i, best_i = i;
     }
-    else
-      result.axis_source = "prior (no estimate)";
+    if (best_n < 3)
+      break;
+    double sum = 0;
+    for (std::size_t i = best_i; i < best_i + best_n; ++i)
+      sum += h[i], used[i] = 1;
+    peaks.push_back(static_cast<float>(sum / best_n));
   }
-  result.axis_used = axis;
+  return peaks;
+}
 
-  std::vector<int> valid;
-  valid.reserve(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i)
-    if (validNormalPoint(cloud[i]))
-      valid.push_back(static_cast<int>(i));
-  if (valid.size() < static_cast<std::size_t>(std::max(3, params.min_inliers)))
-  {
-    result.reason = "too few points with normals (" + std::to_string(valid.size()) + ", need " +
-                    std::to_string(params.min_inliers) + ")";
-    return result;
-  }
-
+/// One plane among the points `valid` (indices with normals): height-histogram candidates, then
+/// RANSAC with a clamped early stop, then two least-squares refits.
+template <typename PointNT>
+void searchPlane(const pcl::PointCloud<PointNT>& cloud, const std::vector<int>& valid, const Eigen::Vector3f& axis,
+                 const PlaneParams& params, uint32_t seed, TablePlane& result)
+{
   const float cos_eps = static_cast<float>(std::cos(params.angle_tolerance_deg * kDegToRad));
   const float w = static_cast<float>(params.normal_distance_weight);
   const float thr = static_cast<float>(params.distance_threshold);
@@ -174,14 +185,36 @@ TablePlane segmentTablePlane(const pcl::PointCloud<PointNT>& cloud, const PlaneP
   for (std::size_t i = 0; i < valid.size(); i += sstride)
     sample.push_back(valid[i]);
 
-  std::mt19937 rng(static_cast<uint32_t>(params.seed));
-  std::uniform_int_distribution<std::size_t> pick(0, valid.size() - 1);
   Eigen::Vector4f best_model = Eigen::Vector4f::Zero();
   std::size_t best_score = 0;
-  const double log_fail = std::log(1.0 - params.probability);
-  int needed = params.max_iterations;
+  auto score = [&](const Eigen::Vector4f& m) {
+    std::size_t s = 0;
+    for (int i : sample)
+      s += isInlier(cloud[i], m);
+    return s;
+  };
+
+  std::vector<float> heights;
+  for (int i : sample)
+  {
+    const PointNT& p = cloud[i];
+    if (std::fabs(axis.x() * p.normal_x + axis.y() * p.normal_y + axis.z() * p.normal_z) >= cos_eps)
+      heights.push_back(axis.x() * p.x + axis.y() * p.y + axis.z() * p.z);
+  }
+  for (float h : heightPeaks(std::move(heights), thr, 3))
+  {
+    const Eigen::Vector4f m(axis.x(), axis.y(), axis.z(), -h);
+    const std::size_t s = score(m);
+    if (s > best_score)
+      best_score = s, best_model = m;
+  }
+
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, valid.size() - 1);
+  int needed = detail::ransacIterationsNeeded(static_cast<double>(best_score) / sample.size(), params.probability, 3,
+                                              params.max_iterations);
   int it = 0;
-  for (; it < std::min(needed, params.max_iterations); ++it)
+  for (; it < needed; ++it)
   {
     const PointNT& a = cloud[valid[pick(rng)]];
     const PointNT& b = cloud[valid[pick(rng)]];
@@ -197,26 +230,20 @@ TablePlane segmentTablePlane(const pcl::PointCloud<PointNT>& cloud, const PlaneP
     if (n.dot(axis) < cos_eps)  // the model's normal must be parallel to the axis
       continue;
     const Eigen::Vector4f m(n[0], n[1], n[2], -n.dot(pa));
-    std::size_t score = 0;
-    for (int i : sample)
-      score += isInlier(cloud[i], m);
-    if (score > best_score)
+    const std::size_t s = score(m);
+    if (s > best_score)
     {
-      best_score = score;
+      best_score = s;
       best_model = m;
-      const double ratio = static_cast<double>(score) / sample.size();
-      const double p_all = std::pow(ratio, 3.0);
-      if (p_all > 0.999999)
-        needed = it + 1;
-      else if (p_all > 0)
-        needed = static_cast<int>(std::ceil(log_fail / std::log(1.0 - p_all)));
+      needed = detail::ransacIterationsNeeded(static_cast<double>(s) / sample.size(), params.probability, 3,
+                                              params.max_iterations);
     }
   }
   result.iterations = it;
   if (best_score == 0)
   {
     result.reason = "no plane within " + std::to_string(params.angle_tolerance_deg) + " deg of the axis";
-    return result;
+    return;
   }
 
   // Refit on the inliers (least squares), twice, keeping the axis constraint.
@@ -243,14 +270,90 @@ TablePlane segmentTablePlane(const pcl::PointCloud<PointNT>& cloud, const PlaneP
     result.reason = "best plane has " + std::to_string(result.inliers.size()) + " inliers, need " +
                     std::to_string(params.min_inliers);
     result.inliers.clear();
-    return result;
+    return;
   }
   result.found = true;
-  return result;
+}
+
+}  // namespace
+
+template <typename PointNT>
+std::vector<TablePlane> segmentTablePlanes(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& params,
+                                           int max_planes)
+{
+  validate(params);
+  TablePlane first;
+  Eigen::Vector3f axis(params.axis_x, params.axis_y, params.axis_z);
+  axis.normalize();
+  first.axis_source = "fixed";
+  if (params.axis_mode == "auto")
+  {
+    Eigen::Vector3f est;
+    if (estimateUpAxis(cloud, params, est))
+    {
+      axis = est;
+      first.axis_source = "estimated";
+    }
+    else
+      first.axis_source = "prior (no estimate)";
+  }
+  first.axis_used = axis;
+
+  std::vector<int> valid;
+  valid.reserve(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (validNormalPoint(cloud[i]))
+      valid.push_back(static_cast<int>(i));
+
+  std::vector<TablePlane> planes;
+  for (int k = 0; k < std::max(1, max_planes); ++k)
+  {
+    TablePlane t;
+    t.axis_source = first.axis_source;
+    t.axis_used = axis;
+    if (valid.size() < static_cast<std::size_t>(std::max(3, params.min_inliers)))
+    {
+      t.reason = "too few points with normals (" + std::to_string(valid.size()) + ", need " +
+                 std::to_string(params.min_inliers) + ")";
+      if (k == 0)
+        planes.push_back(t);
+      break;
+    }
+    // Each further plane gets its own stream of the seed, so plane k does not depend on how many
+    // samples the planes before it drew.
+    searchPlane(cloud, valid, axis, params, static_cast<uint32_t>(params.seed) + 7919u * static_cast<uint32_t>(k), t);
+    if (!t.found)
+    {
+      if (k == 0)
+        planes.push_back(t);
+      break;
+    }
+    // The next plane is searched among the points this one did not take.
+    std::vector<int> rest;
+    rest.reserve(valid.size());
+    std::size_t j = 0;
+    for (int i : valid)
+    {
+      while (j < t.inliers.size() && t.inliers[j] < i)
+        ++j;
+      if (j >= t.inliers.size() || t.inliers[j] != i)
+        rest.push_back(i);
+    }
+    valid.swap(rest);
+    planes.push_back(std::move(t));
+  }
+  return planes;
+}
+
+template <typename PointNT>
+TablePlane segmentTablePlane(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& params)
+{
+  return segmentTablePlanes(cloud, params, 1).front();
 }
 
 #define TABLETOP_INSTANTIATE(T)                                                                         \
   template TablePlane segmentTablePlane<T>(const pcl::PointCloud<T>&, const PlaneParams&);             \
+  template std::vector<TablePlane> segmentTablePlanes<T>(const pcl::PointCloud<T>&, const PlaneParams&, int); \
   template bool estimateUpAxis<T>(const pcl::PointCloud<T>&, const PlaneParams&, Eigen::Vector3f&);
 TABLETOP_FOR_NORMAL_TYPES(TABLETOP_INSTANTIATE)
 #undef TABLETOP_INSTANTIATE
