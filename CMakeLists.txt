@@ -51,6 +51,7 @@ add_library(tabletop_core
   src/core/prism.cpp
   src/core/clusters.cpp
   src/core/refine.cpp
+  src/core/part_merge.cpp
   src/core/objects.cpp
   src/core/pipeline.cpp
 )

@@ -13,3 +13,10 @@ if(TARGET tabletop_scene AND TARGET tabletop_metrics)
   catkin_add_gtest(test_generated_accuracy test/core/test_generated_accuracy.cpp)
   target_link_libraries(test_generated_accuracy tabletop_core tabletop_scene tabletop_metrics gtest_main)
 endif()
+
+# Single objects under the generator's stereo / ToF noise, and PCL's stereo mug scene (skips without ../shared).
+if(TARGET tabletop_scene AND TARGET tabletop_metrics AND TARGET tabletop_tools)
+  catkin_add_gtest(test_sensor_noise test/core/test_sensor_noise.cpp)
+  target_link_libraries(test_sensor_noise tabletop_core tabletop_scene tabletop_metrics tabletop_tools gtest_main)
+  target_compile_definitions(test_sensor_noise PRIVATE TABLETOP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

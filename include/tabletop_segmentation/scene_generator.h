@@ -92,11 +92,27 @@ struct Camera
       Eigen::Isometry3f::Identity();  ///< optical frame in the base frame (p_base = pose * p_cam)
 };
 
+/// \brief Depth noise models of render() (RenderSpec::noise_model).
+enum class NoiseModel
+{
+  kinect,  ///< structured light: white noise along the ray, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m
+  stereo,  ///< block-matching stereo (f = 525 px, baseline 0.12 m): disparity noise correlated over
+           ///< ~8 px patches (0.15 px) plus white (0.08 px), and disparities quantized to 1/8 px;
+           ///< noisier than the Kinect beyond ~1 m, in blobs and steps rather than per pixel
+  tof      ///< time of flight: white noise sigma(z) = 0.0015 + 0.0015 z m, and flying pixels: at a depth
+           ///< edge (> 4 cm to a 4-neighbour) half of the pixels get a depth between the two surfaces
+};
+
+/// \brief Name of a noise model ("kinect", "stereo", "tof").
+const char* noiseModelName(NoiseModel m);
+/// \brief The noise model of a name (as noiseModelName). \throws std::invalid_argument for another name
+NoiseModel noiseModelFromName(const std::string& name);
+
 /// \brief Rendering options.
 struct RenderSpec
 {
-  bool noise =
-      true;  ///< Kinect-like depth noise along the ray, sigma(z) = 0.0012 + 0.0019 (z - 0.4)^2 m, and color noise
+  bool noise = true;                            ///< depth noise of noise_model, and color noise
+  NoiseModel noise_model = NoiseModel::kinect;  ///< which depth noise, when noise
   bool nan_holes = true;   ///< a few random elliptic blobs of invalid pixels
   uint32_t seed = 0;       ///< seed of the noise and the holes
   float min_range = 0.3f;  ///< meters, depths below are invalid (Kinect near limit)

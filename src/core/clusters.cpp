@@ -1,6 +1,7 @@
 #include <tabletop_segmentation/stages.h>
 
 #include "grid.h"
+#include "part_merge.h"
 #include "point_access.h"
 #include "refine.h"
 
@@ -118,7 +119,8 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
       out.push_back(std::move(g));
       continue;
     }
-    std::vector<std::vector<int>> parts = detail::splitCluster(cloud, g, params, plane);
+    std::vector<std::vector<int>> parts =
+        detail::mergeNoiseParts(cloud, detail::splitCluster(cloud, g, params, plane), params);
     for (auto& part : parts)
       if (part.size() >= static_cast<std::size_t>(params.min_cluster_size))
         out.push_back(std::move(part));

@@ -719,6 +719,97 @@ float topAboveTable(const World& world, const Object& object)
   return in_table.translation().z() + half;
 }
 
+namespace
+{
+
+/// Focal length (px) times baseline (m) of the stereo noise model: disparity = this / depth.
+constexpr float kStereoFocalBaseline = 525.f * 0.12f;
+
+/// A smooth standard-normal field over the image: independent values on a grid of cells, bilinear in between.
+class NoiseField
+{
+public:
+  NoiseField() = default;
+  NoiseField(int w, int h, int cell, uint32_t seed) : cell_(cell), gw_(w / cell + 2), gh_(h / cell + 2)
+  {
+    Rng rng(seed);
+    values_.resize(static_cast<size_t>(gw_) * gh_);
+    for (auto& v : values_) v = static_cast<float>(rng.normal());
+  }
+  float at(int u, int v) const
+  {
+    if (values_.empty()) return 0.f;
+    const float fu = static_cast<float>(u) / cell_, fv = static_cast<float>(v) / cell_;
+    const int iu = std::min(static_cast<int>(fu), gw_ - 2), iv = std::min(static_cast<int>(fv), gh_ - 2);
+    const float a = fu - iu, b = fv - iv;
+    const auto g = [this](int x, int y) { return values_[static_cast<size_t>(y) * gw_ + x]; };
+    // Bilinear blending shrinks the variance; 1.5 brings the field's sigma near 1 again.
+    return 1.5f * ((1 - a) * (1 - b) * g(iu, iv) + a * (1 - b) * g(iu + 1, iv) + (1 - a) * b * g(iu, iv + 1) +
+                   a * b * g(iu + 1, iv + 1));
+  }
+
+private:
+  int cell_ = 8, gw_ = 0, gh_ = 0;
+  std::vector<float> values_;
+};
+
+/// Time-of-flight mixed pixels: a pixel at a depth edge (a 4-neighbour more than 4 cm away) sees
+/// both surfaces and, half of the time, gets a depth in between; its label stays its own surface's.
+void addFlyingPixels(pcl::PointCloud<pcl::PointXYZRGBL>& cloud, uint32_t seed)
+{
+  const int w = static_cast<int>(cloud.width), h = static_cast<int>(cloud.height);
+  std::vector<float> depth(cloud.size());
+  for (size_t i = 0; i < cloud.size(); ++i) depth[i] = cloud.points[i].z;  // NaN when invalid
+  Rng rng(seed);
+  const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u)
+    {
+      const size_t i = static_cast<size_t>(v) * w + u;
+      const float z = depth[i];
+      if (!std::isfinite(z)) continue;
+      for (int k = 0; k < 4; ++k)
+      {
+        const int uu = u + du[k], vv = v + dv[k];
+        if (uu < 0 || vv < 0 || uu >= w || vv >= h) continue;
+        const float zn = depth[static_cast<size_t>(vv) * w + uu];
+        if (!std::isfinite(zn) || std::fabs(zn - z) <= 0.04f) continue;
+        if (rng.uniform() < 0.5)
+        {
+          const float z2 = z + rng.uniform(0.1f, 0.9f) * (zn - z);
+          pcl::PointXYZRGBL& p = cloud.points[i];
+          p.x *= z2 / z;
+          p.y *= z2 / z;
+          p.z = z2;
+        }
+        break;
+      }
+    }
+}
+
+}  // namespace
+
+const char* noiseModelName(NoiseModel m)
+{
+  switch (m)
+  {
+    case NoiseModel::kinect:
+      return "kinect";
+    case NoiseModel::stereo:
+      return "stereo";
+    case NoiseModel::tof:
+      return "tof";
+  }
+  return "kinect";
+}
+
+NoiseModel noiseModelFromName(const std::string& name)
+{
+  for (NoiseModel m : {NoiseModel::kinect, NoiseModel::stereo, NoiseModel::tof})
+    if (name == noiseModelName(m)) return m;
+  throw std::invalid_argument("unknown noise model '" + name + "' (kinect, stereo or tof)");
+}
+
 Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
 {
   if (camera.width <= 0 || camera.height <= 0 || camera.width > 8192 || camera.height > 8192)
@@ -817,6 +908,10 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
   };
 
   Rng noise_rng(mixSeed(spec.seed, 4000u));
+  // Stereo's disparity errors come in patches (the matching window), not per pixel.
+  NoiseField stereo_field;
+  if (spec.noise && spec.noise_model == NoiseModel::stereo)
+    stereo_field = NoiseField(w, h, 8, mixSeed(spec.seed, 4100u));
   const size_t np = prims.size();
   std::vector<Eigen::Vector3f> row_dir(np);
   std::vector<size_t> active;
@@ -858,8 +953,20 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
       int r = prim.cr, g = prim.cg, b = prim.cb;
       if (spec.noise)
       {
-        const float sigma = 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f);
-        z += sigma * noise_rng.normalFast();
+        if (spec.noise_model == NoiseModel::kinect)
+        {
+          const float sigma = 0.0012f + 0.0019f * (z - 0.4f) * (z - 0.4f);
+          z += sigma * noise_rng.normalFast();
+        }
+        else if (spec.noise_model == NoiseModel::stereo)
+        {
+          float d = kStereoFocalBaseline / z;
+          d += 0.15f * stereo_field.at(u, v) + 0.08f * noise_rng.normalFast();
+          d = std::round(d * 8.f) / 8.f;
+          z = d > 0.f ? kStereoFocalBaseline / d : std::numeric_limits<float>::infinity();
+        }
+        else
+          z += (0.0015f + 0.0015f * z) * noise_rng.normalFast();
         const auto jitter = [&noise_rng](int c)
         { return std::clamp(c + static_cast<int>(std::lround(3.f * noise_rng.normalBytes())), 0, 255); };
         r = jitter(r);
@@ -881,6 +988,8 @@ Scene render(const World& world, const Camera& camera, const RenderSpec& spec)
       pt.label = prim.label;
     }
   }
+
+  if (spec.noise && spec.noise_model == NoiseModel::tof) addFlyingPixels(cloud, mixSeed(spec.seed, 4200u));
 
   if (spec.nan_holes)
   {

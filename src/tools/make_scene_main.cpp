@@ -30,6 +30,7 @@ const char* kUsage =
     "  --no-stacked        no box stands on another box\n"
     "  --no-touching       no objects in contact side by side\n"
     "  --no-noise          exact depth and color\n"
+    "  --noise MODEL       depth noise: kinect (default), stereo or tof\n"
     "  --no-holes          no blobs of invalid pixels\n"
     "  --views K           also K views around the table (1 .. 64): P<k>.pcd and P<k>.json, k = 0..K-1\n"
     "  --output-prefix P   prefix of the view files (required with --views)\n"
@@ -43,6 +44,7 @@ struct Options
   std::string output, json, prefix;
   int min_objects = 3, max_objects = 7;
   bool stacked = true, touching = true, noise = true, holes = true;
+  tabletop::scene::NoiseModel noise_model = tabletop::scene::NoiseModel::kinect;
   int views = 0;
   int time_render = 0;
 };
@@ -109,6 +111,8 @@ bool parseArgs(int argc, char** argv, Options& o)
       o.touching = false;
     else if (a == "--no-noise")
       o.noise = false;
+    else if (a == "--noise")
+      o.noise_model = tabletop::scene::noiseModelFromName(value("kinect, stereo or tof"));
     else if (a == "--no-holes")
       o.holes = false;
     else if (a == "--views")
@@ -202,6 +206,7 @@ int main(int argc, char** argv)
     tabletop::scene::RenderSpec rs;
     rs.seed = opt.seed;
     rs.noise = opt.noise;
+    rs.noise_model = opt.noise_model;
     rs.nan_holes = opt.holes;
 
     if (!opt.output.empty())

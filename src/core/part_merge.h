@@ -1,0 +1,25 @@
+/**
+ * \file part_merge.h
+ * \brief Internal: undoing the refinement's cuts that only the noise made (see part_merge.cpp).
+ */
+#pragma once
+
+#include <tabletop_segmentation/stages.h>
+
+#include <vector>
+
+namespace tabletop
+{
+namespace detail
+{
+
+/// \brief Merges back the parts of one cluster (indices into cloud, from splitCluster) whose
+/// boundary is creased only in patches (noise, not a junction of two objects), and the parts seen
+/// edge-on (sheets of mixed pixels) into their neighbour. A cluster that is all one such sheet
+/// gives no part. Normals must be oriented towards cloud.sensor_origin_.
+template <typename PointNT>
+std::vector<std::vector<int>> mergeNoiseParts(const pcl::PointCloud<PointNT>& cloud,
+                                              std::vector<std::vector<int>> parts, const ClusterParams& params);
+
+}  // namespace detail
+}  // namespace tabletop
