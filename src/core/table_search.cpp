@@ -10,6 +10,20 @@ namespace tabletop
 template <typename PointNT>
 TablePlane findTablePlane(const pcl::PointCloud<PointNT>& cloud, const PipelineParams& params)
 {
+  const std::size_t min_objects = static_cast<std::size_t>(std::max(1, params.clusters.min_cluster_size));
+  TablePlane first = segmentTablePlane(cloud, params.plane);
+  if (!first.found) return first;
+  // The usual frame: something stands on the largest plane, and too little lies below it for
+  // another table there. Then no other plane is searched (that search is most of the cost).
+  {
+    const TableHull hull = computeTableHull(cloud, first.inliers, first, params.hull);
+    const std::size_t on_it = hull.valid() ? extractPrism(cloud, first, hull, params.prism).size() : 0;
+    const float below = -2.f * static_cast<float>(params.plane.distance_threshold);
+    std::size_t under = 0;
+    for (const auto& p : cloud) under += first.height(Eigen::Vector3f(p.x, p.y, p.z)) < below;  // NaN compares false
+    if (on_it >= min_objects && under < static_cast<std::size_t>(params.plane.min_inliers)) return first;
+  }
+
   std::vector<TablePlane> planes = segmentTablePlanes(cloud, params.plane, kTableCandidates);
   if (planes.size() == 1 || !planes.front().found) return std::move(planes.front());
 
@@ -24,7 +38,6 @@ TablePlane findTablePlane(const pcl::PointCloud<PointNT>& cloud, const PipelineP
       std::sort(above[k].begin(), above[k].end());
     }
   }
-  const std::size_t min_objects = static_cast<std::size_t>(std::max(1, params.clusters.min_cluster_size));
   // A plane most of whose inliers stand in another plane's prism is an object's top (a box lid,
   // however large), not the table under it. (Heights are above 0 in the prism, so two planes cannot
   // both be on top of each other.)
