@@ -52,10 +52,12 @@ add_library(tabletop_core
   src/core/normals.cpp
   src/core/parallel.cpp
   src/core/table_plane.cpp
+  src/core/table_search.cpp
   src/core/table_hull.cpp
   src/core/prism.cpp
   src/core/clusters.cpp
   src/core/refine.cpp
+  src/core/part_merge.cpp
   src/core/objects.cpp
   src/core/filters.cpp
   src/core/steps.cpp

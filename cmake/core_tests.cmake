@@ -5,6 +5,8 @@ catkin_add_gtest(test_core_stages test/core/test_stages.cpp)
 target_link_libraries(test_core_stages tabletop_core gtest_main)
 catkin_add_gtest(test_core_pipeline test/core/test_pipeline.cpp)
 target_link_libraries(test_core_pipeline tabletop_core gtest_main)
+catkin_add_gtest(test_core_table_search test/core/test_table_search.cpp)
+target_link_libraries(test_core_table_search tabletop_core gtest_main)
 
 # Accuracy on the project's own generated scenes (needs the scene generator and the metric).
 if(TARGET tabletop_scene AND TARGET tabletop_metrics)
@@ -16,3 +18,10 @@ endif()
 catkin_add_gtest(test_core_steps test/core/test_steps.cpp)
 target_link_libraries(test_core_steps tabletop_core gtest_main)
 target_compile_definitions(test_core_steps PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Single objects under the generator's stereo / ToF noise, and PCL's stereo mug scene (skips without ../shared).
+if(TARGET tabletop_scene AND TARGET tabletop_metrics AND TARGET tabletop_tools)
+  catkin_add_gtest(test_sensor_noise test/core/test_sensor_noise.cpp)
+  target_link_libraries(test_sensor_noise tabletop_core tabletop_scene tabletop_metrics tabletop_tools gtest_main)
+  target_compile_definitions(test_sensor_noise PRIVATE TABLETOP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

@@ -2,6 +2,7 @@
 // composite nodelet and the chain's step nodelets.
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/steps.h>
+#include <tabletop_segmentation/table_search.h>
 
 #include "point_access.h"
 
@@ -261,7 +262,12 @@ void run(const Step& step, Frame<PointT>& f)
     }
     case StepType::Plane:
     {
-      auto plane = std::make_shared<TablePlane>(segmentTablePlane(*f.normals, std::get<PlaneParams>(step.params)));
+      // The next plane is tried when the largest has nothing on it (findTablePlane). What counts as
+      // "something on it" is the default hull, prism and smallest object, not the list's later
+      // steps: the step decides alone, the same in the chain as in one process.
+      PipelineParams table_test;
+      table_test.plane = std::get<PlaneParams>(step.params);
+      auto plane = std::make_shared<TablePlane>(findTablePlane(*f.normals, table_test));
       if (!plane->found)
       {
         stop(f, "no table: " + plane->reason);
