@@ -14,7 +14,7 @@ endif()
 
 set(TABLETOP_CATKIN_DEPS
   roscpp nodelet nodelet_topic_tools pluginlib dynamic_reconfigure
-  pcl_ros pcl_conversions pcl_msgs sensor_msgs geometry_msgs visualization_msgs std_msgs std_srvs
+  pcl_ros pcl_conversions pcl_msgs sensor_msgs geometry_msgs shape_msgs visualization_msgs std_msgs std_srvs
   message_generation message_runtime message_filters
   tf2 tf2_ros tf2_eigen tf2_sensor_msgs diagnostic_updater rosbag)
 # message_runtime is run-only (package.xml exec_depend): catkin refuses it find_package()-ed.
@@ -52,6 +52,9 @@ add_library(tabletop_core
   src/core/refine.cpp
   src/core/objects.cpp
   src/core/pipeline.cpp
+  src/core/primitives.cpp
+  src/core/mesh.cpp
+  src/core/tracker.cpp
 )
 target_include_directories(tabletop_core PUBLIC include ${PCL_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
 target_compile_definitions(tabletop_core PUBLIC ${PCL_DEFINITIONS})

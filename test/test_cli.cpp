@@ -230,7 +230,8 @@ protected:
 void expectLabelsMatchScene(const std::string& labels_path, const pcl::PointCloud<pcl::PointXYZRGBL>& scene)
 {
   pcl::PCLPointCloud2 blob;
-  ASSERT_EQ(pcl::io::loadPCDFile(labels_path, blob), 0) << labels_path;
+  const bool ply = labels_path.size() > 4 && labels_path.compare(labels_path.size() - 4, 4, ".ply") == 0;
+  ASSERT_EQ(ply ? pcl::io::loadPLYFile(labels_path, blob) : pcl::io::loadPCDFile(labels_path, blob), 0) << labels_path;
   std::vector<std::string> names;
   for (const auto& f : blob.fields) names.push_back(f.name);
   EXPECT_EQ(names, (std::vector<std::string>{"x", "y", "z", "label"}));
@@ -606,6 +607,63 @@ TEST_F(Tools, SegmentsAPly)
   for (const auto& p : out) distinct.insert(p.label);
   EXPECT_TRUE(distinct.count(1) && distinct.count(2)) << "expected objects 1 and 2";
   expectLabelsMatchScene(labels, scene);
+}
+
+TEST_F(Tools, PlyOutputReadsBackAsTheSameLabels)
+{
+  const auto scene = makeScene();
+  const std::string input = in_ + "/scene.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileBinary(input, withoutLabels(scene)), 0);
+  const std::string pcd = out_ + "/labels.pcd", ply = out_ + "/labels.ply";
+  ASSERT_EQ(segment(q(input) + " --quiet --output " + q(pcd)).code, 0);
+  const RunResult r = segment(q(input) + " --output " + q(ply));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_EQ(readFile(ply).compare(0, 4, "ply\n"), 0) << "not a PLY file";
+  expectLabelsMatchScene(ply, scene);
+  pcl::PointCloud<pcl::PointXYZL> a, b;
+  ASSERT_EQ(pcl::io::loadPCDFile(pcd, a), 0);
+  ASSERT_EQ(pcl::io::loadPLYFile(ply, b), 0);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(b.width, scene.width);
+  EXPECT_EQ(b.height, scene.height);
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_EQ(a[i].label, b[i].label) << "point " << i;
+  // And our own loader reads the labels back too.
+  const tabletop::LoadedCloud loaded = tabletop::loadCloud(ply);
+  ASSERT_TRUE(loaded.has_labels);
+  for (std::size_t i = 0; i < a.size(); ++i) ASSERT_EQ(loaded.labels[i], a[i].label) << "point " << i;
+}
+
+TEST_F(Tools, MeshesWritesOneReadablePlyPerObjectAndJsonHasPrimitives)
+{
+  const auto scene = makeScene();
+  const std::string input = in_ + "/scene.pcd";
+  ASSERT_EQ(pcl::io::savePCDFileBinary(input, withoutLabels(scene)), 0);
+  const std::string meshes = root_ + "/meshes", objects = out_ + "/objects.json";
+  const RunResult r = segment(q(input) + " --meshes " + q(meshes) + " --objects " + q(objects));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_EQ(listDir(meshes), (std::vector<std::string>{"scene_object_1.ply", "scene_object_2.ply"}));
+  for (const auto& name : listDir(meshes))
+  {
+    pcl::PolygonMesh mesh;
+    ASSERT_EQ(pcl::io::loadPLYFile(meshes + "/" + name, mesh), 0) << name;
+    EXPECT_GT(mesh.cloud.width * mesh.cloud.height, 100u) << name;
+    EXPECT_GT(mesh.polygons.size(), 100u) << name;
+    for (const auto& poly : mesh.polygons)
+    {
+      ASSERT_EQ(poly.vertices.size(), 3u);
+      for (uint32_t v : poly.vertices) ASSERT_LT(v, mesh.cloud.width * mesh.cloud.height);
+    }
+  }
+  // Both objects are boxes standing on the table.
+  const std::string json = readFile(objects);
+  std::size_t n = 0;
+  for (std::size_t at = json.find("\"primitive\": {\"type\": \"box\""); at != std::string::npos;
+       at = json.find("\"primitive\": {\"type\": \"box\"", at + 1))
+    ++n;
+  EXPECT_EQ(n, 2u) << json;
+  EXPECT_NE(json.find("\"residual\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"id\": 1"), std::string::npos) << json;
+  EXPECT_NE(r.out.find("box "), std::string::npos) << r.out;
 }
 
 TEST_F(Tools, BadFilesGiveOneLineErrorsAndWriteNothing)

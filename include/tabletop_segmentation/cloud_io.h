@@ -2,7 +2,8 @@
  * \file cloud_io.h
  * \brief Point cloud files for the offline tools: load a .pcd or .ply into the PCL type of its
  * layout (XYZ, XYZRGB, XYZI) plus an optional per-point `label` field, and write per-point labels
- * as a PCD (`x y z label`) with the input's width, height and point order, atomically.
+ * as a PCD or PLY (`x y z label`) with the input's width, height and point order, atomically, and
+ * object meshes as PLY.
  *
  * ROS-free. Errors are tabletop::CloudIoError with a one-line reason (no file name, no newline),
  * so a tool can print "tool: <file>: <reason>".
@@ -13,6 +14,7 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <tabletop_segmentation/malloc_tuning.h>
+#include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/point_types.h>
 
 #include <cstdint>
@@ -91,6 +93,17 @@ pcl::PointCloud<pcl::PointXYZL> makeLabelCloud(const pcl::PointCloud<PointT>& in
 /// \brief Writes a cloud as binary-compressed PCD atomically: into a temporary file in the same
 /// directory, then renamed over path, so path is either untouched or complete. Throws CloudIoError.
 void writePcdAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZL>& cloud);
+
+/// \brief Writes a cloud as binary PLY atomically (as writePcdAtomic), with PCL's camera element
+/// so that the width and height (organized) read back as written. Throws CloudIoError.
+void writePlyAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZL>& cloud);
+
+/// \brief writePlyAtomic for a path ending in .ply (any case), writePcdAtomic otherwise.
+void writeLabelCloudAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZL>& cloud);
+
+/// \brief Writes a triangle mesh as binary PLY (vertex x y z, face vertex_indices) atomically.
+/// Throws CloudIoError.
+void writeMeshPlyAtomic(const std::string& path, const TriangleMesh& mesh);
 
 /// \brief makeLabelCloud + writePcdAtomic for any loaded cloud.
 void writeLabels(const std::string& path, const LoadedCloud& input, const std::vector<uint32_t>& labels);

@@ -451,18 +451,17 @@ void commitTemp(const std::string& tmp, const std::string& path)
   }
 }
 
-}  // namespace
-
-void writePcdAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZL>& cloud)
+/// Runs write(tmp) into a temporary file next to path, then renames it over path.
+/// write returns PCL's status (< 0 on failure).
+template <class Write>
+void writeAtomically(const std::string& path, Write&& write)
 {
   const std::string tmp = makeTempNextTo(path);
   QuietPcl quiet;
   int r = -1;
   try
   {
-    pcl::PCDWriter writer;
-    // binary_compressed refuses empty clouds; an empty result is written uncompressed.
-    r = cloud.empty() ? writer.writeBinary(tmp, cloud) : writer.writeBinaryCompressed(tmp, cloud);
+    r = write(tmp);
   }
   catch (const std::exception& e)
   {
@@ -479,6 +478,71 @@ void writePcdAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZ
   ::umask(mask);
   ::chmod(tmp.c_str(), 0666 & ~mask);
   commitTemp(tmp, path);
+}
+
+bool hasPlyExtension(const std::string& path)
+{
+  const auto dot = path.find_last_of('.');
+  if (dot == std::string::npos || path.find('/', dot) != std::string::npos) return false;
+  std::string ext = path.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  return ext == "ply";
+}
+
+}  // namespace
+
+void writePcdAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZL>& cloud)
+{
+  writeAtomically(path,
+                  [&](const std::string& tmp)
+                  {
+                    pcl::PCDWriter writer;
+                    // binary_compressed refuses empty clouds; an empty result is written uncompressed.
+                    return cloud.empty() ? writer.writeBinary(tmp, cloud) : writer.writeBinaryCompressed(tmp, cloud);
+                  });
+}
+
+void writePlyAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZL>& cloud)
+{
+  writeAtomically(path,
+                  [&](const std::string& tmp)
+                  {
+                    pcl::PCLPointCloud2 blob;
+                    pcl::toPCLPointCloud2(cloud, blob);
+                    pcl::PLYWriter writer;
+                    // The camera element keeps the width and height, so an organized result reads back organized.
+                    return writer.writeBinary(tmp, blob, cloud.sensor_origin_, cloud.sensor_orientation_, true);
+                  });
+}
+
+void writeLabelCloudAtomic(const std::string& path, const pcl::PointCloud<pcl::PointXYZL>& cloud)
+{
+  if (hasPlyExtension(path))
+    writePlyAtomic(path, cloud);
+  else
+    writePcdAtomic(path, cloud);
+}
+
+void writeMeshPlyAtomic(const std::string& path, const TriangleMesh& mesh)
+{
+  writeAtomically(path,
+                  [&](const std::string& tmp)
+                  {
+                    pcl::PolygonMesh pm;
+                    pcl::PointCloud<pcl::PointXYZ> v;
+                    v.reserve(mesh.vertices.size());
+                    for (const auto& p : mesh.vertices) v.push_back(pcl::PointXYZ(p.x(), p.y(), p.z()));
+                    pcl::toPCLPointCloud2(v, pm.cloud);
+                    pm.polygons.reserve(mesh.triangles.size());
+                    for (const auto& t : mesh.triangles)
+                    {
+                      pcl::Vertices f;
+                      for (uint32_t v : t) f.vertices.push_back(static_cast<pcl::index_t>(v));
+                      pm.polygons.push_back(std::move(f));
+                    }
+                    return pcl::io::savePLYFileBinary(tmp, pm);
+                  });
 }
 
 void writeLabels(const std::string& path, const LoadedCloud& input, const std::vector<uint32_t>& labels)

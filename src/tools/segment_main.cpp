@@ -2,11 +2,15 @@
 #include <sys/stat.h>
 #include <tabletop_segmentation/cloud_io.h>
 #include <tabletop_segmentation/eval.h>
+#include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/primitives.h>
+#include <tabletop_segmentation/tracker.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -27,21 +31,24 @@ const char* const kTool = "tabletop_segment";
 void usage(std::ostream& os)
 {
   os << "usage: " << kTool
-     << " --input SCENE.pcd|.ply [--input ...] [--output LABELS.pcd] [--config FILE.yaml]\n"
-        "       [--objects OBJECTS.json] [--quiet]\n"
+     << " --input SCENE.pcd|.ply [--input ...] [--output LABELS.pcd|.ply] [--config FILE.yaml]\n"
+        "       [--objects OBJECTS.json] [--meshes DIR] [--quiet]\n"
         "  Finds the table and the objects on it. Inputs may also be given without --input, and may be\n"
         "  directories (their .pcd and .ply files). With one input file, --output and --objects are files;\n"
         "  with several inputs or a directory they are directories (created if missing) that receive\n"
         "  <name>_labels.pcd and <name>_objects.json per input.\n"
-        "  The label PCD has fields x y z label (uint32: 0 = not an object, 1..N = objects) and the\n"
-        "  input's width, height and point order. Without --output nothing is written.\n"
+        "  The label cloud has fields x y z label (uint32: 0 = not an object, 1..N = objects) and the\n"
+        "  input's width, height and point order; binary PLY when --output ends in .ply, PCD otherwise.\n"
+        "  Without --output nothing is written. --objects JSON holds per object its box, its fitted\n"
+        "  primitive (box or cylinder, with residuals) and its id (stable over the inputs, in order).\n"
+        "  --meshes DIR writes one PLY mesh per object: DIR/<name>_object_<label>.ply.\n"
         "  Exit: 0 ok, 1 an input could not be processed (nothing written for it), 2 usage or config error.\n";
 }
 
 struct Options
 {
   std::vector<std::string> inputs;
-  std::string output, config, objects;
+  std::string output, config, objects, meshes;
   bool quiet = false;
 };
 
@@ -59,7 +66,8 @@ std::string vec3(const Eigen::Vector3f& v, int precision = 6)
   return "[" + num(v.x(), precision) + ", " + num(v.y(), precision) + ", " + num(v.z(), precision) + "]";
 }
 
-std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects)
+std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects, const std::vector<tabletop::Primitive>& prims,
+                        const std::vector<tabletop::TrackedId>& ids)
 {
   std::ostringstream os;
   os << "[";
@@ -79,14 +87,32 @@ std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects)
     else
       os << "null";
     if (o.has_intensity) os << ", \"intensity\": " << num(o.intensity);
+    if (i < ids.size()) os << ",\n  \"id\": " << ids[i].id << ", \"age\": " << ids[i].age;
+    if (i < prims.size())
+    {
+      const auto& p = prims[i];
+      const Eigen::Quaternionf pq(p.pose.rotation());
+      os << ",\n  \"primitive\": {\"type\": \"" << p.typeName() << "\", \"position\": " << vec3(p.pose.translation())
+         << ", \"orientation\": [" << num(pq.x()) << ", " << num(pq.y()) << ", " << num(pq.z()) << ", " << num(pq.w())
+         << "], \"dimensions\": " << vec3(p.dimensions) << ", \"residual\": " << num(p.residual)
+         << ", \"box_residual\": " << num(p.box_residual) << ", \"cylinder_residual\": " << num(p.cylinder_residual)
+         << "}";
+    }
     os << "}";
   }
   os << (objects.empty() ? "]\n" : "\n]\n");
   return os.str();
 }
 
+/// Wall time of the outputs computed after the pipeline, milliseconds (negative: not computed).
+struct ExtraTimings
+{
+  double primitives = -1, ids = -1, meshes = -1;
+};
+
 template <typename PointT>
-void printResult(const std::string& name, const tabletop::LoadedCloud& cloud, const tabletop::PipelineResult<PointT>& r)
+void printResult(const std::string& name, const tabletop::LoadedCloud& cloud, const tabletop::PipelineResult<PointT>& r,
+                 const std::vector<tabletop::Primitive>& prims, const ExtraTimings& extra)
 {
   std::printf("%s: %zu points (%ux%u, %s), status: %s\n", name.c_str(), cloud.size(), cloud.width, cloud.height,
               tabletop::toString(cloud.layout).c_str(), r.status.c_str());
@@ -111,11 +137,19 @@ void printResult(const std::string& name, const tabletop::LoadedCloud& cloud, co
                 100.0 * o.box_dimensions.y(), 100.0 * o.box_dimensions.z());
     if (o.has_color) std::printf(", color (%d, %d, %d)", o.r, o.g, o.b);
     if (o.has_intensity) std::printf(", intensity %.3f", o.intensity);
+    const std::size_t k = static_cast<std::size_t>(&o - r.objects.data());
+    if (k < prims.size())
+      std::printf(", %s %.1f x %.1f x %.1f cm (residual %.1f mm)", prims[k].typeName(), 100.0 * prims[k].dimensions.x(),
+                  100.0 * prims[k].dimensions.y(), 100.0 * prims[k].dimensions.z(), 1000.0 * prims[k].residual);
     std::printf("\n");
   }
   std::printf("timing:");
   for (const auto& t : r.timings) std::printf(" %s %.1f", t.name.c_str(), t.ms);
-  std::printf(" total %.1f ms\n", r.total_ms);
+  std::printf(" total %.1f ms", r.total_ms);
+  if (extra.primitives >= 0) std::printf("; after it: primitives %.2f", extra.primitives);
+  if (extra.ids >= 0) std::printf(" ids %.3f", extra.ids);
+  if (extra.meshes >= 0) std::printf(" meshes %.2f", extra.meshes);
+  std::printf("%s\n", extra.primitives >= 0 || extra.ids >= 0 || extra.meshes >= 0 ? " ms" : "");
 }
 
 bool isDirectory(const std::string& p)
@@ -148,9 +182,16 @@ bool sameFile(const std::string& a, const std::string& b)
   return fs::exists(a, ec) && fs::exists(b, ec) && fs::equivalent(a, b, ec);
 }
 
-/// Processes one file; returns the number of objects, or -1 after printing the error.
-int processOne(const tabletop::TabletopPipeline& pipeline, const std::string& input, const std::string& labels_out,
-               const std::string& objects_out, bool verbose, double* total_ms)
+double msSince(std::chrono::steady_clock::time_point t0)
+{
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+/// Processes one file; returns the number of objects, or -1 after printing the error. The
+/// tracker gives the objects ids over the inputs, in the order they are processed.
+int processOne(const tabletop::TabletopPipeline& pipeline, tabletop::ObjectTracker& tracker, const std::string& input,
+               const std::string& labels_out, const std::string& objects_out, const std::string& meshes_dir,
+               bool verbose, double* total_ms)
 {
   try
   {
@@ -164,20 +205,52 @@ int processOne(const tabletop::TabletopPipeline& pipeline, const std::string& in
                                using PointT = typename std::decay_t<decltype(typed)>::PointType;
                                tabletop::PipelineResult<PointT> r;
                                pipeline.process(typed, r);
-                               if (verbose) printResult(fs::path(input).filename().string(), cloud, r);
+                               // Primitives and ids are computed when printed or written; meshes only for --meshes.
+                               ExtraTimings extra;
+                               std::vector<tabletop::Primitive> prims;
+                               std::vector<tabletop::TrackedId> ids;
+                               if (verbose || !objects_out.empty())
+                               {
+                                 auto t0 = std::chrono::steady_clock::now();
+                                 prims = tabletop::fitPrimitives(typed, r.objects);
+                                 extra.primitives = msSince(t0);
+                                 t0 = std::chrono::steady_clock::now();
+                                 ids = tracker.update(r.objects);
+                                 extra.ids = msSince(t0);
+                               }
+                               std::vector<tabletop::TriangleMesh> meshes;
+                               if (!meshes_dir.empty())
+                               {
+                                 const auto t0 = std::chrono::steady_clock::now();
+                                 meshes = tabletop::objectMeshes(typed, r.objects);
+                                 extra.meshes = msSince(t0);
+                               }
+                               if (verbose) printResult(fs::path(input).filename().string(), cloud, r, prims, extra);
                                if (r.labels.size() != cloud.size())
                                  throw tabletop::CloudIoError("internal: pipeline returned " +
                                                               std::to_string(r.labels.size()) + " labels for " +
                                                               std::to_string(cloud.size()) + " points");
                                if (!labels_out.empty())
                                {
-                                 tabletop::writePcdAtomic(labels_out, tabletop::makeLabelCloud(typed, r.labels));
+                                 tabletop::writeLabelCloudAtomic(labels_out, tabletop::makeLabelCloud(typed, r.labels));
                                  if (verbose) std::printf("wrote %s\n", labels_out.c_str());
                                }
                                if (!objects_out.empty())
                                {
-                                 tabletop::writeTextAtomic(objects_out, objectsJson(r.objects));
+                                 tabletop::writeTextAtomic(objects_out, objectsJson(r.objects, prims, ids));
                                  if (verbose) std::printf("wrote %s\n", objects_out.c_str());
+                               }
+                               const std::string stem = fs::path(input).stem().string();
+                               for (std::size_t k = 0; k < meshes.size(); ++k)
+                               {
+                                 const std::string path =
+                                     (fs::path(meshes_dir) /
+                                      (stem + "_object_" + std::to_string(r.objects[k].label) + ".ply"))
+                                         .string();
+                                 tabletop::writeMeshPlyAtomic(path, meshes[k]);
+                                 if (verbose)
+                                   std::printf("wrote %s (%zu vertices, %zu triangles)\n", path.c_str(),
+                                               meshes[k].vertices.size(), meshes[k].triangles.size());
                                }
                                n = static_cast<int>(r.objects.size());
                                if (total_ms) *total_ms = r.total_ms;
@@ -240,6 +313,8 @@ int main(int argc, char** argv)
       opt.config = value("--config");
     else if (a == "--objects")
       opt.objects = value("--objects");
+    else if (a == "--meshes")
+      opt.meshes = value("--meshes");
     else if (a == "--quiet" || a == "-q")
       opt.quiet = true;
     else if (a.size() > 1 && a[0] == '-')
@@ -283,6 +358,9 @@ int main(int argc, char** argv)
     return 2;
   }
 
+  if (!opt.meshes.empty() && !ensureDirectory(opt.meshes, "--meshes")) return 2;
+  tabletop::ObjectTracker tracker;
+
   // Expand directories.
   bool multi = opt.inputs.size() > 1;
   std::vector<std::string> files;
@@ -308,7 +386,7 @@ int main(int argc, char** argv)
         isDirectory(opt.output) ? (fs::path(opt.output) / (stem + "_labels.pcd")).string() : opt.output;
     const std::string objects_out =
         isDirectory(opt.objects) ? (fs::path(opt.objects) / (stem + "_objects.json")).string() : opt.objects;
-    const int n = processOne(*pipeline, files[0], labels_out, objects_out, !opt.quiet, nullptr);
+    const int n = processOne(*pipeline, tracker, files[0], labels_out, objects_out, opt.meshes, !opt.quiet, nullptr);
     return n < 0 ? 1 : 0;
   }
 
@@ -333,7 +411,7 @@ int main(int argc, char** argv)
     const std::string objects_out =
         opt.objects.empty() ? "" : (fs::path(opt.objects) / (stem + "_objects.json")).string();
     double ms = 0.0;
-    const int n = processOne(*pipeline, files[i], labels_out, objects_out, false, &ms);
+    const int n = processOne(*pipeline, tracker, files[i], labels_out, objects_out, opt.meshes, false, &ms);
     if (n < 0)
     {
       ++failed;
