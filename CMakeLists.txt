@@ -15,6 +15,7 @@ endif()
 set(TABLETOP_CATKIN_DEPS
   roscpp nodelet nodelet_topic_tools pluginlib dynamic_reconfigure
   pcl_ros pcl_conversions pcl_msgs sensor_msgs geometry_msgs shape_msgs visualization_msgs std_msgs std_srvs
+  actionlib actionlib_msgs
   message_generation message_runtime message_filters
   tf2 tf2_ros tf2_eigen tf2_sensor_msgs diagnostic_updater rosbag)
 # message_runtime is run-only (package.xml exec_depend): catkin refuses it find_package()-ed.

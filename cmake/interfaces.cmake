@@ -6,7 +6,13 @@ add_message_files(DIRECTORY msg FILES
   ObjectArray.msg
   CloudAddress.msg
 )
-generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+add_service_files(DIRECTORY srv FILES
+  Segment.srv
+)
+add_action_files(DIRECTORY action FILES
+  FindObjects.action
+)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs sensor_msgs shape_msgs actionlib_msgs)
 
 # One .cfg per stage; the composite nodelet hosts all seven, one per stage namespace.
 generate_dynamic_reconfigure_options(

@@ -5,6 +5,8 @@ add_library(tabletop_nodelets
   src/nodelets/cloud.cpp
   src/nodelets/cloud_subscriber.cpp
   src/nodelets/results.cpp
+  src/nodelets/planning_outputs.cpp
+  src/nodelets/segment_service.cpp
   src/nodelets/base.cpp
   src/nodelets/voxel_grid.cpp
   src/nodelets/crop_box.cpp
@@ -71,6 +73,17 @@ if(CATKIN_ENABLE_TESTING)
       add_rostest(test/nodelets/${t}.test DEPENDENCIES ${TABLETOP_ROSTEST_DEPS})
     endif()
   endforeach()
+
+  # The composite's ~segment service and its ids / primitives / meshes / collision scene / label image.
+  add_executable(test_planning_outputs EXCLUDE_FROM_ALL test/nodelets/test_planning_outputs.cpp)
+  target_include_directories(test_planning_outputs PRIVATE ${GTEST_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
+  target_link_libraries(test_planning_outputs ${GTEST_LIBRARIES} ${catkin_LIBRARIES})
+  add_dependencies(test_planning_outputs ${PROJECT_NAME}_generate_messages_cpp)
+  set_target_properties(test_planning_outputs PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  if(TARGET tests)
+    add_dependencies(tests test_planning_outputs)
+  endif()
+  add_rostest(test/nodelets/segment_service.test DEPENDENCIES test_planning_outputs tabletop_nodelets ${PROJECT_NAME}_generate_messages)
 
   # subscribeCloud() in one process (a master, no nodelet): both types handed over without a copy.
   add_rostest_gtest(test_cloud_subscriber test/nodelets/cloud_subscriber.test test/nodelets/test_cloud_subscriber.cpp)

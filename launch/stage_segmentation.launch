@@ -23,5 +23,9 @@
     <remap if="$(arg outputs_public)" from="~centroids" to="centroids"/>
     <remap if="$(arg outputs_public)" from="~biggest_centroid" to="biggest_centroid"/>
     <remap if="$(arg outputs_public)" from="~markers" to="markers"/>
+    <remap if="$(arg outputs_public)" from="~collision_scene" to="collision_scene"/>
+    <remap if="$(arg outputs_public)" from="~mesh_markers" to="mesh_markers"/>
+    <remap if="$(arg outputs_public)" from="~label_image" to="label_image"/>
+    <remap if="$(arg outputs_public)" from="~segment" to="segment"/>
   </node>
 </launch>

@@ -26,3 +26,18 @@ float32 intensity
 
 # Indices of the object's points in the input cloud (full resolution when the stage had it)
 int32[] indices
+
+# Stable id (>= 1): the same from frame to frame while the object stays (~track_ids; 0 when off),
+# and the number of frames it has been seen in (1 in its first)
+uint32 id
+uint32 age
+
+# Collision shape (~primitives; type 0 and no dimensions when off): BOX (dimensions x y z) or
+# CYLINDER (dimensions height, radius; axis = primitive_pose's z = the table normal), whichever
+# fits the object's outline better; primitive_residual is that fit's RMS distance (m)
+shape_msgs/SolidPrimitive primitive
+geometry_msgs/Pose primitive_pose
+float32 primitive_residual
+
+# Triangle mesh of the object's full-resolution points (~meshes; empty when off), cloud frame
+shape_msgs/Mesh mesh

@@ -24,3 +24,8 @@ string axis_source
 
 # Number of RANSAC inliers of the plane (points of the downsampled cloud)
 uint32 inlier_count
+
+# The table as a thin box for planning (BOX x y z = size_x, size_y, thickness), its top face on the
+# plane; type 0 when there is no hull
+shape_msgs/SolidPrimitive primitive
+geometry_msgs/Pose primitive_pose

@@ -242,7 +242,8 @@ visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, cons
 
 void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects,
                                  const TablePlane& plane, const TableHull& hull, const std::string& status,
-                                 long inlier_count) const
+                                 long inlier_count,
+                                 const std::function<void(tabletop_segmentation::ObjectArray&)>& decorate) const
 {
   auto array = boost::make_shared<tabletop_segmentation::ObjectArray>();
   array->header = header;
@@ -250,7 +251,11 @@ void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vect
   array->status = status;
   for (const auto& o : objects)
     array->objects.push_back(toObjectMessage(header, o));
+  if (decorate)
+    decorate(*array);
   this->objects.publish(array);
+  if (on_result)
+    on_result(array);
 
   auto poses = boost::make_shared<geometry_msgs::PoseArray>();
   poses->header = header;
@@ -293,7 +298,11 @@ void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<P
     wrapped.cloud = points ? AnyCloud(points) : AnyCloud(CloudConstPtr<PointT>(new pcl::PointCloud<PointT>()));
     this->labels.publish(makeLabelCloud(wrapped, labels));
   }
-  publishCommon(header, objects, plane, hull, status, inlier_count);
+  std::function<void(tabletop_segmentation::ObjectArray&)> decorate;
+  if (planning)
+    decorate = [&](tabletop_segmentation::ObjectArray& array)
+    { planning->apply<PointT>(header, points.get(), labels, objects, hull, array); };
+  publishCommon(header, objects, plane, hull, status, inlier_count, decorate);
 }
 
 void FinalOutputs::publishEmpty(const std_msgs::Header& header, const std::string& status) const

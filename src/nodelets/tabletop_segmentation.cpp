@@ -13,7 +13,9 @@
 #include <tabletop_segmentation/VoxelGridConfig.h>
 #include <tabletop_segmentation/nodelets/base.h>
 #include <tabletop_segmentation/nodelets/frames.h>
+#include <tabletop_segmentation/nodelets/planning_outputs.h>
 #include <tabletop_segmentation/nodelets/results.h>
+#include <tabletop_segmentation/nodelets/segment_service.h>
 #include <tabletop_segmentation/pipeline.h>
 
 #include <geometry_msgs/PointStamped.h>
@@ -50,6 +52,7 @@ protected:
     prism_ = makeParams<PrismParams, tabletop_segmentation::PrismConfig>("prism", "prism");
     clusters_ = makeParams<ClusterParams, tabletop_segmentation::ClustersConfig>("clusters", "clusters");
     validate(currentParams());
+    planning_ = std::make_shared<PlanningOutputs>(readPlanningParams(*pnh_));  // throws InvalidParameter
   }
 
   void advertiseOutputs() override
@@ -67,6 +70,7 @@ protected:
     hull_table_pub_ = advertiseOutput<tabletop_segmentation::Table>("hull/table");
     prism_output_pub_ = advertiseOutput<CloudMessage>("prism/output");
     prism_indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("prism/indices");
+    planningOutputs();
   }
 
   void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
@@ -222,6 +226,60 @@ private:
   TransformGate frames_;     ///< ~target_frame (unused when empty)
   bool use_frames_ = false;
   ViewpointSource viewpoint_;  ///< ~viewpoint_frame (unused when empty)
+
+  // ---- results a robot uses directly: ids, primitives, meshes, label image, ~segment ----
+  std::shared_ptr<PlanningOutputs> planning_;
+  SegmentService segment_;
+  bool input_held_ = false;  ///< a ~segment request waits for the next cloud: keep ~input subscribed
+
+public:
+  ~TabletopSegmentationNodelet() override
+  {
+    segment_.stop();  // before the members its requests use go
+    out_.on_result = nullptr;
+  }
+
+private:
+  void planningOutputs()
+  {
+    planning_->collision_scene = advertiseOutput<visualization_msgs::MarkerArray>("collision_scene");
+    planning_->mesh_markers = advertiseOutput<visualization_msgs::MarkerArray>("mesh_markers");
+    planning_->label_image = advertiseOutput<sensor_msgs::Image>("label_image");
+    out_.planning = planning_;
+    out_.on_result = [this](const tabletop_segmentation::ObjectArrayConstPtr& a) { segment_.onResult(a); };
+    segment_.start(
+        *pnh_, pnh_->resolveName("input"), [this](const CloudMessageConstPtr& m) { onCloud(m); },
+        [this](bool on) { holdInput(on); });
+  }
+
+  void holdInput(bool on)
+  {
+    boost::mutex::scoped_lock lock(connection_mutex_);
+    input_held_ = on;
+    bool listened = !lazy_;
+    for (const auto& pub : publishers_)
+      listened = listened || pub.getNumSubscribers() > 0;
+    if (on && connection_status_ != nodelet_topic_tools::SUBSCRIBED)
+    {
+      subscribe();
+      connection_status_ = nodelet_topic_tools::SUBSCRIBED;
+    }
+    else if (!on && !listened && connection_status_ == nodelet_topic_tools::SUBSCRIBED)
+    {
+      unsubscribe();
+      connection_status_ = nodelet_topic_tools::NOT_SUBSCRIBED;
+    }
+  }
+
+  void connectionCallback(const ros::SingleSubscriberPublisher& pub) override
+  {
+    {
+      boost::mutex::scoped_lock lock(connection_mutex_);
+      if (input_held_)
+        return;  // subscribed until the waiting request ends (holdInput(false) decides then)
+    }
+    StageNodelet::connectionCallback(pub);
+  }
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override
   {

@@ -8,12 +8,15 @@
 #include <tabletop_segmentation/ObjectArray.h>
 #include <tabletop_segmentation/Table.h>
 #include <tabletop_segmentation/nodelets/cloud.h>
+#include <tabletop_segmentation/nodelets/planning_outputs.h>
 #include <tabletop_segmentation/stages.h>
 
 #include <ros/ros.h>
 #include <std_msgs/Header.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,6 +44,11 @@ struct FinalOutputs
   ros::Publisher biggest_centroid;  ///< geometry_msgs/PointStamped (NaN when there is no object)
   ros::Publisher markers;           ///< visualization_msgs/MarkerArray: boxes, labels, table outline
 
+  /// Ids, primitives, meshes, label image (the composite's; null: none of them).
+  std::shared_ptr<PlanningOutputs> planning;
+  /// Called with every ObjectArray published (the composite's ~segment service waits on it).
+  std::function<void(const tabletop_segmentation::ObjectArrayConstPtr&)> on_result;
+
   /// \brief Publishes all six for one frame. `points` is the cloud that `labels` (one per point,
   /// 0 = none) and the objects' indices refer to; it may be null (then: empty clouds). Always
   /// publishes, also when there is no table or no object.
@@ -54,7 +62,8 @@ struct FinalOutputs
 
 private:
   void publishCommon(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects, const TablePlane& plane,
-                     const TableHull& hull, const std::string& status, long inlier_count) const;
+                     const TableHull& hull, const std::string& status, long inlier_count,
+                     const std::function<void(tabletop_segmentation::ObjectArray&)>& decorate) const;
 };
 
 /// \brief The PointCloud2 of `points` with a uint32 "label" field appended (labels.size() must be
