@@ -3,6 +3,12 @@
 add_executable(tabletop_bench_inproc bench/src/bench_inproc.cpp)
 target_link_libraries(tabletop_bench_inproc PRIVATE tabletop_tools tabletop_core ${PCL_LIBRARIES})
 
+# tabletop_extras_cost: per-frame cost of primitives, ids and meshes after the pipeline (ROS-free).
+add_executable(tabletop_extras_cost bench/src/extras_cost.cpp)
+target_link_libraries(tabletop_extras_cost PRIVATE tabletop_tools tabletop_core)
+set_target_properties(tabletop_extras_cost PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+
 # tabletop_latency_probe: how late the machine wakes a thread that only sleeps 1 ms (bench/run --probe).
 add_executable(tabletop_latency_probe bench/src/latency_probe.cpp)
 

@@ -175,17 +175,17 @@ Primitive fitOne(const pcl::PointCloud<PointT>& input, const ObjectInfo& o, cons
   const float bottom = z_lo - table_z < 0.02f ? table_z : z_lo;
   const float top = std::max(z_hi, bottom + 1e-3f);
 
-  // Box: the orientation whose trimmed extents have the least area, searched in 3 degree steps
-  // over a quarter turn, then in 0.5 degree steps around the best, on at most 800 points.
+  // Box: the orientation whose trimmed extents have the least area, searched in 5 degree steps
+  // over a quarter turn, then in 0.5 degree steps around the best, on at most 400 points.
   std::vector<Eigen::Vector2f> few;
-  const std::size_t few_stride = std::max<std::size_t>(1, xy.size() / 800);
+  const std::size_t few_stride = std::max<std::size_t>(1, xy.size() / 400);
   for (std::size_t m = 0; m < xy.size(); m += few_stride) few.push_back(xy[m]);
   std::vector<float> u, v;
   const float deg = static_cast<float>(M_PI / 180.0);
   float best_a = 0.f, best_area = std::numeric_limits<float>::max();
-  for (int k = 0; k < 30; ++k)
+  for (int k = 0; k < 18; ++k)
   {
-    const float a = 3.f * k * deg;
+    const float a = 5.f * k * deg;
     const float area = trimmedExtent(few, a, params.trim, u, v).area();
     if (area < best_area) best_area = area, best_a = a;
   }

@@ -1,0 +1,94 @@
+// tabletop_extras_cost: what the outputs computed after the pipeline cost per frame (primitives,
+// ids, meshes), on every .pcd/.ply of a directory. Each is run `--repeat` times per scene and the
+// fastest run kept (the others were preempted or cold), then the median over the scenes is printed
+// next to the pipeline's own (same rule). ROS-free.
+#include <tabletop_segmentation/cloud_io.h>
+#include <tabletop_segmentation/eval.h>
+#include <tabletop_segmentation/mesh.h>
+#include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/primitives.h>
+#include <tabletop_segmentation/tracker.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace
+{
+template <class F>
+double fastestMs(int repeat, F&& f)
+{
+  double best = std::numeric_limits<double>::max();
+  for (int r = 0; r < repeat; ++r)
+  {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    best = std::min(best, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return best;
+}
+
+double median(std::vector<double> v)
+{
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  if (argc < 2 || std::string(argv[1]) == "--help")
+  {
+    std::printf("usage: tabletop_extras_cost DIR [--repeat N] [--limit N]\n");
+    return argc < 2 ? 2 : 0;
+  }
+  tabletop::keepLargeBuffersMapped();
+  int repeat = 5, limit = 1000;
+  for (int i = 2; i + 1 < argc; i += 2)
+  {
+    const std::string a = argv[i];
+    if (a == "--repeat")
+      repeat = std::max(1, std::atoi(argv[i + 1]));
+    else if (a == "--limit")
+      limit = std::max(1, std::atoi(argv[i + 1]));
+  }
+  std::vector<std::string> files;
+  for (const auto& e : std::filesystem::directory_iterator(argv[1]))
+    if (e.path().extension() == ".pcd" || e.path().extension() == ".ply") files.push_back(e.path().string());
+  std::sort(files.begin(), files.end(), tabletop::naturalLess);
+  if (files.size() > std::size_t(limit)) files.resize(limit);
+  const tabletop::TabletopPipeline pipeline;
+  std::vector<double> total, prims, ids, meshes;
+  std::size_t objects = 0;
+  for (const auto& f : files)
+  {
+    const tabletop::LoadedCloud cloud = tabletop::loadCloud(f);
+    tabletop::withTypedCloud(
+        cloud,
+        [&](const auto& typed)
+        {
+          using PointT = typename std::decay_t<decltype(typed)>::PointType;
+          tabletop::PipelineResult<PointT> r;
+          total.push_back(fastestMs(repeat, [&] { pipeline.process(typed, r); }));
+          objects += r.objects.size();
+          prims.push_back(fastestMs(repeat, [&] { (void)tabletop::fitPrimitives(typed, r.objects); }));
+          // A tracker that has seen the scene once: the steady-state matching cost.
+          tabletop::ObjectTracker tracker;
+          tracker.update(r.objects);
+          ids.push_back(fastestMs(repeat, [&] { (void)tracker.update(r.objects); }));
+          meshes.push_back(fastestMs(repeat, [&] { (void)tabletop::objectMeshes(typed, r.objects); }));
+        });
+  }
+  std::printf(
+      "%zu scenes, %zu objects (%.1f per scene), fastest of %d runs per scene, median over scenes (ms per frame):\n",
+      files.size(), objects, files.empty() ? 0.0 : double(objects) / files.size(), repeat);
+  std::printf("pipeline %.3f  primitives %.3f  ids %.4f  meshes %.3f\n", median(total), median(prims), median(ids),
+              median(meshes));
+  return 0;
+}
