@@ -20,7 +20,8 @@ endif()
 
 set(TABLETOP_CATKIN_DEPS
   roscpp nodelet bondcpp nodelet_topic_tools pluginlib dynamic_reconfigure
-  pcl_conversions pcl_msgs sensor_msgs geometry_msgs visualization_msgs std_msgs std_srvs
+  pcl_conversions pcl_msgs sensor_msgs geometry_msgs shape_msgs visualization_msgs std_msgs std_srvs
+  actionlib actionlib_msgs
   message_generation message_runtime message_filters
   tf2 tf2_ros tf2_eigen diagnostic_updater rosbag)
 # message_runtime is run-only (package.xml exec_depend): catkin refuses it find_package()-ed.
@@ -63,6 +64,9 @@ add_library(tabletop_core
   src/core/steps.cpp
   src/core/step_run.cpp
   src/core/pipeline.cpp
+  src/core/primitives.cpp
+  src/core/mesh.cpp
+  src/core/tracker.cpp
 )
 # PCL's and Eigen's include paths come with their imported targets.
 target_include_directories(tabletop_core PUBLIC include)

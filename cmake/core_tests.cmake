@@ -12,6 +12,12 @@ target_link_libraries(test_core_table_search tabletop_core gtest_main)
 if(TARGET tabletop_scene AND TARGET tabletop_metrics)
   catkin_add_gtest(test_generated_accuracy test/core/test_generated_accuracy.cpp)
   target_link_libraries(test_generated_accuracy tabletop_core tabletop_scene tabletop_metrics gtest_main)
+  catkin_add_gtest(test_core_primitives test/core/test_primitives.cpp)
+  target_link_libraries(test_core_primitives tabletop_core tabletop_scene gtest_main)
+  catkin_add_gtest(test_core_mesh test/core/test_mesh.cpp)
+  target_link_libraries(test_core_mesh tabletop_core tabletop_scene gtest_main)
+  catkin_add_gtest(test_core_tracker test/core/test_tracker.cpp)
+  target_link_libraries(test_core_tracker tabletop_core tabletop_scene gtest_main)
 endif()
 
 # Step lists: registry checks, the default list against the stages one by one, the new steps.
