@@ -6,6 +6,7 @@ target_include_directories(tabletop_metrics PUBLIC include)
 
 # PCD/PLY loading and label writing, the dataset evaluation loop (ROS-free).
 add_library(tabletop_tools
+  src/tools/cloud_file_check.cpp
   src/tools/cloud_io.cpp
   src/tools/eval.cpp
 )

@@ -7,6 +7,7 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 #include <sys/wait.h>
+#include <tabletop_segmentation/cloud_file_check.h>
 #include <tabletop_segmentation/cloud_io.h>
 #include <tabletop_segmentation/eval.h>
 
@@ -480,8 +481,8 @@ TEST_F(Tools, LoadErrorsAreOneLineReasons)
       {"garbage.pcd", "not a PCD file"},
       {"garbage.ply", "not a PLY file"},
       {"noxyz.pcd", "no x/y/z fields"},
-      {"truncated.pcd", "unreadable PCD data"},
-      {"truncated.ply", "unreadable PLY file"},
+      {"truncated.pcd", "truncated PCD data"},
+      {"truncated.ply", "truncated PLY data"},
       {"notes.txt", "not a point cloud file"},
       {"badlabel.pcd", "field 'label'"},
       {"", "is a directory"},
@@ -727,6 +728,178 @@ TEST_F(Tools, SeveralInputsAndDirectories)
   EXPECT_EQ(listDir(out_ + "/dir"), (std::vector<std::string>{"a_labels.pcd", "b_labels.pcd"}));
 }
 
+// ------------------------------------------ hostile files ------------------------------------------
+
+/// The text with its header line starting with key replaced by line (key and line with no newline).
+std::string withHeaderLine(const std::string& file, const std::string& key, const std::string& line)
+{
+  const std::size_t at = file.rfind("\n" + key + " ", file.find("\nDATA ") + 1);
+  if (at == std::string::npos) return file;
+  const std::size_t end = file.find('\n', at + 1);
+  return file.substr(0, at + 1) + line + file.substr(end);
+}
+
+/// The offset of the data in a PCD file (after the DATA line).
+std::size_t pcdDataOffset(const std::string& file)
+{
+  const std::size_t data = file.find("\nDATA ");
+  return data == std::string::npos ? std::string::npos : file.find('\n', data + 1) + 1;
+}
+
+void putU32(std::string& file, std::size_t at, uint32_t v)
+{
+  if (at + 4 <= file.size()) std::memcpy(&file[at], &v, 4);
+}
+
+/// A shell prefix bounding a child's memory and time, so a reader that allocates what a lying
+/// header declares, or loops on it, fails the test instead of the machine.
+const std::string kBounded = "ulimit -v 3000000; exec timeout -s KILL 60 ";
+
+TEST_F(Tools, HostileFilesGiveOneLineErrors)
+{
+  const auto scene = withoutLabels(makeScene(40, 30));
+  const std::string ascii = root_ + "/a.pcd", binary = root_ + "/b.pcd", compressed = root_ + "/c.pcd",
+                    ply_ascii = root_ + "/a.ply", ply_binary = root_ + "/b.ply";
+  ASSERT_EQ(pcl::io::savePCDFileASCII(ascii, scene), 0);
+  ASSERT_EQ(pcl::io::savePCDFileBinary(binary, scene), 0);
+  ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(compressed, scene), 0);
+  ASSERT_EQ(pcl::io::savePLYFileASCII(ply_ascii, scene), 0);
+  ASSERT_EQ(pcl::io::savePLYFileBinary(ply_binary, scene), 0);
+  const std::string a = readFile(ascii), b = readFile(binary), c = readFile(compressed), pa = readFile(ply_ascii),
+                    pb = readFile(ply_binary);
+  // The originals load (so each mutation below is what makes its file bad).
+  for (const std::string& f : {ascii, binary, compressed, ply_ascii, ply_binary})
+    EXPECT_EQ(tabletop::loadCloud(f).size(), scene.size()) << f;
+
+  std::map<std::string, std::pair<std::string, std::string>> cases;  // name -> content, expected reason
+  {
+    std::string m = c;
+    putU32(m, pcdDataOffset(m) + 4, 0);
+    cases["bc_uncompressed_0.pcd"] = {m, "uncompressed size 0"};
+    putU32(m, pcdDataOffset(m) + 4, 0xffffffffu);
+    cases["bc_uncompressed_ffffffff.pcd"] = {m, "uncompressed size 4294967295"};
+    m = c;
+    putU32(m, pcdDataOffset(m), 0xffffffffu);
+    cases["bc_compressed_ffffffff.pcd"] = {m, "compressed size 4294967295"};
+    m = c;
+    const std::size_t off = pcdDataOffset(m);
+    for (std::size_t i = off + 8; i < m.size(); ++i) m[i] = static_cast<char>((i * 7919u) >> 3);
+    cases["bc_garbage_data.pcd"] = {m, "unreadable PCD data"};
+  }
+  cases["count_minus_1.pcd"] = {withHeaderLine(b, "COUNT", "COUNT 1 1 -1 1"), "COUNT '-1' is not a count"};
+  cases["count_minus_1_ascii.pcd"] = {withHeaderLine(a, "COUNT", "COUNT 1 -1 1 1"), "COUNT '-1' is not a count"};
+  cases["size_minus_4.pcd"] = {withHeaderLine(b, "SIZE", "SIZE 4 4 -4 4"), "SIZE '-4' is not a count"};
+  cases["size_minus_4_ascii.pcd"] = {withHeaderLine(a, "SIZE", "SIZE -4 4 4 4"), "SIZE '-4' is not a count"};
+  cases["size_3.pcd"] = {withHeaderLine(b, "SIZE", "SIZE 4 4 3 4"), "is not 1, 2, 4 or 8"};
+  cases["type_q.pcd"] = {withHeaderLine(b, "TYPE", "TYPE F F Q F"), "TYPE Q"};
+  cases["fields_short.pcd"] = {withHeaderLine(b, "FIELDS", "FIELDS x y z"), "SIZE has 4 entries for 3 fields"};
+  cases["points_1e9.pcd"] = {withHeaderLine(b, "POINTS", "POINTS 1000000000"), "is not WIDTH x HEIGHT"};
+  cases["width_1e9.pcd"] = {
+      withHeaderLine(withHeaderLine(withHeaderLine(b, "POINTS", "POINTS 1000000000"), "WIDTH", "WIDTH 1000000000"),
+                     "HEIGHT", "HEIGHT 1"),
+      "truncated PCD data: 1000000000 points"};
+  cases["width_1e9_ascii.pcd"] = {
+      withHeaderLine(withHeaderLine(withHeaderLine(a, "POINTS", "POINTS 1000000000"), "WIDTH", "WIDTH 1000000000"),
+                     "HEIGHT", "HEIGHT 1"),
+      "truncated PCD data: 1000000000 points"};
+  cases["width_1e9_compressed.pcd"] = {
+      withHeaderLine(withHeaderLine(withHeaderLine(c, "POINTS", "POINTS 1000000000"), "WIDTH", "WIDTH 1000000000"),
+                     "HEIGHT", "HEIGHT 1"),
+      "uncompressed size"};
+  cases["width_negative.pcd"] = {withHeaderLine(b, "WIDTH", "WIDTH -40"), "WIDTH '-40' is not a count"};
+  cases["width_huge.pcd"] = {withHeaderLine(b, "WIDTH", "WIDTH 99999999999"), "is too large"};
+  cases["no_data_line.pcd"] = {b.substr(0, b.find("\nDATA ") + 1), "no DATA line"};
+  cases["unknown_line.pcd"] = {withHeaderLine(b, "VIEWPOINT", "VIEWPUNKT 0 0 0 1 0 0 0"), "unknown line"};
+  cases["truncated_binary.pcd"] = {b.substr(0, b.size() / 2), "truncated PCD data"};
+  cases["truncated_compressed.pcd"] = {c.substr(0, c.size() / 2), "truncated PCD data"};
+  // (a third of the ascii lines: enough characters for the check; PCL's reader finds too few lines)
+  cases["truncated_ascii.pcd"] = {a.substr(0, a.size() / 3), "PCD data"};
+  cases["truncated_ascii_short.pcd"] = {a.substr(0, pcdDataOffset(a) + 100), "truncated PCD data"};
+  cases["truncated_header.pcd"] = {b.substr(0, pcdDataOffset(b) / 2), "malformed PCD header"};
+  {
+    std::string g(4096, '\0');
+    for (std::size_t i = 0; i < g.size(); ++i) g[i] = static_cast<char>((i * 2654435761u) >> 13);
+    cases["garbage.pcd"] = {g, "not a PCD file"};
+    cases["garbage.ply"] = {g, "not a PLY file"};
+    cases["garbage_after_magic.ply"] = {"ply\n" + g, "malformed PLY header"};
+  }
+  auto plyVertex = [](const std::string& f, const std::string& count)
+  {
+    const std::size_t at = f.find("element vertex ");
+    return f.substr(0, at) + "element vertex " + count + f.substr(f.find('\n', at));
+  };
+  cases["vertex_99999999999.ply"] = {plyVertex(pb, "99999999999"), "element vertex count 99999999999 is too large"};
+  cases["vertex_99999999999_ascii.ply"] = {plyVertex(pa, "99999999999"), "is too large"};
+  cases["vertex_4e9.ply"] = {plyVertex(pb, "4000000000"), "truncated PLY data"};
+  cases["vertex_4e9_ascii.ply"] = {plyVertex(pa, "4000000000"), "truncated PLY data"};
+  cases["vertex_minus_1.ply"] = {plyVertex(pb, "-1"), "is not a count"};
+  cases["truncated_binary.ply"] = {pb.substr(0, pb.size() / 2), "truncated PLY data"};
+  cases["truncated_ascii.ply"] = {pa.substr(0, pa.size() / 3), "truncated PLY data"};
+  cases["no_end_header.ply"] = {pb.substr(0, pb.find("end_header")), "no end_header"};
+  {
+    const std::size_t at = pb.find("property float x");
+    cases["property_type.ply"] = {pb.substr(0, at) + "property flaot x" + pb.substr(at + 16), "unknown property type"};
+    const std::size_t e = pb.find("element vertex");
+    cases["element_without_properties.ply"] = {pb.substr(0, e) + "element junk 1000000000\n" + pb.substr(e),
+                                               "has rows but no properties"};
+  }
+
+  for (const auto& kv : cases)
+  {
+    const std::string path = in_ + "/" + kv.first;
+    writeFile(path, kv.second.first);
+    const std::string expected = kv.second.second;
+    // in process: the one-line reason
+    std::string reason = "(loaded)";
+    try
+    {
+      tabletop::loadCloud(path);
+    }
+    catch (const tabletop::CloudIoError& e)
+    {
+      reason = e.what();
+    }
+    EXPECT_NE(reason.find(expected), std::string::npos) << kv.first << ": " << reason;
+    EXPECT_EQ(reason.find('\n'), std::string::npos) << kv.first << ": " << reason;
+    // the tool: exit 1, one line naming the file, nothing written, bounded memory and time
+    const RunResult r = run("/bin/sh", "-c " + q(kBounded + "'" + std::string(TABLETOP_SEGMENT_EXE) + "' " + q(path) +
+                                                 " --output " + q(out_ + "/l.pcd")));
+    EXPECT_EQ(r.code, 1) << kv.first << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("tabletop_segment: " + path + ": ", 0), 0u) << kv.first << ": " << r.err;
+    EXPECT_EQ(countLines(r.err), 1u) << kv.first << ": " << r.err;
+    EXPECT_FALSE(fs::exists(out_ + "/l.pcd")) << kv.first;
+  }
+}
+
+TEST_F(Tools, HostileHeadersAreCheckedBeforeReading)
+{
+  // The header check alone, on headers without data: what it accepts and what it declares.
+  const std::string header =
+      "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z rgb\nSIZE 4 4 4 4\nTYPE F F F U\nCOUNT 1 1 1 1\nWIDTH 640\n"
+      "HEIGHT 480\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 307200\nDATA binary\n";
+  const tabletop::PcdHeader h = tabletop::checkPcdHeader(header, header.size() + 307200u * 16u);
+  EXPECT_EQ(h.fields, (std::vector<std::string>{"x", "y", "z", "rgb"}));
+  EXPECT_EQ(h.points, 307200u);
+  EXPECT_EQ(h.point_size, 16u);
+  EXPECT_EQ(h.data_offset, header.size());
+  EXPECT_THROW(tabletop::checkPcdHeader(header, header.size() + 307200u * 16u - 1), tabletop::CloudIoError);
+  // COUNT is optional (1 each); PCD v0.5's COLUMNS is FIELDS
+  const std::string v5 = "COLUMNS x y z\nSIZE 4 4 4\nTYPE F F F\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n";
+  const tabletop::PcdHeader h5 = tabletop::checkPcdHeader(v5, v5.size());
+  EXPECT_EQ(h5.points, 2u);
+  EXPECT_EQ(h5.counts, (std::vector<uint64_t>{1, 1, 1}));
+
+  const std::string ply =
+      "ply\nformat binary_little_endian 1.0\ncomment x\nelement vertex 10\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n";
+  const tabletop::PlyHeader p = tabletop::checkPlyHeader(ply, ply.size() + 10 * 12 + 2);
+  ASSERT_EQ(p.elements.size(), 2u);
+  EXPECT_EQ(p.elements[0].count, 10u);
+  EXPECT_EQ(p.elements[0].min_row_bytes, 12u);
+  EXPECT_EQ(p.elements[1].min_row_bytes, 1u);
+  EXPECT_THROW(tabletop::checkPlyHeader(ply, ply.size() + 10 * 12 + 1), tabletop::CloudIoError);
+}
+
 // ----------------------------------------- tabletop_eval -----------------------------------------
 
 TEST_F(Tools, EvalScoresALabelledDirectory)
@@ -799,6 +972,29 @@ TEST_F(Tools, EvalErrors)
   EXPECT_EQ(b.code, 1) << b.out << b.err;
   EXPECT_NE(b.err.find("tabletop_eval: t.pcd: "), std::string::npos) << b.err;
   EXPECT_NE(b.out.find("overall (1 scenes)"), std::string::npos) << b.out;
+}
+
+TEST_F(Tools, EvalReportsHostileFilesAndGoesOn)
+{
+  const auto scene = makeScene();
+  ASSERT_EQ(pcl::io::savePCDFileBinary(in_ + "/good.pcd", scene), 0);
+  ASSERT_EQ(pcl::io::savePCDFileBinaryCompressed(root_ + "/c.pcd", scene), 0);
+  ASSERT_EQ(pcl::io::savePCDFileBinary(root_ + "/b.pcd", scene), 0);
+  const std::string b = readFile(root_ + "/b.pcd"), c = readFile(root_ + "/c.pcd");
+  std::string zero = c;
+  putU32(zero, pcdDataOffset(zero) + 4, 0);
+  writeFile(in_ + "/a_uncompressed_0.pcd", zero);
+  writeFile(in_ + "/b_count.pcd", withHeaderLine(b, "COUNT", "COUNT -1 1 1 1 1"));
+  writeFile(in_ + "/c_points.pcd",
+            withHeaderLine(withHeaderLine(b, "POINTS", "POINTS 1000000000"), "WIDTH", "WIDTH 1000000000"));
+  writeFile(in_ + "/d_truncated.pcd", b.substr(0, b.size() - 100));
+  const RunResult r = run("/bin/sh", "-c " + q(kBounded + "'" + std::string(TABLETOP_EVAL_EXE) + "' " + q(in_)));
+  EXPECT_EQ(r.code, 1) << r.out << r.err;
+  for (const std::string name : {"a_uncompressed_0.pcd", "b_count.pcd", "c_points.pcd", "d_truncated.pcd"})
+    EXPECT_NE(r.err.find("tabletop_eval: " + name + ": "), std::string::npos) << name << ": " << r.err;
+  EXPECT_EQ(countLines(r.err), 4u) << r.err;
+  EXPECT_NE(r.out.find("[5/5] good.pcd"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("overall (1 scenes): P 1.000 R 1.000 F1 1.000"), std::string::npos) << r.out;
 }
 
 }  // namespace

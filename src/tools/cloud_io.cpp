@@ -4,6 +4,7 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <sys/stat.h>
+#include <tabletop_segmentation/cloud_file_check.h>
 #include <tabletop_segmentation/cloud_io.h>
 #include <unistd.h>
 
@@ -304,6 +305,7 @@ LoadedCloud loadCloud(const std::string& path)
   if (ext == "ply")
   {
     if (!looksLikePly(head)) throw CloudIoError("not a PLY file (no 'ply' magic line)");
+    checkPlyFile(path);  // PCL's reader trusts the header's counts
     int r = -1;
     try
     {
@@ -322,6 +324,8 @@ LoadedCloud loadCloud(const std::string& path)
   else
   {
     if (!looksLikePcd(head)) throw CloudIoError("not a PCD file (no PCD header)");
+    // PCL's reader allocates what the header declares and indexes with its sizes: check first.
+    checkPcdFile(path);
     pcl::PCDReader reader;
     pcl::PCLPointCloud2 header_only;
     Eigen::Vector4f origin;
@@ -364,18 +368,8 @@ std::vector<std::string> pcdFieldNames(const std::string& path)
 {
   const std::string head = checkFile(path);
   if (!looksLikePcd(head)) throw CloudIoError("not a PCD file (no PCD header)");
-  QuietPcl quiet;
-  pcl::PCDReader reader;
-  pcl::PCLPointCloud2 header_only;
-  Eigen::Vector4f origin;
-  Eigen::Quaternionf orientation;
-  int version = 0, data_type = 0;
-  unsigned int data_idx = 0;
-  if (reader.readHeader(path, header_only, origin, orientation, version, data_type, data_idx) < 0)
-    throw CloudIoError("malformed PCD header");
-  std::vector<std::string> names;
-  for (const auto& f : header_only.fields) names.push_back(f.name);
-  return names;
+  // Our own parse: PCL's readHeader allocates the points the header declares.
+  return checkPcdFile(path).fields;
 }
 
 template <typename PointT>
