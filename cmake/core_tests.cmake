@@ -11,3 +11,9 @@ if(TARGET tabletop_scene AND TARGET tabletop_metrics)
   catkin_add_gtest(test_generated_accuracy test/core/test_generated_accuracy.cpp)
   target_link_libraries(test_generated_accuracy tabletop_core tabletop_scene tabletop_metrics gtest_main)
 endif()
+
+# The clusters stage's work budget under hostile parameter sets, on a generated scene.
+if(TARGET tabletop_scene)
+  catkin_add_gtest(test_work_budget test/core/test_work_budget.cpp)
+  target_link_libraries(test_work_budget tabletop_core tabletop_scene gtest_main)
+endif()

@@ -1,4 +1,5 @@
 #include <tabletop_segmentation/stages.h>
+#include <tabletop_segmentation/work_budget.h>
 
 #include "grid.h"
 #include "point_access.h"
@@ -93,6 +94,9 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
     return Eigen::Vector3f(p.x, p.y, p.z);
   });
   buckets.linkNeighbours();
+  // Work that grows with points x neighbours is counted before it is done (see work_budget.h).
+  WorkBudget budget("clusters", kClusterPairsPerPoint * std::max<uint64_t>(members.size(), kBudgetMinPoints));
+  budget.charge(buckets.pairWork(), "neighbour pairs within the tolerance's cells");
   detail::UnionFind uf(members.size());
   const float tol2 = static_cast<float>(params.tolerance * params.tolerance);
   for (std::size_t m = 0; m < members.size(); ++m)
@@ -118,7 +122,7 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
       out.push_back(std::move(g));
       continue;
     }
-    std::vector<std::vector<int>> parts = detail::splitCluster(cloud, g, params, plane);
+    std::vector<std::vector<int>> parts = detail::splitCluster(cloud, g, params, plane, &budget);
     for (auto& part : parts)
       if (part.size() >= static_cast<std::size_t>(params.min_cluster_size))
         out.push_back(std::move(part));

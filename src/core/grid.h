@@ -246,6 +246,24 @@ public:
   /// Number of non-empty cells.
   std::size_t numCells() const { return cells_.size(); }
 
+  /// Number of (point, candidate) pairs that visiting the 3x3x3 neighbourhood of every bucketed
+  /// point visits: known before the visit, so a caller can refuse work it cannot afford.
+  uint64_t pairWork() const
+  {
+    uint64_t work = 0;
+    for (std::size_t k = 0; k < cells_.size(); ++k)
+    {
+      uint64_t around = 0;
+      if (linked_)
+        for (int32_t a = neighbour_start_[k]; a < neighbour_start_[k + 1]; ++a)
+          around += static_cast<uint64_t>(counts_[neighbours_[a]]);
+      else
+        forCellsAround(cells_[k], [&](int32_t m) { around += static_cast<uint64_t>(counts_[m]); });
+      work += static_cast<uint64_t>(counts_[k]) * around;
+    }
+    return work;
+  }
+
   /// Points of cell k: order()[start(k) .. start(k + 1)).
   int32_t start(std::size_t k) const { return start_[k]; }
   const std::vector<int32_t>& order() const { return order_; }

@@ -1,4 +1,5 @@
 #include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/work_budget.h>
 
 #include "grid.h"
 #include "point_access.h"
@@ -172,7 +173,17 @@ void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineRes
   clock.lap("prism");
 
   if (!out.above.empty())  // (empty indices would mean "all points" to clusterObjects)
-    out.clusters = clusterObjects(out.normals, out.above, P.clusters, &out.plane);
+  {
+    try
+    {
+      out.clusters = clusterObjects(out.normals, out.above, P.clusters, &out.plane);
+    }
+    catch (const OverBudget& e)  // an empty result that says why (work_budget.h)
+    {
+      out.clusters.clear();
+      out.status = e.what();
+    }
+  }
   clock.lap("clusters");
 
   std::vector<uint32_t> voxel_labels(out.voxels.cloud.size(), 0u);
@@ -185,7 +196,7 @@ void TabletopPipeline::process(const pcl::PointCloud<PointT>& input, PipelineRes
 
   out.objects = computeObjects(input, out.labels, static_cast<uint32_t>(out.clusters.size()), out.plane, out.hull);
   clock.lap("objects");
-  if (out.clusters.empty())
+  if (out.clusters.empty() && out.status == "ok")
     out.status = "ok (no objects)";
   out.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }

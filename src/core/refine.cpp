@@ -9,6 +9,7 @@
 #endif
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <map>
 
 namespace tabletop
@@ -128,7 +129,7 @@ struct CreaseScratch
 
 template <typename PointNT>
 std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud, const std::vector<int>& cluster,
-                                           const ClusterParams& params, const TablePlane* plane)
+                                           const ClusterParams& params, const TablePlane* plane, WorkBudget* budget)
 {
   (void)plane;
   const std::size_t n = cluster.size();
@@ -164,6 +165,8 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   {
     cs.cand.clear();
     near.gatherAround(k, cs.cand);
+    if (budget)
+      budget->charge(cs.cand.size() * static_cast<uint64_t>(near.start(k + 1) - near.start(k)), "crease pairs");
     cs.load(cs.cand, P, N, has_normal);
     for (int32_t q = near.start(k); q < near.start(k + 1); ++q)
     {
@@ -178,6 +181,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   CellBuckets& adjacent = detail::threadScratch<CellBuckets, AdjacentTag>();
   adjacent.build(n, adj, [&](std::size_t m) { return P[m]; });
   adjacent.linkNeighbours();
+  if (budget) budget->charge(adjacent.pairWork(), "adjacent pairs");
   const float adj2 = adj * adj;
   UnionFind uf(n);
   for (std::size_t i = 0; i < n; ++i)
@@ -214,6 +218,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   CellBuckets& linked = detail::threadScratch<CellBuckets, LinkedTag>();
   linked.build(n, params.tolerance, [&](std::size_t m) { return P[m]; });
   linked.linkNeighbours();
+  if (budget) budget->charge(2 * linked.pairWork(), "pairs between pieces");  // steps 3 and 4
   std::deque<int> queue;
   for (std::size_t i = 0; i < n; ++i)
     if (seg[i] >= 0)
@@ -238,11 +243,15 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   for (int s : seg)
     ++size[s];
   std::map<std::pair<int, int>, int> contacts;
+  const uint64_t max_contacts = kClusterContactsPerPoint * std::max<uint64_t>(n, kBudgetMinPoints);
   for (std::size_t i = 0; i < n; ++i)
     linked.forNeighboursOf(i, [&](int j) {
       if (seg[j] == seg[i] || (P[i] - P[j]).squaredNorm() > tol2)
         return;
       ++contacts[{seg[i], seg[j]}];
+      if (budget && contacts.size() > max_contacts)
+        throw OverBudget("over budget: clusters: contacts between pieces (more than " + std::to_string(max_contacts) +
+                         ")");
     });
   UnionFind merged(num_seg);
   std::vector<int> order(num_seg);
@@ -256,10 +265,11 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
     if (merged_size[rs] >= params.min_segment_size)
       continue;
     int best = -1, best_contacts = 0;
-    for (const auto& kv : contacts)
+    // s's contacts only (the map is sorted by s first): the full scan's order, without its n^2
+    for (auto it = contacts.lower_bound({s, std::numeric_limits<int>::min()});
+         it != contacts.end() && it->first.first == s; ++it)
     {
-      if (kv.first.first != s)
-        continue;
+      const auto& kv = *it;
       const int other = merged.find(kv.first.second);
       if (other == rs)
         continue;
@@ -290,7 +300,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
 
 #define TABLETOP_INSTANTIATE(T)                                                                              \
   template std::vector<std::vector<int>> splitCluster<T>(const pcl::PointCloud<T>&, const std::vector<int>&, \
-                                                         const ClusterParams&, const TablePlane*);
+                                                         const ClusterParams&, const TablePlane*, WorkBudget*);
 TABLETOP_FOR_NORMAL_TYPES(TABLETOP_INSTANTIATE)
 #undef TABLETOP_INSTANTIATE
 

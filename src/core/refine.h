@@ -5,6 +5,7 @@
 #pragma once
 
 #include <tabletop_segmentation/stages.h>
+#include <tabletop_segmentation/work_budget.h>
 
 #include <vector>
 
@@ -33,9 +34,11 @@ std::vector<std::vector<int>> groupsOf(UnionFind& uf, const std::vector<int>& me
 void sortLargestFirst(std::vector<std::vector<int>>& clusters);
 
 /// \brief Splits one cluster (indices into cloud) into objects; returns the parts (one part = no split).
+/// Its neighbour work and memory are charged to budget (when given), which throws OverBudget.
 template <typename PointNT>
 std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud, const std::vector<int>& cluster,
-                                           const ClusterParams& params, const TablePlane* plane);
+                                           const ClusterParams& params, const TablePlane* plane,
+                                           WorkBudget* budget = nullptr);
 
 }  // namespace detail
 }  // namespace tabletop

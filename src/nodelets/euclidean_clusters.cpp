@@ -6,6 +6,7 @@
 #include <tabletop_segmentation/nodelets/results.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/stages.h>
+#include <tabletop_segmentation/work_budget.h>
 
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PoseArray.h>
@@ -105,15 +106,29 @@ private:
     visitNormalTypes(in, [&](const auto& cloud) {
       using PointNT = typename std::decay_t<decltype(*cloud)>::PointType;
       std::vector<std::vector<int>> clusters;
+      std::string over_budget;
       if (plane.found)
-        clusters = clusterObjects(*cloud, std::vector<int>(), p, &plane);
+      {
+        try
+        {
+          clusters = clusterObjects(*cloud, std::vector<int>(), p, &plane);
+        }
+        catch (const OverBudget& e)  // an empty result that says why (work_budget.h)
+        {
+          over_budget = e.what();
+          warnFrame(over_budget);
+        }
+      }
       traceMark("clusters_clustered", msg->header);
       std::vector<uint32_t> voxel_labels(cloud->size(), 0u);
       for (std::size_t k = 0; k < clusters.size(); ++k)
         for (int i : clusters[k])
           voxel_labels[i] = static_cast<uint32_t>(k + 1);
       const auto num = static_cast<uint32_t>(clusters.size());
-      const std::string status = !plane.found ? std::string("no table") : num == 0 ? "ok (no objects)" : "ok";
+      const std::string status = !plane.found           ? std::string("no table")
+                                 : !over_budget.empty() ? over_budget
+                                 : num == 0             ? "ok (no objects)"
+                                                        : "ok";
 
       if (output_pub_.getNumSubscribers() > 0)
       {
