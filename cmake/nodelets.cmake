@@ -79,6 +79,13 @@ if(CATKIN_ENABLE_TESTING)
     set_target_properties(test_cloud_subscriber PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
   endif()
 
+  # No false clock jumps in SyncedInputs and TransformGate under several threads (a master, no nodelet).
+  add_rostest_gtest(test_clock_jumps test/nodelets/clock_jumps.test test/nodelets/test_clock_jumps.cpp)
+  if(TARGET test_clock_jumps)
+    target_link_libraries(test_clock_jumps tabletop_nodelets ${catkin_LIBRARIES})
+    set_target_properties(test_clock_jumps PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  endif()
+
   # YAML defaults == .cfg defaults/ranges == the core's parameterTable() (no ROS master needed).
   catkin_add_gtest(test_param_consistency test/nodelets/test_param_consistency.cpp)
   if(TARGET test_param_consistency)

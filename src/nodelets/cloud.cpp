@@ -157,6 +157,54 @@ uint64_t mappingKey(const pcl::MsgFieldMap& map)
 
 constexpr std::size_t kMinPointsPerDecodeTask = 32768;
 
+/// One mapping per field of PointT that the message has (the name, or rgb for rgba, with the same
+/// type and count: pcl::FieldMatches). PCL's own mapper does the same but prints "Failed to find
+/// match for field" for each absent one, on every frame; the stages warn once, throttled.
+template <typename PointT>
+struct QuietFieldMapper
+{
+  const std::vector<pcl::PCLPointField>& fields;
+  pcl::MsgFieldMap& map;
+  template <typename Tag>
+  void operator()()
+  {
+    for (const auto& f : fields)
+      if (pcl::FieldMatches<PointT, Tag>()(f))
+      {
+        pcl::detail::FieldMapping m;
+        m.serialized_offset = f.offset;
+        m.struct_offset = pcl::traits::offset<PointT, Tag>::value;
+        m.size = sizeof(typename pcl::traits::datatype<PointT, Tag>::type);
+        map.push_back(m);
+        return;
+      }
+  }
+};
+
+/// pcl::createMapping without its warnings: the same mapping, with fields adjacent both in the
+/// message and in PointT (padding between them allowed) merged into one copy.
+template <typename PointT>
+void quietMapping(const std::vector<pcl::PCLPointField>& fields, pcl::MsgFieldMap& map)
+{
+  map.clear();
+  pcl::for_each_type<typename pcl::traits::fieldList<PointT>::type>(QuietFieldMapper<PointT>{fields, map});
+  std::sort(map.begin(), map.end(),
+            [](const pcl::detail::FieldMapping& a, const pcl::detail::FieldMapping& b)
+            { return a.serialized_offset < b.serialized_offset; });
+  for (std::size_t i = 0; i + 1 < map.size();)
+  {
+    pcl::detail::FieldMapping& a = map[i];
+    const pcl::detail::FieldMapping& b = map[i + 1];
+    if (b.serialized_offset - a.serialized_offset == b.struct_offset - a.struct_offset)
+    {
+      a.size = (b.struct_offset + b.size) - a.struct_offset;
+      map.erase(map.begin() + static_cast<std::ptrdiff_t>(i + 1));
+    }
+    else
+      ++i;
+  }
+}
+
 // The PointCloud2's bytes straight into the typed cloud: one copy, in row bands on the process's
 // helper threads. (pcl::fromROSMsg first copies the whole message into a pcl::PCLPointCloud2 and
 // then converts that: a second 10 MB copy and allocation per 640x480 frame.) The field matching is
@@ -168,7 +216,7 @@ std::string convert(const sensor_msgs::PointCloud2& raw, const uint8_t* data, An
   std::vector<pcl::PCLPointField> fields;
   pcl_conversions::toPCL(raw.fields, fields);
   pcl::MsgFieldMap map;
-  pcl::createMapping<PointT>(fields, map);
+  quietMapping<PointT>(fields, map);
 
   const std::size_t points = std::size_t(raw.width) * raw.height;
   boost::shared_ptr<pcl::PointCloud<PointT>> cloud = Recycler<PointT>::instance().acquire(points, mappingKey(map));

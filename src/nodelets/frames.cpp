@@ -122,11 +122,13 @@ void TransformGate::onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_stati
 
 bool TransformGate::checkClock()
 {
-  const ros::Time now = ros::Time::now();
-  ros::Time from;
+  ros::Time now, from;
   std::vector<std::function<void()>> callbacks;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    // Read under the lock: a thread that waited on it would otherwise carry a time older than
+    // the one recorded meanwhile, i.e. a false jump back.
+    now = ros::Time::now();
     if (!clock_.jumped(now, from))
       return false;
     ++resets_;

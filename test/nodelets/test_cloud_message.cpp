@@ -235,6 +235,29 @@ TEST(CloudMessageDecode, ForeignLayoutWithPadding)
     ASSERT_EQ(std::memcmp((*xyz)[i].data, truth[i].data, 12), 0) << "point " << i;
 }
 
+// A field of the point type that the message lacks (here a normal cloud without curvature) is left
+// at its default, silently: PCL's createMapping printed "Failed to find match for field" on every frame.
+TEST(CloudMessageDecode, AbsentFieldsAreQuiet)
+{
+  const auto truth = organized<pcl::PointNormal>(16, 8, 5);
+  sensor_msgs::PointCloud2 msg;
+  pcl::toROSMsg(truth, msg);
+  msg.fields.erase(std::remove_if(msg.fields.begin(), msg.fields.end(),
+                                  [](const sensor_msgs::PointField& f) { return f.name == "curvature"; }),
+                   msg.fields.end());
+  testing::internal::CaptureStderr();
+  auto got = decode<pcl::PointNormal>(msg);
+  const std::string err = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(err.find("Failed to find match"), std::string::npos) << err;
+  ASSERT_TRUE(got);
+  for (std::size_t i = 0; i < truth.size(); ++i)
+  {
+    if (i == 3) continue;  // the NaN point
+    ASSERT_EQ((*got)[i].x, truth[i].x) << i;
+    ASSERT_EQ((*got)[i].normal_z, truth[i].normal_z) << i;
+  }
+}
+
 // Through ros::serialization, as a PointCloud2 from another process arrives.
 TEST(CloudMessageDecode, FromTheWire)
 {

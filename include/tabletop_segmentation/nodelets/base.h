@@ -232,22 +232,18 @@ public:
   }
 
   /// \brief Times the synchronizer was rebuilt because the clock jumped back.
-  uint64_t resetCount() const
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return resets_;
-  }
+  uint64_t resetCount() const { return resets_; }
 
-  /// \brief Diagnostics task: policy, resets, sets delivered.
+  /// \brief Diagnostics task: policy, resets, sets delivered. Takes no lock: mutex_ is held while a
+  /// frame is processed, and diagnostics must not wait on a frame.
   void report(diagnostic_updater::DiagnosticStatusWrapper& stat)
   {
-    std::lock_guard<std::mutex> lock(mutex_);
     stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "ok");
-    stat.add("policy", approximate_ ? std::string("approximate time") : std::string("exact time"));
-    stat.add("sets delivered", delivered_);
-    stat.add("synchronizer resets (clock jumped back)", resets_);
-    stat.add("messages handed again after a reset", replayed_);
-    stat.add("sets of the old time line delivered after a reset", previous_delivered_);
+    stat.add("policy", approximate_.load() ? std::string("approximate time") : std::string("exact time"));
+    stat.add("sets delivered", delivered_.load());
+    stat.add("synchronizer resets (clock jumped back)", resets_.load());
+    stat.add("messages handed again after a reset", replayed_.load());
+    stat.add("sets of the old time line delivered after a reset", previous_delivered_.load());
   }
 
 private:
@@ -271,8 +267,10 @@ private:
   template <std::size_t I>
   void onMessage(const ros::MessageEvent<const MessageI<I>>& event)
   {
-    const ros::Time now = ros::Time::now();
     std::lock_guard<std::mutex> lock(mutex_);
+    // Read under the lock: a callback that waited on it (a frame is processed under it) would
+    // otherwise carry a time older than the one recorded meanwhile, i.e. a false jump back.
+    const ros::Time now = ros::Time::now();
     if (!exact_ && !approximate_sync_) return;  // stopped
     ros::Time from;
     if (clock_.jumped(now, from)) resetLocked(from, now);
@@ -422,11 +420,11 @@ private:
   std::tuple<Recent<M>...> recent_;
   Callback callback_;
   int queue_size_ = 5;
-  bool approximate_ = false;
+  std::atomic<bool> approximate_{false};  // atomics: read by report() without mutex_
   std::string name_;
   std::vector<std::string> topics_;
   BackwardsClock clock_;
-  uint64_t resets_ = 0, delivered_ = 0, replayed_ = 0, previous_delivered_ = 0;
+  std::atomic<uint64_t> resets_{0}, delivered_{0}, replayed_{0}, previous_delivered_{0};
   // After a jump: the old synchronizer, for the old time line's messages (OldTimeLine).
   std::unique_ptr<message_filters::Synchronizer<Exact>> previous_exact_;
   std::unique_ptr<message_filters::Synchronizer<Approximate>> previous_approximate_;
