@@ -202,6 +202,14 @@ template <typename PointT>
 std::shared_ptr<const pcl::PointCloud<PointT>> convert(const pcl::PCLPointCloud2& blob)
 {
   auto cloud = std::make_shared<pcl::PointCloud<PointT>>();
+  if (static_cast<std::size_t>(blob.width) * blob.height == 0)
+  {
+    // fromPCLPointCloud2 walks every row even of an empty cloud: 2^31 of them for a file that
+    // says width 0, height 2147483648 (seconds for nothing).
+    cloud->width = blob.width;
+    cloud->height = blob.height;
+    return cloud;
+  }
   pcl::fromPCLPointCloud2(blob, *cloud);
   // fromPCLPointCloud2 maps only fields of the exact type; coordinates stored as double,
   // int16 (some PLY files) or intensity as uint8 are converted here.

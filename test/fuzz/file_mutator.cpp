@@ -394,6 +394,11 @@ Report run(const RunOptions& opts, void (*progress)(const Report&))
       description[name] = m.description;
     }
     ++rep.batches;
+    if (opts.only_batch >= 0 && static_cast<long>(rep.batches - 1) != opts.only_batch)
+    {
+      fs::remove_all(in);
+      continue;
+    }
     const Child c = runChild(opts.segment_exe, {"--quiet", in, "--output", out}, opts.work_dir + "/stderr.txt",
                              opts.timeout_s, opts.address_space_mb);
     rep.max_batch_s = std::max(rep.max_batch_s, c.seconds);
@@ -470,7 +475,7 @@ Report run(const RunOptions& opts, void (*progress)(const Report&))
       rep.failed.push_back(o);
     }
     fs::remove_all(out);
-    fs::remove_all(in);  // failing files were copied to failures/
+    if (opts.only_batch < 0) fs::remove_all(in);  // failing files were copied to failures/; a replayed batch is kept
     if (progress) progress(rep);
   }
   return rep;

@@ -68,6 +68,7 @@ struct RunOptions
   double timeout_s = 120.0;      ///< per batch
   long address_space_mb = 3000;  ///< RLIMIT_AS of each child
   bool keep_failures = true;     ///< copy failing files to work_dir/failures
+  long only_batch = -1;          ///< >= 0: run only that batch (the others are generated, not run): to replay one
 };
 
 /// \brief Generates opts.files mutants and runs them through tabletop_segment in batches (one

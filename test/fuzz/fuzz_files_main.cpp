@@ -14,11 +14,12 @@ void usage()
 {
   std::printf(
       "usage: tabletop_fuzz_files --segment PATH/tabletop_segment [--files N] [--seed S] [--batch B]\n"
-      "       [--work DIR] [--timeout SECONDS] [--memory MB]\n"
+      "       [--work DIR] [--timeout SECONDS] [--memory MB] [--only-batch K]\n"
       "  Writes N mutated .pcd/.ply files (default 10000) and runs tabletop_segment on them, B per process\n"
       "  (default 50), each process limited to MB of address space (default 3000) and SECONDS (default 120).\n"
       "  Every file must give a result (exit 0) or one line naming it (exit 1). Failing files are kept in\n"
-      "  DIR/failures (default DIR: /tmp/tabletop_fuzz_files). Exit 0 when none failed, 1 otherwise.\n");
+      "  DIR/failures (default DIR: /tmp/tabletop_fuzz_files). Exit 0 when none failed, 1 otherwise.\n"
+      "  --only-batch K runs only the K-th process's files (0-based; the same files as in the full run).\n");
 }
 
 void progress(const tabletop::fuzz::Report& r)
@@ -64,6 +65,8 @@ int main(int argc, char** argv)
       o.work_dir = value();
     else if (a == "--timeout")
       o.timeout_s = std::atof(value().c_str());
+    else if (a == "--only-batch")
+      o.only_batch = std::atol(value().c_str());
     else if (a == "--memory")
       o.address_space_mb = std::atol(value().c_str());
     else
