@@ -31,3 +31,9 @@ if(TARGET tabletop_scene AND TARGET tabletop_metrics AND TARGET tabletop_tools)
   target_link_libraries(test_sensor_noise tabletop_core tabletop_scene tabletop_metrics tabletop_tools gtest_main)
   target_compile_definitions(test_sensor_noise PRIVATE TABLETOP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 endif()
+
+# The clusters stage's work budget under hostile parameter sets, on a generated scene.
+if(TARGET tabletop_scene)
+  catkin_add_gtest(test_work_budget test/core/test_work_budget.cpp)
+  target_link_libraries(test_work_budget tabletop_core tabletop_scene gtest_main)
+endif()

@@ -6,6 +6,7 @@ target_include_directories(tabletop_metrics PUBLIC include)
 
 # PCD/PLY loading and label writing, the dataset evaluation loop (ROS-free).
 add_library(tabletop_tools
+  src/tools/cloud_file_check.cpp
   src/tools/cloud_io.cpp
   src/tools/eval.cpp
   src/tools/pipeline_options.cpp
@@ -68,5 +69,27 @@ if(CATKIN_ENABLE_TESTING)
     target_link_libraries(test_plane_seeds tabletop_tools gtest_main)
     target_compile_definitions(test_plane_seeds PRIVATE
       TABLETOP_DEFAULT_MOSD_DIR="${CMAKE_SOURCE_DIR}/../shared/data/mosd/learn")
+  endif()
+endif()
+
+# The CLI's file fuzzer: seeded mutations of valid PCD / PLY files through tabletop_segment
+# (test/fuzz/). tabletop_fuzz_files is the long run; test_fuzz_files a short seeded one.
+if(TARGET tabletop_scene)
+  add_library(tabletop_file_mutator STATIC EXCLUDE_FROM_ALL test/fuzz/file_mutator.cpp)
+  target_link_libraries(tabletop_file_mutator PUBLIC tabletop_scene ${PCL_LIBRARIES})
+  target_include_directories(tabletop_file_mutator PUBLIC include)
+  add_executable(tabletop_fuzz_files EXCLUDE_FROM_ALL test/fuzz/fuzz_files_main.cpp)
+  target_link_libraries(tabletop_fuzz_files PRIVATE tabletop_file_mutator)
+  target_compile_definitions(tabletop_fuzz_files PRIVATE TABLETOP_SEGMENT_EXE="$<TARGET_FILE:tabletop_segment>")
+  add_dependencies(tabletop_fuzz_files tabletop_segment)
+  set_target_properties(tabletop_fuzz_files PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  if(CATKIN_ENABLE_TESTING)
+    catkin_add_gtest(test_fuzz_files test/fuzz/test_fuzz_files.cpp)
+    if(TARGET test_fuzz_files)
+      target_link_libraries(test_fuzz_files tabletop_file_mutator gtest_main)
+      add_dependencies(test_fuzz_files tabletop_segment)
+      target_compile_definitions(test_fuzz_files PRIVATE TABLETOP_SEGMENT_EXE="$<TARGET_FILE:tabletop_segment>")
+    endif()
   endif()
 endif()

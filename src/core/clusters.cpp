@@ -1,4 +1,5 @@
 #include <tabletop_segmentation/stages.h>
+#include <tabletop_segmentation/work_budget.h>
 
 #include "grid.h"
 #include "part_merge.h"
@@ -94,6 +95,9 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
     return Eigen::Vector3f(p.x, p.y, p.z);
   });
   buckets.linkNeighbours();
+  // Work that grows with points x neighbours is counted before it is done (see work_budget.h).
+  WorkBudget budget("clusters", kClusterPairsPerPoint * std::max<uint64_t>(members.size(), kBudgetMinPoints));
+  budget.charge(buckets.pairWork(), "neighbour pairs within the tolerance's cells");
   detail::UnionFind uf(members.size());
   const float tol2 = static_cast<float>(params.tolerance * params.tolerance);
   for (std::size_t m = 0; m < members.size(); ++m)
@@ -120,7 +124,7 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
       continue;
     }
     std::vector<std::vector<int>> parts =
-        detail::mergeNoiseParts(cloud, detail::splitCluster(cloud, g, params, plane), params);
+        detail::mergeNoiseParts(cloud, detail::splitCluster(cloud, g, params, plane, &budget), params);
     for (auto& part : parts)
       if (part.size() >= static_cast<std::size_t>(params.min_cluster_size))
         out.push_back(std::move(part));

@@ -3,6 +3,7 @@
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/steps.h>
 #include <tabletop_segmentation/table_search.h>
+#include <tabletop_segmentation/work_budget.h>
 
 #include "point_access.h"
 
@@ -146,16 +147,24 @@ void clustersStep(Frame<PointT>& f, const ClusterParams& params)
     const std::vector<int> no_indices;
     const std::vector<int>& indices = f.selection ? *f.selection : no_indices;
     const TablePlane* plane = f.plane.get();
-    if (f.normals)
-      *clusters = clusterObjects(*f.normals, indices, params, plane);
-    else
+    try
     {
-      // Without normals there is nothing to refine with: plain Euclidean clusters.
-      pcl::PointCloud<PointNT> points;
-      pcl::copyPointCloud(*f.points, points);
-      ClusterParams plain = params;
-      plain.refine = false;
-      *clusters = clusterObjects(points, indices, plain, plane);
+      if (f.normals)
+        *clusters = clusterObjects(*f.normals, indices, params, plane);
+      else
+      {
+        // Without normals there is nothing to refine with: plain Euclidean clusters.
+        pcl::PointCloud<PointNT> points;
+        pcl::copyPointCloud(*f.points, points);
+        ClusterParams plain = params;
+        plain.refine = false;
+        *clusters = clusterObjects(points, indices, plain, plane);
+      }
+    }
+    catch (const OverBudget& e)  // an empty result that says why (work_budget.h)
+    {
+      clusters->clear();
+      f.status = e.what();
     }
   }
   const auto lap = std::chrono::steady_clock::now();
@@ -179,7 +188,7 @@ void clustersStep(Frame<PointT>& f, const ClusterParams& params)
   // The step's own timing is the clustering; labels and objects get theirs.
   f.timings.push_back({"labels", std::chrono::duration<double, std::milli>(lap2 - lap).count()});
   f.timings.push_back({"objects", std::chrono::duration<double, std::milli>(end - lap2).count()});
-  if (clusters->empty())
+  if (clusters->empty() && f.status == "ok")
     f.status = "ok (no objects)";
   f.clusters = clusters;
   f.labels = labels;
