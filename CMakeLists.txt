@@ -68,6 +68,7 @@ if(NOT TABLETOP_CORE_ONLY)
   include(cmake/tools.cmake OPTIONAL)
   include(cmake/nodelets.cmake OPTIONAL)
   include(cmake/frames.cmake OPTIONAL)
+  include(cmake/planning_tests.cmake OPTIONAL)
   include(cmake/bench.cmake OPTIONAL)
 endif()
 

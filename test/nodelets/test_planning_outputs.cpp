@@ -18,9 +18,12 @@
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <future>
+#include <map>
 #include <mutex>
+#include <set>
 #include <vector>
 
 #include "test_scene.h"
@@ -269,7 +272,9 @@ TEST(Outputs, LabelImageCollisionSceneMeshesAndStableIds)
     for (const auto& p : by_label) frame_ids.push_back(p.second);
     ids.push_back(frame_ids);
     if (f > 0)
+    {
       for (const auto& o : a->objects) EXPECT_GE(o.age, uint32_t(f + 1));
+    }
   }
   for (std::size_t f = 1; f < ids.size(); ++f) EXPECT_EQ(ids[f], ids[0]) << "ids changed in frame " << f;
 
@@ -410,6 +415,63 @@ TEST(Action, ReturnsReportsFeedbackAndCancels)
   }
   // Nothing waits any more: the input is given up.
   EXPECT_TRUE(pub.waitSubscribers(false, 20.0));
+}
+
+// Ids over a generated bag replayed in base_link (launch/replay.launch, the composite moving the
+// clouds itself): ~frames results, each object keeping one id over the whole bag.
+TEST(Bag, IdsStayInBaseLink)
+{
+  ros::NodeHandle nh, pnh("~");
+  int frames = 0;
+  pnh.param("frames", frames, 0);
+  ASSERT_GT(frames, 0) << "~frames (the bag's number of clouds) not set";
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::vector<ObjectArray::ConstPtr> results;
+  ros::Subscriber sub = nh.subscribe<ObjectArray>("/tabletop/objects", 100,
+                                                  [&](const ObjectArray::ConstPtr& m)
+                                                  {
+                                                    {
+                                                      std::lock_guard<std::mutex> lock(mutex);
+                                                      results.push_back(m);
+                                                    }
+                                                    cv.notify_all();
+                                                  });
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(180), [&] { return int(results.size()) >= frames; }))
+        << results.size() << " of " << frames << " results";
+  }
+  std::lock_guard<std::mutex> lock(mutex);
+  std::set<uint32_t> all;
+  std::size_t most = 0;
+  for (const auto& r : results)
+  {
+    EXPECT_EQ(r->header.frame_id, "base_link");
+    std::set<uint32_t> here;
+    for (const auto& o : r->objects)
+    {
+      EXPECT_GT(o.id, 0u);
+      EXPECT_TRUE(here.insert(o.id).second) << "two objects with id " << o.id;
+      all.insert(o.id);
+    }
+    most = std::max(most, here.size());
+  }
+  EXPECT_GE(most, 3u);
+  // No object ever got a second id: as many ids as objects seen at once.
+  EXPECT_EQ(all.size(), most) << "ids given over the bag: " << all.size() << ", most objects in one frame: " << most;
+  // Whatever was in the first frame is still there, with the same id and its age, in the last.
+  std::map<uint32_t, uint32_t> last_age;
+  for (const auto& o : results.back()->objects) last_age[o.id] = o.age;
+  for (const auto& o : results.front()->objects)
+  {
+    if (last_age.count(o.id))
+    {
+      EXPECT_GT(last_age[o.id], o.age);
+    }
+  }
+  std::printf("%zu results, %zu ids, at most %zu objects in one frame, %zu in the first, %zu in the last\n",
+              results.size(), all.size(), most, results.front()->objects.size(), results.back()->objects.size());
 }
 
 int main(int argc, char** argv)
