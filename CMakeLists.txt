@@ -80,6 +80,7 @@ if(NOT TABLETOP_CORE_ONLY)
   include(cmake/tools.cmake OPTIONAL)
   include(cmake/nodelets.cmake OPTIONAL)
   include(cmake/frames.cmake OPTIONAL)
+  include(cmake/planning_tests.cmake OPTIONAL)
   # The benchmarks are built only when asked (bench/run configures its own build with this ON).
   option(TABLETOP_BUILD_BENCH "Build the benchmarks in bench/" OFF)
   if(TABLETOP_BUILD_BENCH)
