@@ -44,11 +44,12 @@ TEST(MosdAccuracy, DefaultConfigOnLearnSet)
   EXPECT_GE(rep.totals.f1(), 0.93) << tabletop::formatCounts(rep.totals);
   EXPECT_LE(rep.totals.under_segmented, 8u) << tabletop::formatCounts(rep.totals);
   EXPECT_LE(rep.totals.tablePercent(), 1.0) << tabletop::formatCounts(rep.totals);
-  // Every predicted label of the 45 learn scenes, folded in order. The value is that of the fixed
-  // pipeline before step lists (8e220ff): the default list gives those labels exactly. A change that
-  // moves labels on purpose sets the new value from tabletop_eval's "labels hash" line.
+  // Every predicted label of the 45 learn scenes, folded in order: a change of any label fails here.
+  // The default list gave the fixed pipeline's labels exactly (137adf78512fba2c at 8e220ff); the
+  // seed-independent plane search with its next-plane fallback then moved them to this value. A
+  // change that moves labels on purpose sets the new value from tabletop_eval's "labels hash" line.
   if (rep.scenes.size() == 45)
-    EXPECT_EQ(rep.labels_hash, 0x137adf78512fba2cull) << "the default list's labels changed";
+    EXPECT_EQ(rep.labels_hash, 0x8d97c04aaf8416d6ull) << "the default list's labels changed";
 }
 
 }  // namespace
