@@ -80,7 +80,7 @@ if(CATKIN_ENABLE_TESTING)
         ${PROJECT_NAME}_generate_messages_cpp)
       target_compile_definitions(test_frames_replay PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
       foreach(t static_camera moving_camera moving_camera_composite_gate moving_camera_chain looping_bag looping_bag_chain
-          looping_bag_chain_approximate sync_reset_exact sync_reset_approximate missing_tf viewpoint_over_wire)
+          sync_reset_exact sync_reset_approximate missing_tf viewpoint_over_wire)
         add_rostest(test/frames/${t}.test ARGS bag_dir:=${FRAMES_BAG_DIR} DEPENDENCIES test_frames_replay)
       endforeach()
     endif()

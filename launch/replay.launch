@@ -10,8 +10,7 @@
                      with gate:=composite the composite moves the clouds itself, ~target_frame)
        segmentation  tabletop_segmentation/TabletopSegmentation (tabletop.launch, composite) on it:
                      /$(arg ns)/objects, labels, centroids, markers ... in $(arg target_frame)
-                     (composite:=false: the stage chain of tabletop.launch instead, same outputs;
-                     approximate_sync:=true for its synchronised stages)
+                     (composite:=false: the step chain of tabletop.launch instead, same outputs)
        accumulator   tabletop_segmentation/CloudAccumulator (accumulate:=true): the last $(arg max_views)
                      views fused in $(arg target_frame) -> /$(arg ns)/accumulator/output
        fused_segmentation  a second composite on the fused cloud -> /$(arg ns)/fused_segmentation/objects ...
@@ -38,7 +37,7 @@
   <arg name="lazy" default="true"/>
   <arg name="rviz" default="false"/>
   <arg name="composite" default="true"/>       <!-- false: the stage chain instead of the composite -->
-  <arg name="approximate_sync" default="false"/>  <!-- chain: ApproximateTime instead of ExactTime -->
+  <arg name="approximate_sync" default="false"/>  <!-- accepted for older launch files; unused by the step chain -->
   <arg name="gate" default="transformer"/>     <!-- composite only: transformer = a CloudTransformer nodelet in front
                                                     of it; composite = its own ~target_frame (tabletop.launch's
                                                     target_frame). The chain always gets tabletop.launch's. -->

@@ -22,7 +22,7 @@
   <arg name="ns" default="tabletop"/>
   <arg name="point_type" default="auto"/> <!-- auto | xyz | xyzrgb | xyzi -->
   <arg name="lazy" default="true"/>
-  <arg name="approximate_sync" default="false"/>
+  <arg name="approximate_sync" default="false"/>  <!-- accepted for older launch files; the step chain has no synchronizer -->
   <arg name="debug_addresses" default="false"/>
   <!-- false: load the nodelets without a bond (nodelet load's no-bond option). A bond (per nodelet, two sides, 1 Hz
        heartbeats all on one topic) unloads a nodelet whose loader died and ends the loaders when the
