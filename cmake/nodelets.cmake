@@ -87,7 +87,7 @@ if(CATKIN_ENABLE_TESTING)
 
   # The composite's ~segment service and its ids / primitives / meshes / collision scene / label image.
   add_executable(test_planning_outputs EXCLUDE_FROM_ALL test/nodelets/test_planning_outputs.cpp)
-  target_include_directories(test_planning_outputs PRIVATE ${GTEST_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
+  target_include_directories(test_planning_outputs PRIVATE ${GTEST_INCLUDE_DIRS} ${catkin_INCLUDE_DIRS} ${EIGEN3_INCLUDE_DIR})
   target_link_libraries(test_planning_outputs ${GTEST_LIBRARIES} ${catkin_LIBRARIES})
   add_dependencies(test_planning_outputs ${PROJECT_NAME}_generate_messages_cpp)
   set_target_properties(test_planning_outputs PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -106,7 +106,7 @@ if(CATKIN_ENABLE_TESTING)
   # The shipped step lists in the chain, the composite and the core: the same objects.
   add_rostest_gtest(test_pipelines test/nodelets/pipelines.test test/nodelets/test_pipelines.cpp)
   if(TARGET test_pipelines)
-    target_include_directories(test_pipelines PRIVATE ${CATKIN_DEVEL_PREFIX}/include ${catkin_INCLUDE_DIRS})
+    target_include_directories(test_pipelines PRIVATE ${catkin_INCLUDE_DIRS})
     target_link_libraries(test_pipelines tabletop_core ${catkin_LIBRARIES})
     add_dependencies(test_pipelines ${PROJECT_NAME}_generate_messages_cpp tabletop_nodelets tabletop_nodes)
     set_target_properties(test_pipelines PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -75,15 +75,16 @@ endif()
 # The CLI's file fuzzer: seeded mutations of valid PCD / PLY files through tabletop_segment
 # (test/fuzz/). tabletop_fuzz_files is the long run; test_fuzz_files a short seeded one.
 if(TARGET tabletop_scene)
-  add_library(tabletop_file_mutator STATIC EXCLUDE_FROM_ALL test/fuzz/file_mutator.cpp)
+  add_library(tabletop_file_mutator STATIC test/fuzz/file_mutator.cpp)
   target_link_libraries(tabletop_file_mutator PUBLIC tabletop_scene ${PCL_LIBRARIES})
   target_include_directories(tabletop_file_mutator PUBLIC include)
-  add_executable(tabletop_fuzz_files EXCLUDE_FROM_ALL test/fuzz/fuzz_files_main.cpp)
+  add_executable(tabletop_fuzz_files test/fuzz/fuzz_files_main.cpp)
   target_link_libraries(tabletop_fuzz_files PRIVATE tabletop_file_mutator)
   target_compile_definitions(tabletop_fuzz_files PRIVATE TABLETOP_SEGMENT_EXE="$<TARGET_FILE:tabletop_segment>")
   add_dependencies(tabletop_fuzz_files tabletop_segment)
   set_target_properties(tabletop_fuzz_files PROPERTIES
     RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  install(TARGETS tabletop_fuzz_files RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
   if(CATKIN_ENABLE_TESTING)
     catkin_add_gtest(test_fuzz_files test/fuzz/test_fuzz_files.cpp)
     if(TARGET test_fuzz_files)

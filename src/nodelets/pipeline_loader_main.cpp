@@ -137,23 +137,35 @@ int main(int argc, char** argv)
              list.describe().c_str(), manager.c_str(), input.c_str(),
              outputs_public ? nh.getNamespace().c_str() : loaded.back().c_str());
 
-  // Until stopped, or until the manager goes (then every bond is broken and there is nothing to unload).
+  // Until stopped, or until every bond is broken (the manager went, or everything was unloaded by
+  // someone else). One broken bond is one nodelet unloaded from outside: it is not unloaded again,
+  // and the others stay (ending here would break their bonds and unload them all).
+  std::vector<bool> gone(loaded.size(), false);
   while (!failed && !g_stop && ros::ok())
   {
-    bool broken = false;
-    for (const auto& b : bonds)
-      broken = broken || b->isBroken();
-    if (broken)
+    std::size_t broken = 0;
+    for (std::size_t i = 0; i < bonds.size(); ++i)
+      if (bonds[i]->isBroken())
+      {
+        if (!gone[i])
+          ROS_INFO("%s: %s was unloaded", pnh.getNamespace().c_str(), loaded[i].c_str());
+        gone[i] = true;
+        ++broken;
+      }
+    if (!bonds.empty() && broken == bonds.size())
     {
-      ROS_WARN("%s: a bond to %s broke (the manager stopped?); exiting", pnh.getNamespace().c_str(), manager.c_str());
+      ROS_WARN("%s: every bond to %s is broken (the manager stopped?); exiting", pnh.getNamespace().c_str(),
+               manager.c_str());
       return 0;
     }
     ros::WallDuration(0.2).sleep();
   }
-  for (auto it = loaded.rbegin(); it != loaded.rend(); ++it)
+  for (std::size_t i = loaded.size(); i-- > 0;)
   {
+    if (i < gone.size() && gone[i])
+      continue;
     nodelet::NodeletUnload srv;
-    srv.request.name = *it;
+    srv.request.name = loaded[i];
     ros::service::call(unload_service, srv);
   }
   for (auto& b : bonds)

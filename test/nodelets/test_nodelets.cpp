@@ -618,8 +618,9 @@ TEST(Lazy, SubscribesOnlyWhileListened)
 
   EXPECT_FALSE(pub.waitChange(2.0)) << "the chain subscribed to its input without a listener";
   EXPECT_EQ(pub.subscribers(), 0u);
-  for (const char* t : {"/chain/voxel_grid/output", "/chain/normals/output", "/chain/plane/table", "/chain/hull/table",
-                        "/chain/prism/output"})
+  // The chain's links are the steps' ~frame topics.
+  for (const char* t : {"/chain/voxel_grid/frame", "/chain/normals/frame", "/chain/plane/frame", "/chain/hull/frame",
+                        "/chain/prism/frame"})
     EXPECT_TRUE(subscribersOf(t).empty()) << t << " is subscribed";
 
   {
@@ -629,7 +630,7 @@ TEST(Lazy, SubscribesOnlyWhileListened)
     warmUp(pub, objects, truth().cloud);
     if (HasFatalFailure())
       return;
-    EXPECT_FALSE(subscribersOf("/chain/prism/output").empty());
+    EXPECT_FALSE(subscribersOf("/chain/prism/frame").empty());
     objects.front()->shutdown();
   }
   EXPECT_TRUE(pub.waitSubscribers(0, 30.0, true)) << "without listeners the chain must unsubscribe from its input";
