@@ -7,6 +7,8 @@
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/scene_generator.h>
 
+#include "generated_scene.h"
+
 #include <filesystem>
 
 namespace
@@ -14,22 +16,7 @@ namespace
 
 namespace ts = tabletop::scene;
 
-pcl::PointCloud<pcl::PointXYZRGB> colorCloud(const pcl::PointCloud<pcl::PointXYZRGBL>& in, std::vector<uint32_t>& gt)
-{
-  pcl::PointCloud<pcl::PointXYZRGB> out;
-  out.resize(in.size());
-  out.width = in.width;
-  out.height = in.height;
-  out.is_dense = false;
-  gt.resize(in.size());
-  for (std::size_t i = 0; i < in.size(); ++i)
-  {
-    out[i].x = in[i].x, out[i].y = in[i].y, out[i].z = in[i].z;
-    out[i].rgba = in[i].rgba;
-    gt[i] = in[i].label;
-  }
-  return out;
-}
+using tabletop_test::colorCloud;
 
 /// Share of generated one-object scenes (seeds 1..n) in which the object comes out as exactly one
 /// object matching it (IoU >= 0.5) and nothing else is found.
