@@ -12,6 +12,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <sstream>
 
 namespace tabletop
@@ -105,6 +106,28 @@ std::unique_ptr<StepParamsRos> makeStepParamsRos(StepType type, const std::strin
     case StepType::Clusters: return std::make_unique<StepParamsImpl<ClusterParams, ClustersConfig>>(name, nh, mutex);
   }
   throw InvalidParameter(name + ": unknown step type");
+}
+
+void checkNamespaceKeys(const ros::NodeHandle& nh, const std::vector<std::string>& known)
+{
+  std::vector<std::string> names;
+  if (!nh.getParamNames(names))
+    return;  // no master answer: nothing to compare with
+  const std::string ns = nh.getNamespace() == "/" ? "/" : nh.getNamespace() + "/";
+  for (const auto& full : names)
+  {
+    if (full.compare(0, ns.size(), ns) != 0)
+      continue;
+    const std::string key = full.substr(ns.size(), full.find('/', ns.size()) - ns.size());
+    if (std::find(known.begin(), known.end(), key) != known.end())
+      continue;
+    std::string list;
+    for (const auto& k : known)
+      if (list.find(" " + k + ",") == std::string::npos)
+        list += " " + k + ",";
+    list.pop_back();
+    throw InvalidParameter(ns + key + " is not a parameter here (the keys known here:" + list + ")");
+  }
 }
 
 void readStepParams(const ros::NodeHandle& nh, StepList& list)

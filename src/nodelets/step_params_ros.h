@@ -15,6 +15,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace tabletop
 {
@@ -43,6 +44,10 @@ std::unique_ptr<StepParamsRos> makeStepParamsRos(StepType type, const std::strin
 /// server. Without the parameter: the default list, parameters from `<nh>/<stage>`. Throws
 /// InvalidParameter for an invalid list or parameter (the message names the step and its position).
 StepList loadStepListParam(const ros::NodeHandle& nh, const std::string& key = "pipeline");
+
+/// \brief Refuses a key set directly in nh's namespace that is none of `known` (sub-namespaces count
+/// by their first name): throws InvalidParameter naming it and listing the known keys.
+void checkNamespaceKeys(const ros::NodeHandle& nh, const std::vector<std::string>& known);
 
 /// \brief Reads the parameters of every step of `list` from `<nh>/<step name>` over their values, and
 /// validates (throws InvalidParameter naming the parameter).

@@ -53,6 +53,19 @@ protected:
     NODELET_INFO("pipeline: %s", steps_.describe().c_str());
     currentSteps();  // every step's parameters valid together
     planning_ = std::make_shared<PlanningOutputs>(readPlanningParams(*pnh_));  // throws InvalidParameter
+    // A misspelt key right in ~ (target_frme, a section clustres/) would be ignored: refuse it. Known
+    // here: the nodelet's own parameters, the list, each step's namespace, the default list's stage
+    // sections (a config for another list), and the planning outputs'.
+    std::vector<std::string> known = nodeletParameterNames();
+    for (const char* k : {"pipeline", "primitives", "track_ids", "meshes", "primitive", "tracker", "mesh",
+                          "segment_timeout", "find_objects", "segment"})
+      known.push_back(k);
+    for (const Step& step : steps_.steps())
+      known.push_back(step.name);
+    const StepList default_list = StepList::defaults();
+    for (const Step& step : default_list.steps())
+      known.push_back(step.name);
+    checkNamespaceKeys(*pnh_, known);
   }
 
   void advertiseOutputs() override

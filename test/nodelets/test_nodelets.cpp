@@ -762,6 +762,16 @@ TEST(Unload, WhileDataFlowsAndCleanStop)
     ASSERT_TRUE(ros::service::call("/child/manager/list", list)) << "the manager must survive the refused load";
     EXPECT_TRUE(list.response.nodelets.empty());
 
+    // A misspelt key right in the composite's namespace too (not a stage's: target_frame).
+    ros::param::set("/child/bad_composite/target_frme", std::string("base_link"));
+    nodelet::NodeletLoad composite;
+    composite.request.name = "/child/bad_composite";
+    composite.request.type = "tabletop_segmentation/TabletopSegmentation";
+    const bool composite_called = ros::service::call("/child/manager/load_nodelet", composite);
+    EXPECT_FALSE(composite_called && composite.response.success) << "a composite with 'target_frme' must not load";
+    ASSERT_TRUE(ros::service::call("/child/manager/list", list)) << "the manager must survive the refused load";
+    EXPECT_TRUE(list.response.nodelets.empty());
+
     launch.interrupt();
     ASSERT_TRUE(launch.waitExit(60.0)) << "roslaunch did not stop";
     const std::string out = launch.output();
@@ -774,6 +784,9 @@ TEST(Unload, WhileDataFlowsAndCleanStop)
         << "the refusal must name the misspelt key:\n"
         << out;
     EXPECT_NE(out.find("tolerance, min_cluster_size"), std::string::npos) << "and list the known keys:\n" << out;
+    EXPECT_NE(out.find("/child/bad_composite/target_frme is not a parameter here"), std::string::npos)
+        << "the composite's refusal must name the misspelt key:\n"
+        << out;
   }
   std::remove(log.c_str());
 }
