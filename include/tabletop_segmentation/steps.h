@@ -22,11 +22,10 @@
  */
 #pragma once
 
+#include <pcl/point_cloud.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/point_types.h>
 #include <tabletop_segmentation/stages.h>
-
-#include <pcl/point_cloud.h>
 
 #include <cstdint>
 #include <limits>
@@ -211,9 +210,9 @@ struct Frame
   std::size_t base_size = 0;            ///< points of the base
   Ptr<std::vector<int>> origin;         ///< per working point: base index; null: working point i is base point i
 
-  Ptr<TablePlane> plane;           ///< set by a plane step that found a table
-  Ptr<TableHull> hull;             ///< set by a hull step
-  Ptr<std::vector<int>> selection; ///< set by a prism step: indices into the working cloud
+  Ptr<TablePlane> plane;            ///< set by a plane step that found a table
+  Ptr<TableHull> hull;              ///< set by a hull step
+  Ptr<std::vector<int>> selection;  ///< set by a prism step: indices into the working cloud
   /// Full-resolution points lower than this above the table stay unlabelled (table points in a
   /// voxel that also holds object points); a prism step sets it to half its height_min.
   float label_min_height = -std::numeric_limits<float>::infinity();

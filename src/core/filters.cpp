@@ -1,11 +1,10 @@
 // Outlier removal and passthrough: the filters a step list may add anywhere before the clusters.
+#include <pcl/kdtree/kdtree_flann.h>
 #include <tabletop_segmentation/stages.h>
 
-#include "point_access.h"
-
-#include <pcl/kdtree/kdtree_flann.h>
-
 #include <cmath>
+
+#include "point_access.h"
 
 namespace tabletop
 {
@@ -17,11 +16,9 @@ std::vector<int> outlierRemovalIndices(const pcl::PointCloud<PointT>& input, con
   std::vector<int> finite;
   finite.reserve(input.size());
   for (std::size_t i = 0; i < input.size(); ++i)
-    if (detail::finiteXYZ(input[i]))
-      finite.push_back(static_cast<int>(i));
+    if (detail::finiteXYZ(input[i])) finite.push_back(static_cast<int>(i));
   std::vector<int> kept;
-  if (finite.empty())
-    return kept;
+  if (finite.empty()) return kept;
   // The tree gets a non-owning pointer: the cloud outlives the search.
   typename pcl::PointCloud<PointT>::ConstPtr cloud(&input, [](const pcl::PointCloud<PointT>*) {});
   auto indices = std::make_shared<const pcl::Indices>(finite.begin(), finite.end());
@@ -37,8 +34,7 @@ std::vector<int> outlierRemovalIndices(const pcl::PointCloud<PointT>& input, con
     {
       const int found = tree.radiusSearch(input[i], params.radius, nn, d2, max_nn);
       const bool inlier = found - 1 >= params.min_neighbors;
-      if (inlier != params.negative)
-        kept.push_back(i);
+      if (inlier != params.negative) kept.push_back(i);
     }
     return kept;
   }
@@ -66,8 +62,7 @@ std::vector<int> outlierRemovalIndices(const pcl::PointCloud<PointT>& input, con
   const double sigma = std::sqrt(std::max(0.0, sum2 / count - mean * mean));
   const double limit = mean + params.stddev * sigma;
   for (std::size_t j = 0; j < finite.size(); ++j)
-    if ((mean_distance[j] <= limit) != params.negative)
-      kept.push_back(finite[j]);
+    if ((mean_distance[j] <= limit) != params.negative) kept.push_back(finite[j]);
   return kept;
 }
 
@@ -78,34 +73,23 @@ namespace
 template <typename PointT>
 bool fieldValue(const PointT& p, const std::string& field, float& v)
 {
-  if (field == "x")
-    return v = p.x, true;
-  if (field == "y")
-    return v = p.y, true;
-  if (field == "z")
-    return v = p.z, true;
+  if (field == "x") return v = p.x, true;
+  if (field == "y") return v = p.y, true;
+  if (field == "z") return v = p.z, true;
   if constexpr (detail::hasColor<PointT>())
   {
-    if (field == "r")
-      return v = p.r, true;
-    if (field == "g")
-      return v = p.g, true;
-    if (field == "b")
-      return v = p.b, true;
+    if (field == "r") return v = p.r, true;
+    if (field == "g") return v = p.g, true;
+    if (field == "b") return v = p.b, true;
   }
   if constexpr (detail::hasIntensity<PointT>())
-    if (field == "intensity")
-      return v = p.intensity, true;
+    if (field == "intensity") return v = p.intensity, true;
   if constexpr (pcl::traits::has_field<PointT, pcl::fields::normal_x>::value)
   {
-    if (field == "normal_x")
-      return v = p.normal_x, true;
-    if (field == "normal_y")
-      return v = p.normal_y, true;
-    if (field == "normal_z")
-      return v = p.normal_z, true;
-    if (field == "curvature")
-      return v = p.curvature, true;
+    if (field == "normal_x") return v = p.normal_x, true;
+    if (field == "normal_y") return v = p.normal_y, true;
+    if (field == "normal_z") return v = p.normal_z, true;
+    if (field == "curvature") return v = p.curvature, true;
   }
   return false;
 }
@@ -129,16 +113,14 @@ bool passthroughIndices(const pcl::PointCloud<PointT>& input, const PassthroughP
   {
     const PointT& p = input[i];
     float v = 0;
-    if (!detail::finiteXYZ(p) || !fieldValue(p, params.field, v) || !std::isfinite(v))
-      continue;
+    if (!detail::finiteXYZ(p) || !fieldValue(p, params.field, v) || !std::isfinite(v)) continue;
     const bool inside = v >= params.min && v <= params.max;
-    if (inside != params.negative)
-      out.push_back(static_cast<int>(i));
+    if (inside != params.negative) out.push_back(static_cast<int>(i));
   }
   return true;
 }
 
-#define TABLETOP_INSTANTIATE(T)                                                                           \
+#define TABLETOP_INSTANTIATE(T)                                                                               \
   template std::vector<int> outlierRemovalIndices<T>(const pcl::PointCloud<T>&, const OutlierRemovalParams&); \
   template bool passthroughIndices<T>(const pcl::PointCloud<T>&, const PassthroughParams&, std::vector<int>&, \
                                       std::string&);

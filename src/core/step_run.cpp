@@ -1,15 +1,14 @@
 // runStep(): what each step type does to a frame. One implementation for the offline tools, the
 // composite nodelet and the chain's step nodelets.
+#include <pcl/common/io.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/steps.h>
 #include <tabletop_segmentation/table_search.h>
 #include <tabletop_segmentation/work_budget.h>
 
-#include "point_access.h"
-
-#include <pcl/common/io.h>
-
 #include <chrono>
+
+#include "point_access.h"
 
 namespace tabletop
 {
@@ -35,8 +34,7 @@ Ptr<pcl::PointCloud<PointT>> subCloud(const pcl::PointCloud<PointT>& cloud, cons
   out->sensor_origin_ = cloud.sensor_origin_;
   out->sensor_orientation_ = cloud.sensor_orientation_;
   out->reserve(kept.size());
-  for (int i : kept)
-    out->push_back(cloud[i]);
+  for (int i : kept) out->push_back(cloud[i]);
   out->width = static_cast<uint32_t>(out->size());
   out->height = 1;
   return out;
@@ -48,8 +46,7 @@ template <typename PointT>
 Ptr<std::vector<int>> composeOrigin(const Frame<PointT>& f, const std::vector<int>& kept)
 {
   auto origin = std::make_shared<std::vector<int>>(kept.size());
-  for (std::size_t i = 0; i < kept.size(); ++i)
-    (*origin)[i] = f.origin ? (*f.origin)[kept[i]] : kept[i];
+  for (std::size_t i = 0; i < kept.size(); ++i) (*origin)[i] = f.origin ? (*f.origin)[kept[i]] : kept[i];
   return origin;
 }
 
@@ -60,7 +57,8 @@ template <typename PointT, class IndicesOf>
 void filterStep(Frame<PointT>& f, const char* what, IndicesOf&& indicesOf)
 {
   std::string why;
-  auto apply = [&](const auto& cloud) {
+  auto apply = [&](const auto& cloud)
+  {
     using CloudT = std::decay_t<decltype(cloud)>;
     std::vector<int> kept;
     if (f.plane || f.selection)
@@ -72,20 +70,16 @@ void filterStep(Frame<PointT>& f, const char* what, IndicesOf&& indicesOf)
       else
       {
         sel.resize(cloud.size());
-        for (std::size_t i = 0; i < sel.size(); ++i)
-          sel[i] = static_cast<int>(i);
+        for (std::size_t i = 0; i < sel.size(); ++i) sel[i] = static_cast<int>(i);
       }
       const Ptr<CloudT> part = subCloud(cloud, sel);
-      if (!indicesOf(*part, kept, why))
-        return false;
+      if (!indicesOf(*part, kept, why)) return false;
       auto narrowed = std::make_shared<std::vector<int>>(kept.size());
-      for (std::size_t i = 0; i < kept.size(); ++i)
-        (*narrowed)[i] = sel[kept[i]];
+      for (std::size_t i = 0; i < kept.size(); ++i) (*narrowed)[i] = sel[kept[i]];
       f.selection = narrowed;
       return true;
     }
-    if (!indicesOf(cloud, kept, why))
-      return false;
+    if (!indicesOf(cloud, kept, why)) return false;
     f.origin = composeOrigin(f, kept);
     using P = typename CloudT::PointType;
     if constexpr (std::is_same_v<P, PointT>)
@@ -95,8 +89,7 @@ void filterStep(Frame<PointT>& f, const char* what, IndicesOf&& indicesOf)
     return true;
   };
   const bool ok = f.normals ? apply(*f.normals) : apply(*f.points);
-  if (!ok)
-    stop(f, std::string(what) + ": " + why);
+  if (!ok) stop(f, std::string(what) + ": " + why);
 }
 
 /// Full-resolution labels: each input point takes the label of its base point, unless it lies
@@ -110,8 +103,7 @@ void labelInput(const Frame<PointT>& f, const std::vector<std::vector<int>>& clu
     for (int i : clusters[k])
     {
       const int b = f.origin ? (*f.origin)[i] : i;
-      if (b >= 0 && static_cast<std::size_t>(b) < base_labels.size())
-        base_labels[b] = static_cast<uint32_t>(k + 1);
+      if (b >= 0 && static_cast<std::size_t>(b) < base_labels.size()) base_labels[b] = static_cast<uint32_t>(k + 1);
     }
   if (f.input_to_base && f.plane)
   {
@@ -127,11 +119,9 @@ void labelInput(const Frame<PointT>& f, const std::vector<std::vector<int>>& clu
   for (std::size_t j = 0; j < input.size(); ++j)
   {
     const int b = f.input_to_base ? (j < f.input_to_base->size() ? (*f.input_to_base)[j] : -1) : static_cast<int>(j);
-    if (b < 0 || static_cast<std::size_t>(b) >= base_labels.size() || base_labels[b] == 0)
-      continue;
+    if (b < 0 || static_cast<std::size_t>(b) >= base_labels.size() || base_labels[b] == 0) continue;
     const PointT& p = input[j];
-    if (height_test && !(n.x() * p.x + n.y() * p.y + n.z() * p.z + d >= f.label_min_height))
-      continue;
+    if (height_test && !(n.x() * p.x + n.y() * p.y + n.z() * p.z + d >= f.label_min_height)) continue;
     labels[j] = base_labels[b];
   }
 }
@@ -180,16 +170,14 @@ void clustersStep(Frame<PointT>& f, const ClusterParams& params)
     // No table: the boxes take the camera's usual up (-y) as their z.
     plane.coefficients = Eigen::Vector4f(0.f, -1.f, 0.f, 0.f);
   }
-  if (f.hull)
-    hull = *f.hull;
+  if (f.hull) hull = *f.hull;
   auto objects = std::make_shared<std::vector<ObjectInfo>>(
       computeObjects(*f.input, *labels, static_cast<uint32_t>(clusters->size()), plane, hull));
   const auto end = std::chrono::steady_clock::now();
   // The step's own timing is the clustering; labels and objects get theirs.
   f.timings.push_back({"labels", std::chrono::duration<double, std::milli>(lap2 - lap).count()});
   f.timings.push_back({"objects", std::chrono::duration<double, std::milli>(end - lap2).count()});
-  if (clusters->empty() && f.status == "ok")
-    f.status = "ok (no objects)";
+  if (clusters->empty() && f.status == "ok") f.status = "ok (no objects)";
   f.clusters = clusters;
   f.labels = labels;
   f.objects = objects;
@@ -217,8 +205,7 @@ void run(const Step& step, Frame<PointT>& f)
         for (std::size_t i = 0; i < f.points->size(); ++i)
         {
           const int b = f.origin ? (*f.origin)[i] : static_cast<int>(i);
-          if (b >= 0 && static_cast<std::size_t>(b) < base_to_working.size())
-            base_to_working[b] = static_cast<int>(i);
+          if (b >= 0 && static_cast<std::size_t>(b) < base_to_working.size()) base_to_working[b] = static_cast<int>(i);
         }
         auto map = std::make_shared<std::vector<int>>(f.input->size(), -1);
         for (std::size_t j = 0; j < map->size(); ++j)
@@ -238,27 +225,31 @@ void run(const Step& step, Frame<PointT>& f)
     case StepType::Crop:
     {
       const auto& p = std::get<CropParams>(step.params);
-      filterStep(f, "crop", [&](const auto& cloud, std::vector<int>& kept, std::string&) {
-        kept = cropBoxIndices(cloud, p);
-        return true;
-      });
+      filterStep(f, "crop",
+                 [&](const auto& cloud, std::vector<int>& kept, std::string&)
+                 {
+                   kept = cropBoxIndices(cloud, p);
+                   return true;
+                 });
       break;
     }
     case StepType::Passthrough:
     {
       const auto& p = std::get<PassthroughParams>(step.params);
-      filterStep(f, "passthrough", [&](const auto& cloud, std::vector<int>& kept, std::string& why) {
-        return passthroughIndices(cloud, p, kept, why);
-      });
+      filterStep(f, "passthrough",
+                 [&](const auto& cloud, std::vector<int>& kept, std::string& why)
+                 { return passthroughIndices(cloud, p, kept, why); });
       break;
     }
     case StepType::OutlierRemoval:
     {
       const auto& p = std::get<OutlierRemovalParams>(step.params);
-      filterStep(f, "outlier_removal", [&](const auto& cloud, std::vector<int>& kept, std::string&) {
-        kept = outlierRemovalIndices(cloud, p);
-        return true;
-      });
+      filterStep(f, "outlier_removal",
+                 [&](const auto& cloud, std::vector<int>& kept, std::string&)
+                 {
+                   kept = outlierRemovalIndices(cloud, p);
+                   return true;
+                 });
       break;
     }
     case StepType::Normals:
@@ -313,8 +304,7 @@ void run(const Step& step, Frame<PointT>& f)
 template <typename PointT>
 void runStep(const Step& step, Frame<PointT>& f)
 {
-  if (f.stopped)
-    return;
+  if (f.stopped) return;
   if (!f.input || !f.points)
   {
     stop(f, step.name + ": no input cloud");
@@ -337,8 +327,7 @@ void runStep(const Step& step, Frame<PointT>& f)
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   // Clusters add "labels" and "objects" after their own entry: the step's entry comes first.
   double others = 0;
-  for (std::size_t i = timing_slot; i < f.timings.size(); ++i)
-    others += f.timings[i].ms;
+  for (std::size_t i = timing_slot; i < f.timings.size(); ++i) others += f.timings[i].ms;
   f.timings.insert(f.timings.begin() + static_cast<std::ptrdiff_t>(timing_slot), StageTiming{step.name, ms - others});
   if (!f.stopped && f.size() == 0 && step.type != StepType::Clusters && !f.selection)
     stop(f, f.input->empty() ? "empty input" : "no valid points");
@@ -347,15 +336,12 @@ void runStep(const Step& step, Frame<PointT>& f)
 template <typename PointT>
 void finishFrame(Frame<PointT>& f)
 {
-  if (!f.labels)
-    f.labels = std::make_shared<std::vector<uint32_t>>(f.input ? f.input->size() : 0u, 0u);
-  if (!f.objects)
-    f.objects = std::make_shared<std::vector<ObjectInfo>>();
-  if (!f.clusters)
-    f.clusters = std::make_shared<std::vector<std::vector<int>>>();
+  if (!f.labels) f.labels = std::make_shared<std::vector<uint32_t>>(f.input ? f.input->size() : 0u, 0u);
+  if (!f.objects) f.objects = std::make_shared<std::vector<ObjectInfo>>();
+  if (!f.clusters) f.clusters = std::make_shared<std::vector<std::vector<int>>>();
 }
 
-#define TABLETOP_INSTANTIATE(T)                           \
+#define TABLETOP_INSTANTIATE(T)                     \
   template void runStep<T>(const Step&, Frame<T>&); \
   template void finishFrame<T>(Frame<T>&);
 TABLETOP_FOR_INPUT_TYPES(TABLETOP_INSTANTIATE)

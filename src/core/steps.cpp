@@ -1,6 +1,5 @@
 // The step registry and the step list: parsing, checking, printing. Running a step is step_run.cpp.
 #include <tabletop_segmentation/steps.h>
-
 #include <yaml-cpp/yaml.h>
 
 #include <fstream>
@@ -40,12 +39,9 @@ const char* const kCapabilityNames[] = {"points", "normals", "table", "hull", "s
 
 std::string capabilityHint(unsigned missing)
 {
-  if (missing & kNormals)
-    return " (add a normals step before it)";
-  if (missing & kTable)
-    return " (add a plane step before it)";
-  if (missing & kHull)
-    return " (add a hull step before it)";
+  if (missing & kNormals) return " (add a normals step before it)";
+  if (missing & kTable) return " (add a plane step before it)";
+  if (missing & kHull) return " (add a hull step before it)";
   return "";
 }
 
@@ -53,8 +49,7 @@ std::string label(const std::string& where, std::size_t pos, const Step& s)
 {
   std::ostringstream os;
   os << where << " step " << pos + 1 << " '" << s.name << "'";
-  if (s.name != s.info().name)
-    os << " (" << s.info().name << ")";
+  if (s.name != s.info().name) os << " (" << s.info().name << ")";
   return os.str();
 }
 
@@ -83,8 +78,7 @@ void validateStep(const Step& s)
 
 std::string scalarText(const YAML::Node& n, const std::string& where)
 {
-  if (!n.IsScalar())
-    throw InvalidParameter(where + ": expected a scalar value");
+  if (!n.IsScalar()) throw InvalidParameter(where + ": expected a scalar value");
   return n.as<std::string>();
 }
 
@@ -106,8 +100,7 @@ Step makeStep(const std::string& type_name, const std::string& name, const std::
   if (!info)
   {
     std::string known;
-    for (const auto& t : kTypes)
-      known += (known.empty() ? "" : ", ") + std::string(t.name);
+    for (const auto& t : kTypes) known += (known.empty() ? "" : ", ") + std::string(t.name);
     throw InvalidParameter(where + ": unknown step type '" + type_name + "' (known: " + known + ")");
   }
   Step s;
@@ -121,10 +114,8 @@ Step makeStep(const std::string& type_name, const std::string& name, const std::
 Step parseStep(const YAML::Node& item, std::size_t pos, const std::string& where, YAML::Node& params)
 {
   const std::string at = where + " step " + std::to_string(pos + 1);
-  if (item.IsScalar())
-    return makeStep(item.as<std::string>(), "", at);
-  if (!item.IsMap())
-    throw InvalidParameter(at + ": expected TYPE, {TYPE: {params}} or {name: NAME, TYPE: {params}}");
+  if (item.IsScalar()) return makeStep(item.as<std::string>(), "", at);
+  if (!item.IsMap()) throw InvalidParameter(at + ": expected TYPE, {TYPE: {params}} or {name: NAME, TYPE: {params}}");
   std::string name, type;
   for (const auto& kv : item)
   {
@@ -140,8 +131,7 @@ Step parseStep(const YAML::Node& item, std::size_t pos, const std::string& where
       params = kv.second;
     }
   }
-  if (type.empty())
-    throw InvalidParameter(at + ": no step type (only a name)");
+  if (type.empty()) throw InvalidParameter(at + ": no step type (only a name)");
   Step s = makeStep(type, name, at);
   if (params && !params.IsNull() && !params.IsMap())
     throw InvalidParameter(at + " '" + s.name + "': the parameters of " + type + " must be a map ({param: value})");
@@ -150,8 +140,7 @@ Step parseStep(const YAML::Node& item, std::size_t pos, const std::string& where
 
 void applyParams(Step& s, const YAML::Node& params, const std::string& at)
 {
-  if (!params || params.IsNull())
-    return;
+  if (!params || params.IsNull()) return;
   for (const auto& kv : params)
   {
     const std::string key = kv.first.as<std::string>();
@@ -173,36 +162,49 @@ std::string describeCapabilities(unsigned caps)
 {
   std::string out;
   for (unsigned i = 0; i < sizeof(kCapabilityNames) / sizeof(kCapabilityNames[0]); ++i)
-    if (caps & (1u << i))
-      out += (out.empty() ? "" : ", ") + std::string(kCapabilityNames[i]);
+    if (caps & (1u << i)) out += (out.empty() ? "" : ", ") + std::string(kCapabilityNames[i]);
   return out.empty() ? "nothing" : out;
 }
 
-const std::vector<StepTypeInfo>& stepTypes() { return kTypes; }
+const std::vector<StepTypeInfo>& stepTypes()
+{
+  return kTypes;
+}
 
 const StepTypeInfo* findStepType(const std::string& name)
 {
   for (const auto& t : kTypes)
-    if (name == t.name || (t.alias && name == t.alias))
-      return &t;
+    if (name == t.name || (t.alias && name == t.alias)) return &t;
   return nullptr;
 }
 
-const StepTypeInfo& stepTypeInfo(StepType type) { return kTypes[static_cast<std::size_t>(type)]; }
+const StepTypeInfo& stepTypeInfo(StepType type)
+{
+  return kTypes[static_cast<std::size_t>(type)];
+}
 
 StepParams defaultStepParams(StepType type)
 {
   switch (type)
   {
-    case StepType::VoxelGrid: return VoxelGridParams();
-    case StepType::Crop: return CropParams();
-    case StepType::Passthrough: return PassthroughParams();
-    case StepType::OutlierRemoval: return OutlierRemovalParams();
-    case StepType::Normals: return NormalParams();
-    case StepType::Plane: return PlaneParams();
-    case StepType::Hull: return HullParams();
-    case StepType::Prism: return PrismParams();
-    case StepType::Clusters: return ClusterParams();
+    case StepType::VoxelGrid:
+      return VoxelGridParams();
+    case StepType::Crop:
+      return CropParams();
+    case StepType::Passthrough:
+      return PassthroughParams();
+    case StepType::OutlierRemoval:
+      return OutlierRemovalParams();
+    case StepType::Normals:
+      return NormalParams();
+    case StepType::Plane:
+      return PlaneParams();
+    case StepType::Hull:
+      return HullParams();
+    case StepType::Prism:
+      return PrismParams();
+    case StepType::Clusters:
+      return ClusterParams();
   }
   return VoxelGridParams();
 }
@@ -213,36 +215,36 @@ std::string stepReferenceMarkdown()
   for (const auto& t : kTypes)
   {
     os << "### `" << t.name << "`";
-    if (t.alias)
-      os << " (also `" << t.alias << "`)";
+    if (t.alias) os << " (also `" << t.alias << "`)";
     os << "\n\n" << t.summary << ".\n\n";
     os << "- needs: " << describeCapabilities(t.needs) << "\n";
     os << "- provides: " << describeCapabilities(t.provides) << "\n";
-    if (t.conflicts)
-      os << "- not after: " << describeCapabilities(t.conflicts) << "\n";
+    if (t.conflicts) os << "- not after: " << describeCapabilities(t.conflicts) << "\n";
     os << "\n| parameter | type | default | range | unit | meaning |\n|---|---|---|---|---|---|\n";
     std::visit(
-        [&](auto p) {
-          p.visit([&](auto& field, const ParamInfo& info) {
-            using T = std::decay_t<decltype(field)>;
-            os << "| `" << info.name << "` | ";
-            if constexpr (std::is_same_v<T, bool>)
-              os << "bool | " << (field ? "true" : "false") << " | | ";
-            else if constexpr (std::is_same_v<T, std::string>)
-            {
-              std::string choices = info.choices ? info.choices : "";
-              for (auto& c : choices)
-                if (c == '|')
-                  c = '/';
-              os << "string | " << field << " | " << choices << " | ";
-            }
-            else if constexpr (std::is_same_v<T, int>)
-              os << "int | " << field << " | " << numberText(info.min) << " .. " << numberText(info.max) << " | ";
-            else
-              os << "double | " << numberText(field) << " | " << numberText(info.min) << " .. "
-                 << numberText(info.max) << " | ";
-            os << (info.unit ? info.unit : "") << " | " << info.description << " |\n";
-          });
+        [&](auto p)
+        {
+          p.visit(
+              [&](auto& field, const ParamInfo& info)
+              {
+                using T = std::decay_t<decltype(field)>;
+                os << "| `" << info.name << "` | ";
+                if constexpr (std::is_same_v<T, bool>)
+                  os << "bool | " << (field ? "true" : "false") << " | | ";
+                else if constexpr (std::is_same_v<T, std::string>)
+                {
+                  std::string choices = info.choices ? info.choices : "";
+                  for (auto& c : choices)
+                    if (c == '|') c = '/';
+                  os << "string | " << field << " | " << choices << " | ";
+                }
+                else if constexpr (std::is_same_v<T, int>)
+                  os << "int | " << field << " | " << numberText(info.min) << " .. " << numberText(info.max) << " | ";
+                else
+                  os << "double | " << numberText(field) << " | " << numberText(info.min) << " .. "
+                     << numberText(info.max) << " | ";
+                os << (info.unit ? info.unit : "") << " | " << info.description << " |\n";
+              });
         },
         defaultStepParams(t.type));
     os << "\n";
@@ -253,7 +255,8 @@ std::string stepReferenceMarkdown()
 StepList StepList::defaults(const PipelineParams& p)
 {
   StepList list;
-  auto add = [&](StepType t, StepParams params) {
+  auto add = [&](StepType t, StepParams params)
+  {
     Step s;
     s.type = t;
     s.name = stepTypeInfo(t).name;
@@ -279,18 +282,14 @@ StepList StepList::fromYaml(const std::string& text, const std::string& where, c
   const YAML::Node seq = root.IsMap() ? root["pipeline"] : root;
   if (root.IsMap() && !seq)
     throw InvalidParameter(where + ": no 'pipeline' list (expected 'pipeline: [steps]' or a list of steps)");
-  if (!seq.IsSequence())
-    throw InvalidParameter(where + ": 'pipeline' must be a list of steps");
-  if (seq.size() == 0)
-    throw InvalidParameter(where + ": the list of steps is empty");
+  if (!seq.IsSequence()) throw InvalidParameter(where + ": 'pipeline' must be a list of steps");
+  if (seq.size() == 0) throw InvalidParameter(where + ": the list of steps is empty");
   StepList list;
   std::vector<YAML::Node> inline_params(seq.size());
-  for (std::size_t i = 0; i < seq.size(); ++i)
-    list.steps_.push_back(parseStep(seq[i], i, where, inline_params[i]));
+  for (std::size_t i = 0; i < seq.size(); ++i) list.steps_.push_back(parseStep(seq[i], i, where, inline_params[i]));
   // Lowest first: the core's defaults, the base sections (a config file), the list's own values,
   // then the sections next to the list.
-  if (!base_sections.empty())
-    list.applySectionsUnchecked(base_sections, base_where);
+  if (!base_sections.empty()) list.applySectionsUnchecked(base_sections, base_where);
   for (std::size_t i = 0; i < list.steps_.size(); ++i)
     applyParams(list.steps_[i], inline_params[i],
                 where + " step " + std::to_string(i + 1) + " '" + list.steps_[i].name + "'");
@@ -299,8 +298,7 @@ StepList StepList::fromYaml(const std::string& text, const std::string& where, c
     for (const auto& kv : root)
     {
       const std::string key = kv.first.as<std::string>();
-      if (key == "pipeline")
-        continue;
+      if (key == "pipeline") continue;
       if (!list.findMutable(key))
         throw InvalidParameter(where + ": '" + key + "' is neither 'pipeline' nor the name of one of its steps (" +
                                list.describe() + ")");
@@ -314,8 +312,7 @@ StepList StepList::fromYaml(const std::string& text, const std::string& where, c
 StepList StepList::fromFile(const std::string& path, const std::string& base_sections, const std::string& base_where)
 {
   std::ifstream in(path);
-  if (!in)
-    throw std::runtime_error(path + ": cannot read the file");
+  if (!in) throw std::runtime_error(path + ": cannot read the file");
   std::stringstream ss;
   ss << in.rdbuf();
   return fromYaml(ss.str(), path, base_sections, base_where);
@@ -332,20 +329,17 @@ StepList StepList::fromNames(const std::string& comma_separated)
     const auto b = item.find_first_not_of(" \t");
     const auto e = item.find_last_not_of(" \t");
     item = b == std::string::npos ? std::string() : item.substr(b, e - b + 1);
-    if (item.empty())
-      throw InvalidParameter("--steps: step " + std::to_string(pos + 1) + " is empty");
+    if (item.empty()) throw InvalidParameter("--steps: step " + std::to_string(pos + 1) + " is empty");
     list.steps_.push_back(makeStep(item, "", "--steps: step " + std::to_string(pos + 1)));
     ++pos;
   }
-  if (list.steps_.empty())
-    throw InvalidParameter("--steps: the list of steps is empty");
+  if (list.steps_.empty()) throw InvalidParameter("--steps: the list of steps is empty");
   // Two steps of one type get the names TYPE and TYPE_2, TYPE_3, ... in order.
   std::set<std::string> used;
   for (auto& s : list.steps_)
   {
     std::string name = s.name;
-    for (int k = 2; used.count(name); ++k)
-      name = s.name + "_" + std::to_string(k);
+    for (int k = 2; used.count(name); ++k) name = s.name + "_" + std::to_string(k);
     s.name = name;
     used.insert(name);
   }
@@ -385,27 +379,22 @@ void StepList::applySections(const std::string& text, const std::string& where)
 void StepList::applySectionsUnchecked(const std::string& text, const std::string& where)
 {
   const YAML::Node root = parseText(text, where);
-  if (!root || root.IsNull())
-    return;
-  if (!root.IsMap())
-    throw InvalidParameter(where + ": expected a map of sections (step name: {param: value})");
+  if (!root || root.IsNull()) return;
+  if (!root.IsMap()) throw InvalidParameter(where + ": expected a map of sections (step name: {param: value})");
   const YAML::Node sections = root["tabletop"] && root["tabletop"].IsMap() ? root["tabletop"] : root;
   for (const auto& kv : sections)
   {
     const std::string key = kv.first.as<std::string>();
     Step* s = findMutable(key);
-    if (!s || key == "pipeline")
-      continue;
-    if (!kv.second.IsMap())
-      throw InvalidParameter(where + ": section '" + key + "' must be a map of parameters");
+    if (!s || key == "pipeline") continue;
+    if (!kv.second.IsMap()) throw InvalidParameter(where + ": section '" + key + "' must be a map of parameters");
     applyParams(*s, kv.second, where);
   }
 }
 
 void StepList::check() const
 {
-  if (steps_.empty())
-    throw InvalidParameter("pipeline: the list of steps is empty");
+  if (steps_.empty()) throw InvalidParameter("pipeline: the list of steps is empty");
   unsigned caps = kPoints;
   std::set<std::string> names;
   for (std::size_t i = 0; i < steps_.size(); ++i)
@@ -451,8 +440,7 @@ void StepList::check(PointLayout layout) const
         why = "the field intensity needs a cloud with intensity, the input is " + toString(layout);
       else if (normal && !(caps & kNormals))
         why = "the field " + f + " needs normals, and no normals step comes before it";
-      if (!why.empty())
-        throw InvalidParameter(label("pipeline", i, s) + ": " + why);
+      if (!why.empty()) throw InvalidParameter(label("pipeline", i, s) + ": " + why);
     }
     caps |= s.info().provides;
   }
@@ -473,32 +461,28 @@ std::vector<std::string> StepList::notes() const
                     ": no table in the list: every point left after the filters is clustered");
     caps |= s.info().provides;
   }
-  if (!(caps & kClusters))
-    out.push_back("pipeline: no clusters step: the results have no objects");
+  if (!(caps & kClusters)) out.push_back("pipeline: no clusters step: the results have no objects");
   return out;
 }
 
 const Step* StepList::find(const std::string& name) const
 {
   for (const auto& s : steps_)
-    if (s.name == name)
-      return &s;
+    if (s.name == name) return &s;
   return nullptr;
 }
 
 Step* StepList::findMutable(const std::string& name)
 {
   for (auto& s : steps_)
-    if (s.name == name)
-      return &s;
+    if (s.name == name) return &s;
   return nullptr;
 }
 
 void StepList::setParams(const std::string& name, const StepParams& params)
 {
   Step* s = findMutable(name);
-  if (!s)
-    throw InvalidParameter("pipeline: no step named '" + name + "'");
+  if (!s) throw InvalidParameter("pipeline: no step named '" + name + "'");
   if (params.index() != s->params.index())
     throw InvalidParameter("pipeline: step '" + name + "' is a " + s->info().name + ", not that kind of step");
   Step candidate = *s;
@@ -514,8 +498,7 @@ std::string StepList::describe() const
   {
     out += out.empty() ? "" : ", ";
     out += s.name;
-    if (s.name != s.info().name)
-      out += std::string(" (") + s.info().name + ")";
+    if (s.name != s.info().name) out += std::string(" (") + s.info().name + ")";
   }
   return out;
 }
@@ -527,25 +510,27 @@ std::string StepList::toYaml() const
   for (const auto& s : steps_)
   {
     os << "  - ";
-    if (s.name != s.info().name)
-      os << "name: " << s.name << "\n    ";
+    if (s.name != s.info().name) os << "name: " << s.name << "\n    ";
     os << s.info().name << ": {";
     bool first = true;
     std::visit(
-        [&](auto p) {
-          p.visit([&](auto& field, const ParamInfo& info) {
-            using T = std::decay_t<decltype(field)>;
-            os << (first ? "" : ", ") << info.name << ": ";
-            first = false;
-            if constexpr (std::is_same_v<T, bool>)
-              os << (field ? "true" : "false");
-            else if constexpr (std::is_same_v<T, std::string>)
-              os << field;
-            else if constexpr (std::is_same_v<T, int>)
-              os << field;
-            else
-              os << numberText(field);
-          });
+        [&](auto p)
+        {
+          p.visit(
+              [&](auto& field, const ParamInfo& info)
+              {
+                using T = std::decay_t<decltype(field)>;
+                os << (first ? "" : ", ") << info.name << ": ";
+                first = false;
+                if constexpr (std::is_same_v<T, bool>)
+                  os << (field ? "true" : "false");
+                else if constexpr (std::is_same_v<T, std::string>)
+                  os << field;
+                else if constexpr (std::is_same_v<T, int>)
+                  os << field;
+                else
+                  os << numberText(field);
+              });
         },
         s.params);
     os << "}\n";
@@ -556,8 +541,7 @@ std::string StepList::toYaml() const
 unsigned StepList::provides() const
 {
   unsigned caps = kPoints;
-  for (const auto& s : steps_)
-    caps |= s.info().provides;
+  for (const auto& s : steps_) caps |= s.info().provides;
   return caps;
 }
 

@@ -14,8 +14,6 @@
 //   ~input_queue_size ~queue_size of the first step (default 5)
 //   ~outputs_public  true: the last step's final outputs in the namespace (objects, labels, ...),
 //                    not under the step's name (default true)
-#include "step_params_ros.h"
-
 #include <bondcpp/bond.h>
 #include <nodelet/NodeletLoad.h>
 #include <nodelet/NodeletUnload.h>
@@ -26,11 +24,16 @@
 #include <string>
 #include <vector>
 
+#include "step_params_ros.h"
+
 namespace
 {
 
 volatile std::sig_atomic_t g_stop = 0;
-void onSignal(int) { g_stop = 1; }
+void onSignal(int)
+{
+  g_stop = 1;
+}
 
 }  // namespace
 
@@ -73,8 +76,7 @@ int main(int argc, char** argv)
     ROS_FATAL("%s: %s", nh.resolveName("pipeline").c_str(), e.what());
     return 1;
   }
-  for (const auto& note : list.notes())
-    ROS_INFO("%s", note.c_str());
+  for (const auto& note : list.notes()) ROS_INFO("%s", note.c_str());
 
   XmlRpc::XmlRpcValue common;
   const bool have_common = pnh.getParam("step_params", common) && common.getType() == XmlRpc::XmlRpcValue::TypeStruct;
@@ -100,10 +102,8 @@ int main(int argc, char** argv)
     step_nh.setParam("step_type", std::string(step.info().name));
     step_nh.setParam("final", i + 1 == list.size());
     if (have_common)
-      for (auto it = common.begin(); it != common.end(); ++it)
-        step_nh.setParam(it->first, it->second);
-    if (i == 0)
-      step_nh.setParam("queue_size", input_queue_size);
+      for (auto it = common.begin(); it != common.end(); ++it) step_nh.setParam(it->first, it->second);
+    if (i == 0) step_nh.setParam("queue_size", input_queue_size);
 
     nodelet::NodeletLoad srv;
     srv.request.name = name;
@@ -147,8 +147,7 @@ int main(int argc, char** argv)
     for (std::size_t i = 0; i < bonds.size(); ++i)
       if (bonds[i]->isBroken())
       {
-        if (!gone[i])
-          ROS_INFO("%s: %s was unloaded", pnh.getNamespace().c_str(), loaded[i].c_str());
+        if (!gone[i]) ROS_INFO("%s: %s was unloaded", pnh.getNamespace().c_str(), loaded[i].c_str());
         gone[i] = true;
         ++broken;
       }
@@ -162,14 +161,12 @@ int main(int argc, char** argv)
   }
   for (std::size_t i = loaded.size(); i-- > 0;)
   {
-    if (i < gone.size() && gone[i])
-      continue;
+    if (i < gone.size() && gone[i]) continue;
     nodelet::NodeletUnload srv;
     srv.request.name = loaded[i];
     ros::service::call(unload_service, srv);
   }
-  for (auto& b : bonds)
-    b->breakBond();
+  for (auto& b : bonds) b->breakBond();
   ros::shutdown();
   return failed ? 1 : 0;
 }

@@ -6,17 +6,17 @@
 // vertices; prism: the points above the table; clusters: the clustered points). Extras, lazily:
 // plane ~inliers ~model ~table; hull ~polygon ~table; prism ~indices. With ~final (the list's last
 // step) also the final outputs (~objects, ~labels, ~markers, ...), one set per frame.
+#include <geometry_msgs/PolygonStamped.h>
+#include <pcl_msgs/ModelCoefficients.h>
+#include <pcl_msgs/PointIndices.h>
 #include <tabletop_segmentation/nodelets/base.h>
 #include <tabletop_segmentation/nodelets/frames.h>
 #include <tabletop_segmentation/nodelets/results.h>
 #include <tabletop_segmentation/steps.h>
 
-#include "step_params_ros.h"
-
-#include <geometry_msgs/PolygonStamped.h>
-#include <pcl_msgs/ModelCoefficients.h>
-#include <pcl_msgs/PointIndices.h>
 #include <pluginlib/class_list_macros.hpp>
+
+#include "step_params_ros.h"
 
 namespace tabletop
 {
@@ -60,8 +60,7 @@ protected:
     if (!pnh_->getParam("step_type", type_name))
       throw InvalidParameter(pnh_->resolveName("step_type") + " is not set (a step type: voxel_grid, crop, ...)");
     const StepTypeInfo* info = findStepType(type_name);
-    if (!info)
-      throw InvalidParameter(pnh_->resolveName("step_type") + ": unknown step type '" + type_name + "'");
+    if (!info) throw InvalidParameter(pnh_->resolveName("step_type") + ": unknown step type '" + type_name + "'");
     const std::string full = getName();
     name_ = full.substr(full.rfind('/') + 1);
     mark_out_ = name_ + "_out";
@@ -89,16 +88,13 @@ protected:
       polygon_pub_ = advertiseOutput<geometry_msgs::PolygonStamped>("polygon");
       table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
     }
-    if (type_ == StepType::Prism)
-      indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("indices");
-    if (final_)
-      out_ = advertiseFinalOutputs();
+    if (type_ == StepType::Prism) indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("indices");
+    if (final_) out_ = advertiseFinalOutputs();
   }
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override
   {
-    if (!viewpoint_.frame().empty())
-      updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
+    if (!viewpoint_.frame().empty()) updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
   }
 
   void subscribe() override
@@ -123,9 +119,15 @@ private:
     {
       switch (static_cast<PointLayout>(msg->frame_layout))
       {
-        case PointLayout::XYZ: done = runOn<pcl::PointXYZ>(step, *msg); break;
-        case PointLayout::XYZRGB: done = runOn<pcl::PointXYZRGB>(step, *msg); break;
-        case PointLayout::XYZI: done = runOn<pcl::PointXYZI>(step, *msg); break;
+        case PointLayout::XYZ:
+          done = runOn<pcl::PointXYZ>(step, *msg);
+          break;
+        case PointLayout::XYZRGB:
+          done = runOn<pcl::PointXYZRGB>(step, *msg);
+          break;
+        case PointLayout::XYZI:
+          done = runOn<pcl::PointXYZI>(step, *msg);
+          break;
       }
     }
     else
@@ -133,10 +135,12 @@ private:
       AnyCloud in;
       if (!resolveInput(*msg, in))  // (resolveInput warned with the reason)
         publishStopped(msg->header, "invalid input");
-      else if (!visitInputTypes(in, [&](const auto& cloud) {
-                 using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
-                 runAndPublish(step, Frame<PointT>::begin(toStd(cloud)), msg->header);
-               }))
+      else if (!visitInputTypes(in,
+                                [&](const auto& cloud)
+                                {
+                                  using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
+                                  runAndPublish(step, Frame<PointT>::begin(toStd(cloud)), msg->header);
+                                }))
       {
         warnFrame(name_ + ": input of type " + describe(in) + " has normals; a list starts from xyz, xyzrgb or xyzi");
         publishStopped(msg->header, "invalid input");
@@ -165,16 +169,13 @@ private:
       // dropped (warned, counted in the "viewpoint" diagnostics).
       const CloudMessageConstPtr moved =
           viewpoint_.apply(makeCloudMessage<PointT>(header, toBoost(frame.points)), layout_request_);
-      if (!moved)
-        return;
+      if (!moved) return;
       const auto* typed = std::get_if<CloudConstPtr<PointT>>(&moved->cloud);
-      if (typed && *typed)
-        frame.points = toStd(*typed);
+      if (typed && *typed) frame.points = toStd(*typed);
     }
     const bool was_stopped = frame.stopped;
     runStep(step, frame);
-    if (frame.stopped && !was_stopped)
-      warnFrame(name_ + ": " + frame.status);
+    if (frame.stopped && !was_stopped) warnFrame(name_ + ": " + frame.status);
     publishExtras(frame, header);
     if (final_)
     {
@@ -204,22 +205,20 @@ private:
   template <typename PointT>
   void publishOutput(const Frame<PointT>& f, const CloudMessagePtr& frame_msg)
   {
-    const bool subset = type_ == StepType::Plane || type_ == StepType::Hull || type_ == StepType::Prism ||
-                        type_ == StepType::Clusters;
+    const bool subset =
+        type_ == StepType::Plane || type_ == StepType::Hull || type_ == StepType::Prism || type_ == StepType::Clusters;
     if (!subset)
     {
       output_pub_.publish(CloudMessageConstPtr(frame_msg));
       return;
     }
-    if (output_pub_.getNumSubscribers() == 0)
-      return;
+    if (output_pub_.getNumSubscribers() == 0) return;
     std::vector<int> idx;
     if (type_ == StepType::Hull)
     {
       auto vertices = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
       if (f.hull)
-        for (const auto& v : f.hull->vertices)
-          vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
+        for (const auto& v : f.hull->vertices) vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
       output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<pcl::PointXYZ>(frame_msg->header, vertices)));
       return;
     }
@@ -228,14 +227,13 @@ private:
     else if (type_ == StepType::Prism && f.selection)
       idx = *f.selection;
     else if (type_ == StepType::Clusters && f.clusters)
-      for (const auto& c : *f.clusters)
-        idx.insert(idx.end(), c.begin(), c.end());
-    auto pick = [&](const auto& cloud) {
+      for (const auto& c : *f.clusters) idx.insert(idx.end(), c.begin(), c.end());
+    auto pick = [&](const auto& cloud)
+    {
       using P = typename std::decay_t<decltype(*cloud)>::PointType;
       auto part = boost::make_shared<pcl::PointCloud<P>>();
       if (cloud && !f.stopped)
-        for (int i : idx)
-          part->push_back((*cloud)[i]);
+        for (int i : idx) part->push_back((*cloud)[i]);
       output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<P>(frame_msg->header, part)));
     };
     if (f.normals)
@@ -259,8 +257,7 @@ private:
       }
       auto model = boost::make_shared<pcl_msgs::ModelCoefficients>();
       model->header = header;
-      if (plane.found)
-        model->values.assign(plane.coefficients.data(), plane.coefficients.data() + 4);
+      if (plane.found) model->values.assign(plane.coefficients.data(), plane.coefficients.data() + 4);
       model_pub_.publish(model);
       table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, plane, TableHull())));
     }
@@ -275,8 +272,7 @@ private:
     {
       auto indices = boost::make_shared<pcl_msgs::PointIndices>();
       indices->header = header;
-      if (f.selection)
-        indices->indices.assign(f.selection->begin(), f.selection->end());
+      if (f.selection) indices->indices.assign(f.selection->begin(), f.selection->end());
       indices_pub_.publish(indices);
     }
   }
@@ -289,8 +285,7 @@ private:
     frame.stopped = true;
     frame.status = status;
     publishExtras(frame, header);
-    if (final_)
-      out_.publishEmpty(header, status);
+    if (final_) out_.publishEmpty(header, status);
     auto out = boost::make_shared<CloudMessage>();
     out->header = header;
     out->cloud = toBoost(frame.points);

@@ -9,7 +9,6 @@
 #include <tabletop_segmentation/PlaneConfig.h>
 #include <tabletop_segmentation/PrismConfig.h>
 #include <tabletop_segmentation/VoxelGridConfig.h>
-
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -25,7 +24,7 @@ class StepParamsImpl : public StepParamsRos
 {
 public:
   StepParamsImpl(const std::string& name, const ros::NodeHandle& nh, boost::recursive_mutex& mutex)
-    : params_(name, mutex)
+      : params_(name, mutex)
   {
     params_.load(nh);
   }
@@ -44,19 +43,19 @@ YAML::Node toYaml(XmlRpc::XmlRpcValue& v)
     case XmlRpc::XmlRpcValue::TypeArray:
     {
       YAML::Node seq(YAML::NodeType::Sequence);
-      for (int i = 0; i < v.size(); ++i)
-        seq.push_back(toYaml(v[i]));
+      for (int i = 0; i < v.size(); ++i) seq.push_back(toYaml(v[i]));
       return seq;
     }
     case XmlRpc::XmlRpcValue::TypeStruct:
     {
       YAML::Node map(YAML::NodeType::Map);
-      for (auto it = v.begin(); it != v.end(); ++it)
-        map[it->first] = toYaml(it->second);
+      for (auto it = v.begin(); it != v.end(); ++it) map[it->first] = toYaml(it->second);
       return map;
     }
-    case XmlRpc::XmlRpcValue::TypeBoolean: return YAML::Node(static_cast<bool>(v) ? "true" : "false");
-    case XmlRpc::XmlRpcValue::TypeInt: return YAML::Node(std::to_string(static_cast<int>(v)));
+    case XmlRpc::XmlRpcValue::TypeBoolean:
+      return YAML::Node(static_cast<bool>(v) ? "true" : "false");
+    case XmlRpc::XmlRpcValue::TypeInt:
+      return YAML::Node(std::to_string(static_cast<int>(v)));
     case XmlRpc::XmlRpcValue::TypeDouble:
     {
       std::ostringstream s;
@@ -64,8 +63,10 @@ YAML::Node toYaml(XmlRpc::XmlRpcValue& v)
       s << static_cast<double>(v);
       return YAML::Node(s.str());
     }
-    case XmlRpc::XmlRpcValue::TypeString: return YAML::Node(static_cast<std::string>(v));
-    default: return YAML::Node();
+    case XmlRpc::XmlRpcValue::TypeString:
+      return YAML::Node(static_cast<std::string>(v));
+    default:
+      return YAML::Node();
   }
 }
 
@@ -76,11 +77,13 @@ void setTyped(const ros::NodeHandle& nh, const std::string& key, const Step& ste
   StepParams parsed = step.params;
   std::visit([&](auto& p) { setStageParameter(p, step.name, key, text); }, parsed);
   std::visit(
-      [&](auto& p) {
-        p.visit([&](auto& field, const ParamInfo& info) {
-          if (key == info.name)
-            nh.setParam(step.name + "/" + key, field);
-        });
+      [&](auto& p)
+      {
+        p.visit(
+            [&](auto& field, const ParamInfo& info)
+            {
+              if (key == info.name) nh.setParam(step.name + "/" + key, field);
+            });
       },
       parsed);
 }
@@ -93,17 +96,24 @@ std::unique_ptr<StepParamsRos> makeStepParamsRos(StepType type, const std::strin
   using namespace tabletop_segmentation;
   switch (type)
   {
-    case StepType::VoxelGrid: return std::make_unique<StepParamsImpl<VoxelGridParams, VoxelGridConfig>>(name, nh, mutex);
-    case StepType::Crop: return std::make_unique<StepParamsImpl<CropParams, CropConfig>>(name, nh, mutex);
+    case StepType::VoxelGrid:
+      return std::make_unique<StepParamsImpl<VoxelGridParams, VoxelGridConfig>>(name, nh, mutex);
+    case StepType::Crop:
+      return std::make_unique<StepParamsImpl<CropParams, CropConfig>>(name, nh, mutex);
     case StepType::Passthrough:
       return std::make_unique<StepParamsImpl<PassthroughParams, PassthroughConfig>>(name, nh, mutex);
     case StepType::OutlierRemoval:
       return std::make_unique<StepParamsImpl<OutlierRemovalParams, OutlierRemovalConfig>>(name, nh, mutex);
-    case StepType::Normals: return std::make_unique<StepParamsImpl<NormalParams, NormalsConfig>>(name, nh, mutex);
-    case StepType::Plane: return std::make_unique<StepParamsImpl<PlaneParams, PlaneConfig>>(name, nh, mutex);
-    case StepType::Hull: return std::make_unique<StepParamsImpl<HullParams, HullConfig>>(name, nh, mutex);
-    case StepType::Prism: return std::make_unique<StepParamsImpl<PrismParams, PrismConfig>>(name, nh, mutex);
-    case StepType::Clusters: return std::make_unique<StepParamsImpl<ClusterParams, ClustersConfig>>(name, nh, mutex);
+    case StepType::Normals:
+      return std::make_unique<StepParamsImpl<NormalParams, NormalsConfig>>(name, nh, mutex);
+    case StepType::Plane:
+      return std::make_unique<StepParamsImpl<PlaneParams, PlaneConfig>>(name, nh, mutex);
+    case StepType::Hull:
+      return std::make_unique<StepParamsImpl<HullParams, HullConfig>>(name, nh, mutex);
+    case StepType::Prism:
+      return std::make_unique<StepParamsImpl<PrismParams, PrismConfig>>(name, nh, mutex);
+    case StepType::Clusters:
+      return std::make_unique<StepParamsImpl<ClusterParams, ClustersConfig>>(name, nh, mutex);
   }
   throw InvalidParameter(name + ": unknown step type");
 }
@@ -111,20 +121,16 @@ std::unique_ptr<StepParamsRos> makeStepParamsRos(StepType type, const std::strin
 void checkNamespaceKeys(const ros::NodeHandle& nh, const std::vector<std::string>& known)
 {
   std::vector<std::string> names;
-  if (!nh.getParamNames(names))
-    return;  // no master answer: nothing to compare with
+  if (!nh.getParamNames(names)) return;  // no master answer: nothing to compare with
   const std::string ns = nh.getNamespace() == "/" ? "/" : nh.getNamespace() + "/";
   for (const auto& full : names)
   {
-    if (full.compare(0, ns.size(), ns) != 0)
-      continue;
+    if (full.compare(0, ns.size(), ns) != 0) continue;
     const std::string key = full.substr(ns.size(), full.find('/', ns.size()) - ns.size());
-    if (std::find(known.begin(), known.end(), key) != known.end())
-      continue;
+    if (std::find(known.begin(), known.end(), key) != known.end()) continue;
     std::string list;
     for (const auto& k : known)
-      if (list.find(" " + k + ",") == std::string::npos)
-        list += " " + k + ",";
+      if (list.find(" " + k + ",") == std::string::npos) list += " " + k + ",";
     list.pop_back();
     throw InvalidParameter(ns + key + " is not a parameter here (the keys known here:" + list + ")");
   }
@@ -137,7 +143,8 @@ void readStepParams(const ros::NodeHandle& nh, StepList& list)
     const ros::NodeHandle ns(nh, step.name);
     StepParams params = step.params;
     std::visit(
-        [&](auto& p) {
+        [&](auto& p)
+        {
           readParams(ns, p);
           checkRanges(p, ns.getNamespace() + "/");
         },
@@ -170,8 +177,7 @@ StepList loadStepListParam(const ros::NodeHandle& nh, const std::string& key)
       doc = toYaml(value);
     // (a new node, not an assignment: assigning a yaml-cpp node rebinds what it refers to)
     const YAML::Node root = doc.IsMap() && doc["pipeline"] ? doc["pipeline"] : doc;
-    if (!root.IsSequence())
-      throw InvalidParameter(where + ": expected a list of steps");
+    if (!root.IsSequence()) throw InvalidParameter(where + ": expected a list of steps");
     // The list without its parameters gives the types and names (and checks the order); the
     // parameters given in it go to the parameter server, where the steps read them.
     YAML::Node bare(YAML::NodeType::Sequence);
@@ -204,16 +210,15 @@ StepList loadStepListParam(const ros::NodeHandle& nh, const std::string& key)
     for (std::size_t i = 0; i < list.size(); ++i)
     {
       const YAML::Node& params = inline_params[i];
-      if (!params || params.IsNull())
-        continue;
+      if (!params || params.IsNull()) continue;
       if (!params.IsMap())
         throw InvalidParameter(where + " step " + std::to_string(i + 1) + " '" + list[i].name +
                                "': the parameters must be a map ({param: value})");
       for (const auto& kv : params)
       {
         if (!kv.second.IsScalar())
-          throw InvalidParameter(where + " step " + std::to_string(i + 1) + " '" + list[i].name + "': " +
-                                 kv.first.as<std::string>() + " must be a scalar");
+          throw InvalidParameter(where + " step " + std::to_string(i + 1) + " '" + list[i].name +
+                                 "': " + kv.first.as<std::string>() + " must be a scalar");
         try
         {
           setTyped(nh, kv.first.as<std::string>(), list[i], kv.second.as<std::string>());

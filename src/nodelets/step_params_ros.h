@@ -7,12 +7,11 @@
  */
 #pragma once
 
+#include <ros/ros.h>
 #include <tabletop_segmentation/nodelets/params_ros.h>
 #include <tabletop_segmentation/steps.h>
 
 #include <boost/thread/recursive_mutex.hpp>
-#include <ros/ros.h>
-
 #include <memory>
 #include <string>
 #include <vector>

@@ -14,8 +14,7 @@ namespace
 std::string readFile(const std::string& path)
 {
   std::ifstream in(path);
-  if (!in)
-    throw std::runtime_error(path + ": cannot read the file");
+  if (!in) throw std::runtime_error(path + ": cannot read the file");
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
@@ -40,9 +39,9 @@ bool holdsList(const std::string& text)
 bool PipelineOptions::take(int argc, char** argv, int& i)
 {
   const std::string a = argv[i];
-  auto value = [&]() -> std::string {
-    if (i + 1 >= argc)
-      throw std::invalid_argument(a + " needs a value");
+  auto value = [&]() -> std::string
+  {
+    if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
     return argv[++i];
   };
   if (a == "--pipeline" || a == "-p")
@@ -77,10 +76,8 @@ StepList PipelineOptions::build() const
                   : config_is_list       ? StepList::fromYaml(config_text, config)
                   : !steps.empty()       ? StepList::fromNames(steps)
                                          : StepList::defaults();
-  if (pipeline_file.empty() && !config_is_list && !config.empty())
-    list.applySections(config_text, config);
-  for (const auto& s : sets)
-    list.set(s);
+  if (pipeline_file.empty() && !config_is_list && !config.empty()) list.applySections(config_text, config);
+  for (const auto& s : sets) list.set(s);
   return list;
 }
 

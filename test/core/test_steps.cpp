@@ -1,18 +1,17 @@
 // Step lists: the registry's checks (every kind of invalid list is refused with a message naming the
 // step, its position and what is missing), the default list against the stages called one by one,
 // the new steps (outlier removal, passthrough) and lists without a table.
+#include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/steps.h>
-
-#include "synthetic.h"
-
-#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <fstream>
 #include <random>
 #include <set>
 #include <sstream>
+
+#include "synthetic.h"
 
 namespace
 {
@@ -36,7 +35,10 @@ std::string refusal(F&& f)
   return "";
 }
 
-bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+bool contains(const std::string& s, const std::string& part)
+{
+  return s.find(part) != std::string::npos;
+}
 
 /// The fixed pipeline as it was written before step lists: each stage called in turn, the glue
 /// (crop of the voxel map, labels through the voxel index, half of height_min) spelt out.
@@ -51,26 +53,21 @@ std::vector<uint32_t> referenceLabels(const pcl::PointCloud<pcl::PointXYZRGB>& i
   cropped.header = input.header;
   cropped.sensor_origin_ = input.sensor_origin_;
   cropped.sensor_orientation_ = input.sensor_orientation_;
-  for (int v : kept)
-    cropped.push_back(voxels.cloud[v]);
+  for (int v : kept) cropped.push_back(voxels.cloud[v]);
   pcl::PointCloud<pcl::PointXYZRGBNormal> normals;
   estimateNormals(cropped, P.normals, normals, &input);
   std::vector<uint32_t> labels(input.size(), 0u);
   *num_objects = 0;
-  if (cropped.empty())
-    return labels;
+  if (cropped.empty()) return labels;
   const TablePlane plane = segmentTablePlane(normals, P.plane);
-  if (!plane.found)
-    return labels;
+  if (!plane.found) return labels;
   const TableHull hull = computeTableHull(normals, plane.inliers, plane, P.hull);
   const std::vector<int> above = extractPrism(normals, plane, hull, P.prism);
   std::vector<std::vector<int>> clusters;
-  if (!above.empty())
-    clusters = clusterObjects(normals, above, P.clusters, &plane);
+  if (!above.empty()) clusters = clusterObjects(normals, above, P.clusters, &plane);
   std::vector<uint32_t> voxel_labels(voxels.cloud.size(), 0u);
   for (std::size_t k = 0; k < clusters.size(); ++k)
-    for (int i : clusters[k])
-      voxel_labels[kept[i]] = static_cast<uint32_t>(k + 1);
+    for (int i : clusters[k]) voxel_labels[kept[i]] = static_cast<uint32_t>(k + 1);
   propagateLabels(input, voxels.point_to_voxel, voxel_labels, plane, static_cast<float>(0.5 * P.prism.height_min),
                   labels);
   *num_objects = clusters.size();
@@ -140,8 +137,7 @@ TEST(StepList, DefaultListGivesTheLabelsOfTheStagesCalledOneByOne)
     EXPECT_TRUE(r.labels == expected) << "seed " << seed;
     // The timings name the steps in order, the clusters' labels and objects after them.
     std::vector<std::string> names;
-    for (const auto& t : r.timings)
-      names.push_back(t.name);
+    for (const auto& t : r.timings) names.push_back(t.name);
     EXPECT_EQ(names, (std::vector<std::string>{"voxel_grid", "crop", "normals", "plane", "hull", "prism", "clusters",
                                                "labels", "objects"}));
   }
@@ -234,7 +230,8 @@ TEST(StepList, EveryKindOfInvalidListIsRefusedNamingTheStep)
   why = refusal([&] { intensity.check(tabletop::PointLayout::XYZRGB); });
   EXPECT_TRUE(contains(why, "step 1 'passthrough'") && contains(why, "intensity") && contains(why, "xyzrgb")) << why;
   EXPECT_TRUE(refusal([&] { intensity.check(tabletop::PointLayout::XYZI); }).empty());
-  why = refusal([] { StepList::fromYaml("[{passthrough: {field: normal_z}}, normals]").check(tabletop::PointLayout::XYZ); });
+  why = refusal(
+      [] { StepList::fromYaml("[{passthrough: {field: normal_z}}, normals]").check(tabletop::PointLayout::XYZ); });
   EXPECT_TRUE(contains(why, "needs normals")) << why;
 }
 
@@ -283,10 +280,8 @@ TEST(Steps, OutlierRemovalDropsIsolatedPointsAndKeepsTheObjects)
   pcl::PointCloud<pcl::PointXYZ> cloud;
   std::mt19937 rng(3);
   std::uniform_real_distribution<float> blob(-0.05f, 0.05f), wide(-0.5f, 0.5f);
-  for (int i = 0; i < 4000; ++i)
-    cloud.push_back(pcl::PointXYZ(blob(rng), blob(rng), 1.f + blob(rng)));
-  for (int i = 0; i < 40; ++i)
-    cloud.push_back(pcl::PointXYZ(0.2f + std::abs(wide(rng)), wide(rng), 1.f + wide(rng)));
+  for (int i = 0; i < 4000; ++i) cloud.push_back(pcl::PointXYZ(blob(rng), blob(rng), 1.f + blob(rng)));
+  for (int i = 0; i < 40; ++i) cloud.push_back(pcl::PointXYZ(0.2f + std::abs(wide(rng)), wide(rng), 1.f + wide(rng)));
   for (const char* method : {"statistical", "radius"})
   {
     tabletop::OutlierRemovalParams p;
@@ -330,8 +325,7 @@ TEST(Steps, NoTableListClustersObjectsInFreeSpaceAtFullResolution)
     const uint32_t l = r.labels[k * 3000];
     EXPECT_NE(l, 0u);
     seen.insert(l);
-    for (int i = 0; i < 3000; ++i)
-      ASSERT_EQ(r.labels[k * 3000 + i], l) << "blob " << k << " point " << i;
+    for (int i = 0; i < 3000; ++i) ASSERT_EQ(r.labels[k * 3000 + i], l) << "blob " << k << " point " << i;
   }
   EXPECT_EQ(seen.size(), 3u);
   for (const auto& o : r.objects)
@@ -422,10 +416,11 @@ TEST(StepList, ShippedExampleListsLoadAndRun)
 TEST(StepList, ConfigSectionsLieBelowTheListsOwnValues)
 {
   // defaults < a config's sections < the list's own values < the sections next to the list < --set
-  StepList list = StepList::fromYaml("pipeline: [{crop: {max_z: 1.6}}, clusters]\nclusters: {tolerance: 0.03}", "list",
-                                     "crop: {max_z: 5.0, min_z: 0.5}\nclusters: {tolerance: 0.01, min_cluster_size: 50}\n"
-                                     "normals: {radius: 0.03}",
-                                     "config");
+  StepList list =
+      StepList::fromYaml("pipeline: [{crop: {max_z: 1.6}}, clusters]\nclusters: {tolerance: 0.03}", "list",
+                         "crop: {max_z: 5.0, min_z: 0.5}\nclusters: {tolerance: 0.01, min_cluster_size: 50}\n"
+                         "normals: {radius: 0.03}",
+                         "config");
   const auto& crop = std::get<tabletop::CropParams>(list.find("crop")->params);
   EXPECT_DOUBLE_EQ(crop.max_z, 1.6);
   EXPECT_DOUBLE_EQ(crop.min_z, 0.5);

@@ -6,24 +6,22 @@
  */
 #pragma once
 
-#include <tabletop_segmentation/ObjectArray.h>
-
 #include <dynamic_reconfigure/Config.h>
 #include <dynamic_reconfigure/Reconfigure.h>
+#include <gtest/gtest.h>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <tabletop_segmentation/ObjectArray.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include <algorithm>
 #include <chrono>
-#include <limits>
 #include <condition_variable>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace tabletop_test
 {
@@ -77,15 +75,17 @@ public:
   {
     std::unique_lock<std::mutex> lock(mutex_);
     boost::shared_ptr<const M> found;
-    cv_.wait_for(lock, std::chrono::duration<double>(timeout), [&] {
-      for (const auto& m : msgs_)
-        if (pred(*m))
-        {
-          found = m;
-          return true;
-        }
-      return false;
-    });
+    cv_.wait_for(lock, std::chrono::duration<double>(timeout),
+                 [&]
+                 {
+                   for (const auto& m : msgs_)
+                     if (pred(*m))
+                     {
+                       found = m;
+                       return true;
+                     }
+                   return false;
+                 });
     return found;
   }
   /// Number of messages with this stamp received so far.
@@ -132,9 +132,8 @@ public:
   bool waitSubscribers(std::size_t n, double timeout, bool exactly = false)
   {
     std::unique_lock<std::mutex> lock(mutex_);
-    return cv_.wait_for(lock, std::chrono::duration<double>(timeout), [&] {
-      return exactly ? pub_.getNumSubscribers() == n : pub_.getNumSubscribers() >= n;
-    });
+    return cv_.wait_for(lock, std::chrono::duration<double>(timeout),
+                        [&] { return exactly ? pub_.getNumSubscribers() == n : pub_.getNumSubscribers() >= n; });
   }
   /// True when the subscriber count changes within `timeout` (the lazy test's negative check).
   bool waitChange(double timeout)
@@ -184,10 +183,8 @@ inline void warmUpAll(ScenePublisher& pub, const std::vector<Seen*>& watched, co
     const ros::Time stamp(1000 + attempt, 0);
     pub.publish(cloud, stamp);
     bool all = true;
-    for (Seen* c : watched)
-      all = all && c->seen(stamp, 2.0);
-    if (all)
-      return;
+    for (Seen* c : watched) all = all && c->seen(stamp, 2.0);
+    if (all) return;
   }
   FAIL() << "the pipelines never answered a warm-up frame";
 }
@@ -196,35 +193,33 @@ template <class... Lists>
 void warmUp(ScenePublisher& pub, const sensor_msgs::PointCloud2& cloud, Lists&... lists)
 {
   std::vector<Seen*> watched;
-  auto add = [&](auto& list) {
-    for (auto& c : list)
-      watched.push_back(c.get());
+  auto add = [&](auto& list)
+  {
+    for (auto& c : list) watched.push_back(c.get());
   };
   (add(lists), ...);
   warmUpAll(pub, watched, cloud);
 }
 
 inline void warmUp(ScenePublisher& pub, std::vector<std::unique_ptr<Collector<ObjectArray>>>& objects,
-            const sensor_msgs::PointCloud2& cloud)
+                   const sensor_msgs::PointCloud2& cloud)
 {
   warmUp(pub, cloud, objects);
 }
 
 /// Sets one double parameter through a node's dynamic_reconfigure service; *applied gets the
 /// configuration the server answers with (the previous one when it refused the value).
-inline bool reconfigure(const std::string& node, const std::string& name, double value, dynamic_reconfigure::Config* applied)
+inline bool reconfigure(const std::string& node, const std::string& name, double value,
+                        dynamic_reconfigure::Config* applied)
 {
   dynamic_reconfigure::Reconfigure srv;
   dynamic_reconfigure::DoubleParameter d;
   d.name = name;
   d.value = value;
   srv.request.config.doubles.push_back(d);
-  if (!ros::service::waitForService(node + "/set_parameters", ros::Duration(20.0)))
-    return false;
-  if (!ros::service::call(node + "/set_parameters", srv))
-    return false;
-  if (applied)
-    *applied = srv.response.config;
+  if (!ros::service::waitForService(node + "/set_parameters", ros::Duration(20.0))) return false;
+  if (!ros::service::call(node + "/set_parameters", srv)) return false;
+  if (applied) *applied = srv.response.config;
   return true;
 }
 
@@ -232,8 +227,7 @@ inline bool reconfigure(const std::string& node, const std::string& name, double
 inline double configValue(const dynamic_reconfigure::Config& c, const std::string& name)
 {
   for (const auto& d : c.doubles)
-    if (d.name == name)
-      return d.value;
+    if (d.name == name) return d.value;
   return std::numeric_limits<double>::quiet_NaN();
 }
 

@@ -2,17 +2,15 @@
 // the composite (~pipeline) and the core (what the CLI runs) with the same objects; a reconfigure
 // of a step of a custom chain takes effect on the next frame.
 //   ~cases: list of {file: LIST.yaml, input: TOPIC, prefixes: [NS, ...]}
-#include "ros_wait.h"
-#include "test_scene.h"
-
+#include <gtest/gtest.h>
+#include <pcl_conversions/pcl_conversions.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/steps.h>
 
-#include <pcl_conversions/pcl_conversions.h>
-
-#include <gtest/gtest.h>
-
 #include <random>
+
+#include "ros_wait.h"
+#include "test_scene.h"
 
 namespace
 {
@@ -28,8 +26,7 @@ std::vector<Case> cases()
 {
   XmlRpc::XmlRpcValue v;
   std::vector<Case> out;
-  if (!ros::NodeHandle("~").getParam("cases", v) || v.getType() != XmlRpc::XmlRpcValue::TypeArray)
-    return out;
+  if (!ros::NodeHandle("~").getParam("cases", v) || v.getType() != XmlRpc::XmlRpcValue::TypeArray) return out;
   for (int i = 0; i < v.size(); ++i)
   {
     Case c;
@@ -100,12 +97,10 @@ TEST(Pipelines, SameObjectsInCoreCompositeAndChain)
     ASSERT_GE(expected.size(), 1u) << status;
     ScenePublisher pub(nh, c.input);
     std::vector<std::unique_ptr<Collector<ObjectArray>>> objects;
-    for (const auto& p : c.prefixes)
-      objects.emplace_back(new Collector<ObjectArray>(nh, p + "/objects"));
+    for (const auto& p : c.prefixes) objects.emplace_back(new Collector<ObjectArray>(nh, p + "/objects"));
     ASSERT_TRUE(pub.waitSubscribers(c.prefixes.size(), 60.0));
     warmUp(pub, objects, scene);
-    if (HasFatalFailure())
-      return;
+    if (HasFatalFailure()) return;
     pub.publish(scene, kStamp);
     for (std::size_t k = 0; k < c.prefixes.size(); ++k)
     {
@@ -140,8 +135,7 @@ TEST(Pipelines, ReconfigureOfAStepOfACustomChainTakesEffectOnTheNextFrame)
   objects.emplace_back(new Collector<ObjectArray>(nh, prefix + "/objects"));
   ASSERT_TRUE(pub.waitSubscribers(1, 60.0));
   warmUp(pub, objects, scene);
-  if (HasFatalFailure())
-    return;
+  if (HasFatalFailure()) return;
   dynamic_reconfigure::Config applied;
   // A tolerance wider than the gaps joins the three boxes into one object.
   ASSERT_TRUE(reconfigure(node, "tolerance", 0.5, &applied));
