@@ -1,15 +1,14 @@
 // tabletop_segmentation/TableHull: ~input (the table's inlier points, TablePlane's ~output) + ~plane
 // (TablePlane's ~table), same stamp -> ~polygon (PolygonStamped), ~output (hull vertices as a cloud),
 // ~table (Table with the hull and the table frame).
+#include <geometry_msgs/PolygonStamped.h>
 #include <tabletop_segmentation/HullConfig.h>
 #include <tabletop_segmentation/nodelets/base.h>
 #include <tabletop_segmentation/nodelets/results.h>
 #include <tabletop_segmentation/stages.h>
 
-#include <geometry_msgs/PolygonStamped.h>
-#include <pluginlib/class_list_macros.hpp>
-
 #include <numeric>
+#include <pluginlib/class_list_macros.hpp>
 
 namespace tabletop
 {
@@ -28,7 +27,8 @@ protected:
   void subscribe() override
   {
     sync_.start(*pnh_, "input", "plane", queue_size_, approximate_sync_,
-                [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t) { onInput(c, t); });
+                [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t)
+                { onInput(c, t); });
   }
   void unsubscribe() override { sync_.stop(); }
 
@@ -49,38 +49,28 @@ private:
       bad = true;
     else if (plane.found)
     {
-      if (!visitNormalTypes(in, [&](const auto& cloud) {
-            std::vector<int> all(cloud->size());
-            std::iota(all.begin(), all.end(), 0);
-            hull = computeTableHull(*cloud, all, plane, p);
-            plane.inliers = std::move(all);
-          }))
+      if (!visitNormalTypes(in,
+                            [&](const auto& cloud)
+                            {
+                              std::vector<int> all(cloud->size());
+                              std::iota(all.begin(), all.end(), 0);
+                              hull = computeTableHull(*cloud, all, plane, p);
+                              plane.inliers = std::move(all);
+                            }))
       {
         warnFrame("hull: input of type " + describe(in) + " has no normals (expected TablePlane's ~output)");
         bad = true;
       }
     }
-    if (plane.found && !hull.valid() && !bad)
-      warnFrame("hull: fewer than 3 distinct table points, no hull");
+    if (plane.found && !hull.valid() && !bad) warnFrame("hull: fewer than 3 distinct table points, no hull");
 
-    auto polygon = boost::make_shared<geometry_msgs::PolygonStamped>();
-    polygon->header = msg->header;
     auto vertices = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    for (const auto& v : hull.vertices)
-    {
-      geometry_msgs::Point32 q;
-      q.x = v.x();
-      q.y = v.y();
-      q.z = v.z();
-      polygon->polygon.points.push_back(q);
-      vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
-    }
+    for (const auto& v : hull.vertices) vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
     auto table = boost::make_shared<tabletop_segmentation::Table>(
         toTableMessage(msg->header, plane, hull, table_in->inlier_count));
-    if (plane.found && !hull.valid())
-      table->found = false;  // a plane without a hull is no usable table
+    if (plane.found && !hull.valid()) table->found = false;  // a plane without a hull is no usable table
 
-    polygon_pub_.publish(polygon);
+    polygon_pub_.publish(toPolygonMessage(msg->header, hull));
     auto out = makeCloudMessage<pcl::PointXYZ>(msg->header, CloudConstPtr<pcl::PointXYZ>(vertices));
     publishAddress(*out, false);
     output_pub_.publish(CloudMessageConstPtr(out));
