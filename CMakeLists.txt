@@ -44,6 +44,10 @@ catkin_package(
   CATKIN_DEPENDS ${TABLETOP_RUN_DEPS}
 )
 
+# Private headers (the core's internals, the nodelets' support code, the tools') are included by
+# their path under src/ ("nodelets/stage_nodelet.h"); include/ holds the public API only.
+include_directories(BEFORE ${PROJECT_SOURCE_DIR}/src)
+
 # ---- core: ROS-free, links PCL and yaml-cpp only ----
 add_library(tabletop_core
   src/core/params.cpp

@@ -7,14 +7,9 @@ target_compile_definitions(tabletop_fusion PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(tabletop_fusion PUBLIC ${PCL_COMMON_LIBRARIES})
 
 if(TARGET tabletop_nodelets)
-  # TransformGate (frames.cpp) + the CloudTransformer and CloudAccumulator nodelets (frames_plugins.xml).
-  # When the nodelet suite compiles frames.cpp itself (to give StageNodelet a ~target_frame), it is
-  # not compiled twice.
-  get_target_property(_tabletop_nodelet_sources tabletop_nodelets SOURCES)
-  set(_tabletop_frames_sources src/nodelets/cloud_accumulator.cpp)
-  if(NOT "src/nodelets/frames.cpp" IN_LIST _tabletop_nodelet_sources)
-    list(APPEND _tabletop_frames_sources src/nodelets/frames.cpp)
-  endif()
+  # The CloudTransformer and CloudAccumulator nodelets (frames_plugins.xml); TransformGate is in
+  # tabletop_nodelets (every stage has a ~target_frame).
+  set(_tabletop_frames_sources src/nodelets/sources/cloud_transformer.cpp src/nodelets/sources/cloud_accumulator.cpp)
   add_library(tabletop_frames_nodelets ${_tabletop_frames_sources})
   target_link_libraries(tabletop_frames_nodelets PUBLIC tabletop_nodelets tabletop_fusion ${catkin_LIBRARIES})
   add_dependencies(tabletop_frames_nodelets ${PROJECT_NAME}_generate_messages_cpp)

@@ -26,3 +26,11 @@ if(CATKIN_ENABLE_TESTING AND NOT TABLETOP_CORE_ONLY)
   catkin_run_tests_target(install test_install install-test_install.xml
     COMMAND "${PROJECT_SOURCE_DIR}/test/install/test_install.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}-install-test ${_tabletop_install_result}")
 endif()
+
+# The tree's own checks (test/house/check_tree.sh): formatting, and rosrun from the install space
+# that scripts/setup makes.
+if(CATKIN_ENABLE_TESTING)
+  set(_tabletop_tree_result ${CATKIN_TEST_RESULTS_DIR}/${PROJECT_NAME}/tree-check_tree.xml)
+  catkin_run_tests_target(tree check_tree tree-check_tree.xml
+    COMMAND "${PROJECT_SOURCE_DIR}/test/house/check_tree.sh ${PROJECT_SOURCE_DIR} ${CMAKE_INSTALL_PREFIX} ${_tabletop_tree_result}")
+endif()

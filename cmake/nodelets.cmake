@@ -1,25 +1,31 @@
 # ---- nodelet suite: thin ROS glue over tabletop_core ----
-# Heavy PCL conversion templates live in src/nodelets/cloud.cpp and results.cpp only; each nodelet's
-# own .cpp calls the core's explicitly instantiated stages.
+# Heavy PCL conversion templates live in the support files (cloud_message, pointcloud2_decoder,
+# final_outputs) only; each stage's .cpp calls the core's explicitly instantiated stages.
 add_library(tabletop_nodelets
-  src/nodelets/cloud.cpp
+  # support: the cloud message and its decoder, subscription, frames, parameters, outputs
+  src/nodelets/cloud_message.cpp
+  src/nodelets/pointcloud2_check.cpp
+  src/nodelets/pointcloud2_decoder.cpp
   src/nodelets/cloud_subscriber.cpp
-  src/nodelets/results.cpp
+  src/nodelets/transform_gate.cpp
+  src/nodelets/viewpoint_source.cpp
+  src/nodelets/stage_nodelet.cpp
+  src/nodelets/step_params_ros.cpp
+  src/nodelets/ros_conversions.cpp
+  src/nodelets/final_outputs.cpp
   src/nodelets/planning_outputs.cpp
   src/nodelets/segment_service.cpp
-  src/nodelets/base.cpp
-  src/nodelets/voxel_grid.cpp
-  src/nodelets/crop_box.cpp
-  src/nodelets/normal_estimation.cpp
-  src/nodelets/table_plane.cpp
-  src/nodelets/table_hull.cpp
-  src/nodelets/polygonal_prism.cpp
-  src/nodelets/euclidean_clusters.cpp
-  src/nodelets/tabletop_segmentation.cpp
-  src/nodelets/cloud_file_source.cpp
-  src/nodelets/frames.cpp
-  src/nodelets/step_params_ros.cpp
-  src/nodelets/step_nodelet.cpp
+  # the stages: the chain's Step nodelet, the composite, the fixed-stage nodelets
+  src/nodelets/stages/step_nodelet.cpp
+  src/nodelets/stages/composite.cpp
+  src/nodelets/stages/voxel_grid.cpp
+  src/nodelets/stages/crop_box.cpp
+  src/nodelets/stages/normal_estimation.cpp
+  src/nodelets/stages/table_plane.cpp
+  src/nodelets/stages/table_hull.cpp
+  src/nodelets/stages/polygonal_prism.cpp
+  src/nodelets/stages/euclidean_clusters.cpp
+  src/nodelets/sources/cloud_file_source.cpp
 )
 # The nodelet headers include roscpp's, so what links tabletop_nodelets in this build (the frames
 # nodelets, the tests) needs roscpp's include path too; no other package links it through CMake.

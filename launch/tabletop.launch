@@ -26,13 +26,12 @@
   <arg name="debug_addresses" default="false"/>
   <!-- false: load the nodelets without a bond (nodelet load's no-bond option). A bond (per nodelet, two sides, 1 Hz
        heartbeats all on one topic) unloads a nodelet whose loader died and ends the loaders when the
-       manager dies; the chain's seven bonds cost its manager ~20 CPU-ms per second (bench/,
-       doc/benchmarks.md). -->
+       manager dies; the heartbeats cost the manager some CPU while idle. -->
   <arg name="bond" default="true"/>
   <arg name="bond_flag" value="$(eval '' if str(bond).lower() in ('true', '1') else '--no-bond')"/>
   <!-- ~queue_size of the stage that takes ~input (voxel grid or composite; not the transformer, whose
-       frames wait for tf): 1 = latest wins. 5 (the stages' default) was kept: at 30 Hz the occasional
-       backlogs of 100-300 ms seen in bench/ happened with 1 as well (bench 2026-12-15, doc/benchmarks.md). -->
+       frames wait for tf): 1 = latest wins. 5 (the stages' default) absorbs a short stall
+       of the host without dropping frames; a backlog shows in each stage's diagnostics. -->
   <arg name="input_queue_size" default="5"/>
   <arg name="target_frame" default=""/>   <!-- "" = the cloud's own frame (plane axis estimated) -->
   <!-- RViz's fixed frame: target_frame when set, else base_link (a robot's); a camera without tf: its frame -->
@@ -44,9 +43,8 @@
   <arg name="up_x" default="0.0"/>        <!-- the table's up axis in target_frame -->
   <arg name="up_y" default="0.0"/>
   <arg name="up_z" default="1.0"/>
-  <!-- Worker threads of the manager this file starts. 1 and 4 were compared side by side on 2026-12-16
-       (bench/, doc/benchmarks.md): neither was cheaper reliably, so 4 stays: stages of consecutive frames
-       can overlap, and a stage waiting for tf2 (target_frame, viewpoint_frame) does not hold up the rest. -->
+  <!-- Worker threads of the manager this file starts: stages of consecutive frames can overlap, and a
+       stage waiting for tf2 (target_frame, viewpoint_frame) does not hold up the rest. -->
   <arg name="manager_threads" default="4"/>
 
   <param if="$(arg use_sim_time)" name="/use_sim_time" value="true"/>
@@ -56,12 +54,12 @@
     <node if="$(eval manager == '')" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen">
       <param name="num_worker_threads" value="$(arg manager_threads)"/>
       <!-- glibc returns every buffer over 128 KiB to the kernel on free, so each 640x480 frame's
-           buffers are paged in again (measured, bench/: 75 % of the chain's CPU). Keeping them mapped
-           costs ~100 MB of address space; the chain then costs 5.5x less CPU per frame than pcl_ros (bench/). -->
+           buffers would be faulted in again every frame; keeping them mapped costs address space, not
+           CPU (the nodelets' ~keep_buffers_mapped does the same from inside; doc/nodelets.md). -->
       <env name="MALLOC_MMAP_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TRIM_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TOP_PAD_" value="67108864"/>
-      <env name="MALLOC_ARENA_MAX" value="2"/>  <!-- bounded heaps: RSS flat (doc/benchmarks.md) -->
+      <env name="MALLOC_ARENA_MAX" value="2"/>  <!-- bounded heaps: RSS stays flat -->
     </node>
 
     <group unless="$(arg composite)">

@@ -7,9 +7,9 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 #include <sys/wait.h>
-#include <tabletop_segmentation/cloud_file_check.h>
-#include <tabletop_segmentation/cloud_io.h>
-#include <tabletop_segmentation/eval.h>
+#include "tools/cloud_file_check.h"
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
 
 #include <Eigen/Core>
 #include <algorithm>

@@ -1,6 +1,6 @@
 // Unit tests of the segmentation accuracy metric on hand-made label sets.
 #include <gtest/gtest.h>
-#include <tabletop_segmentation/metrics.h>
+#include "tools/metrics.h"
 
 #include <cstdint>
 #include <stdexcept>

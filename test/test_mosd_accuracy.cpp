@@ -1,7 +1,7 @@
 // Accuracy of the default pipeline on the mOSD learn set, through the same loop as tabletop_eval.
 // Skips when the data set is absent (it is not part of the repository).
 #include <gtest/gtest.h>
-#include <tabletop_segmentation/eval.h>
+#include "tools/eval.h"
 
 #include <cstdio>
 #include <cstdlib>

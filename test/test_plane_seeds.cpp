@@ -4,7 +4,7 @@
 // By default a short set of seeds runs (0 and the seeds that once lost a table: 12, 22, plus 5).
 // The full sweep is its own slow command: TABLETOP_PLANE_SEEDS=30 test_plane_seeds (seeds 0..30).
 #include <gtest/gtest.h>
-#include <tabletop_segmentation/eval.h>
+#include "tools/eval.h"
 
 #include <algorithm>
 #include <cstdio>

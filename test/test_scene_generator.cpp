@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "tabletop_segmentation/scene_generator.h"
+#include "scene/scene_generator.h"
 
 namespace ts = tabletop::scene;
 

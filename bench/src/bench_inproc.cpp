@@ -14,7 +14,7 @@
  */
 #include "bench_common.h"
 
-#include <tabletop_segmentation/cloud_io.h>
+#include "tools/cloud_io.h"
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
 

@@ -36,7 +36,7 @@
 #include "bench_common.h"
 
 #include <tabletop_segmentation/ObjectArray.h>
-#include <tabletop_segmentation/cloud_io.h>
+#include "tools/cloud_io.h"
 #include <tabletop_segmentation/pipeline.h>
 
 #include <pcl/common/io.h>

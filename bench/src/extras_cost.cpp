@@ -2,8 +2,8 @@
 // ids, meshes), on every .pcd/.ply of a directory. Each is run `--repeat` times per scene and the
 // fastest run kept (the others were preempted or cold), then the median over the scenes is printed
 // next to the pipeline's own (same rule). ROS-free.
-#include <tabletop_segmentation/cloud_io.h>
-#include <tabletop_segmentation/eval.h>
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
 #include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/primitives.h>

@@ -8,8 +8,8 @@
  * rise monotonically to it, in two or three steps for the covariance of a surface patch (the root is
  * near c0 / c1). The eigenvector is the longest cross product of two rows of A - l I. When the two
  * smallest roots (nearly) coincide, Newton's method slows down and that cross product vanishes; those
- * matrices go to pcl::eigen33 (closed form with atan2, cos and sin), which the fast path replaces
- * because those calls were 5 % of the chain's CPU time.
+ * matrices go to pcl::eigen33 (closed form with atan2, cos and sin), whose transcendental calls
+ * the fast path avoids for the common case.
  */
 #pragma once
 

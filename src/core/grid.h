@@ -24,8 +24,7 @@ namespace detail
 /// \brief Per-thread scratch reused across frames (no allocation once warmed up), one per (T, Tag);
 /// declare Tag as a local struct at the call site. Returned through a call the optimiser cannot see
 /// into: with `thread_local` in the hot function itself, GCC re-derives the variable's address in
-/// -fPIC code at every use, i.e. a __tls_get_addr call per point (measured with callgrind: 10 % of
-/// the pipeline's instructions).
+/// -fPIC code at every use, i.e. a __tls_get_addr call per point.
 template <class T, class Tag>
 __attribute__((noinline)) T& threadScratch()
 {

@@ -69,7 +69,7 @@ inline Moments momentsSse(const float* cx, const float* cy, const float* cz, std
                           float r2)
 {
   // One pass over the candidates with all ten sums in registers (Eigen's expressions make one
-  // pass per sum: measured 1.6x more instructions for this stage). The radius test is a 0/1
+  // pass per sum). The radius test is a 0/1
   // weight, so the loop has no branch.
   const __m128 qx = _mm_set1_ps(q.x()), qy = _mm_set1_ps(q.y()), qz = _mm_set1_ps(q.z());
   const __m128 radius2 = _mm_set1_ps(r2), one = _mm_set1_ps(1.f);

@@ -71,9 +71,8 @@ private:
   /// Keeps the helpers off the caller's CPU. Woken while the caller computes, a helper was often
   /// queued on the caller's own CPU (the scheduler's wake-affine choice; on this 2-CPU VM the other
   /// CPU, idle between 30 Hz frames, was passed over) and ran only when the caller had done most of
-  /// the tasks: bench/, 300 calls of the normals stage at 30 Hz, the helper started a median 51 us
-  /// but a p90 2.4-2.9 ms after the call (36-39 % of calls over 300 us late); allowed every CPU of
-  /// the process (its main thread's set) but the caller's, 75 us p90 and none late. One affinity
+  /// the tasks, often milliseconds after the call; allowed every CPU of the process (its main
+  /// thread's set) but the caller's, it starts at once. One affinity
   /// call per helper, and only when the caller's CPU changed since the last call.
   void steerHelpers()
   {

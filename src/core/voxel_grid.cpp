@@ -96,8 +96,8 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
   for (std::size_t i = band.begin; i < band.end; ++i, col = (width && col + 1 == width) ? 0 : col + 1)
   {
     const PointT& p = input[i];
-    // 1 KB ahead: the hardware prefetcher alone leaves this loop waiting on memory (a fifth of its
-    // samples on the first load of a point); measured 3.7 -> 3.2 ms per mOSD frame on one thread.
+    // 1 KB ahead: the hardware prefetcher alone leaves this loop waiting on memory at the first load
+    // of each point.
     if (i + kPrefetchBytes / sizeof(PointT) < band.end)
       __builtin_prefetch(&input[i + kPrefetchBytes / sizeof(PointT)]);
     detail::Cell c;

@@ -4,7 +4,7 @@
 #include <ros/subscribe_options.h>
 #include <ros/subscription_callback_helper.h>
 #include <ros/this_node.h>
-#include <tabletop_segmentation/nodelets/cloud_subscriber.h>
+#include "nodelets/cloud_subscriber.h"
 
 #include <atomic>
 #include <mutex>

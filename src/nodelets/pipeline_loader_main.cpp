@@ -24,7 +24,7 @@
 #include <string>
 #include <vector>
 
-#include "step_params_ros.h"
+#include "nodelets/step_params_ros.h"
 
 namespace
 {

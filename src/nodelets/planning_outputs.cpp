@@ -1,5 +1,5 @@
 #include <shape_msgs/SolidPrimitive.h>
-#include <tabletop_segmentation/nodelets/planning_outputs.h>
+#include "nodelets/planning_outputs.h"
 #include <tabletop_segmentation/params.h>
 
 #include <algorithm>

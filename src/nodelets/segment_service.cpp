@@ -1,4 +1,4 @@
-#include <tabletop_segmentation/nodelets/segment_service.h>
+#include "nodelets/segment_service.h"
 #include <tabletop_segmentation/params.h>
 
 #include <chrono>

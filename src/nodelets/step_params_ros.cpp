@@ -1,4 +1,4 @@
-#include "step_params_ros.h"
+#include "nodelets/step_params_ros.h"
 
 #include <tabletop_segmentation/ClustersConfig.h>
 #include <tabletop_segmentation/CropConfig.h>

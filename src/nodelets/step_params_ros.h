@@ -8,7 +8,7 @@
 #pragma once
 
 #include <ros/ros.h>
-#include <tabletop_segmentation/nodelets/params_ros.h>
+#include "nodelets/params_ros.h"
 #include <tabletop_segmentation/steps.h>
 
 #include <boost/thread/recursive_mutex.hpp>

@@ -2,7 +2,7 @@
  * \file scene_generator.cpp
  * \brief Synthetic tabletop scenes: world generation, camera placement, ray casting, ground truth output.
  */
-#include "tabletop_segmentation/scene_generator.h"
+#include "scene/scene_generator.h"
 
 #include <pcl/io/pcd_io.h>
 

@@ -1,5 +1,5 @@
 #include <sys/stat.h>
-#include <tabletop_segmentation/cloud_file_check.h>
+#include "tools/cloud_file_check.h"
 
 #include <cerrno>
 #include <cmath>

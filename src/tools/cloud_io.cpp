@@ -4,8 +4,8 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <sys/stat.h>
-#include <tabletop_segmentation/cloud_file_check.h>
-#include <tabletop_segmentation/cloud_io.h>
+#include "tools/cloud_file_check.h"
+#include "tools/cloud_io.h"
 #include <unistd.h>
 
 #include <algorithm>

@@ -1,5 +1,5 @@
-#include <tabletop_segmentation/cloud_io.h>
-#include <tabletop_segmentation/eval.h>
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
 
 #include <algorithm>
 #include <cctype>

@@ -1,9 +1,9 @@
 // tabletop_eval: runs the pipeline on every labelled PCD of a directory and prints accuracy and timing.
-#include <tabletop_segmentation/cloud_io.h>
-#include <tabletop_segmentation/eval.h>
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
 #include <tabletop_segmentation/params.h>
 
-#include "pipeline_options.h"
+#include "tools/pipeline_options.h"
 
 #include <cstdio>
 #include <cstdlib>

@@ -17,7 +17,7 @@
 #include <ros/time.h>
 #include <rosbag/bag.h>
 #include <sensor_msgs/PointCloud2.h>
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 #include <tf2_msgs/TFMessage.h>
 
 #include <Eigen/Geometry>

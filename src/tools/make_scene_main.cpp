@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "tabletop_segmentation/scene_generator.h"
+#include "scene/scene_generator.h"
 
 namespace
 {

@@ -1,4 +1,4 @@
-#include <tabletop_segmentation/metrics.h>
+#include "tools/metrics.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "param_docs.h"
+#include "tools/param_docs.h"
 
 #include <tabletop_segmentation/params.h>
 

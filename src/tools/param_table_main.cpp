@@ -5,7 +5,7 @@
 #include <sstream>
 #include <string>
 
-#include "param_docs.h"
+#include "tools/param_docs.h"
 
 int main(int argc, char** argv)
 {

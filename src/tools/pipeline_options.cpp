@@ -1,4 +1,4 @@
-#include "pipeline_options.h"
+#include "tools/pipeline_options.h"
 
 #include <yaml-cpp/yaml.h>
 

@@ -1,14 +1,14 @@
 // tabletop_segment: runs the tabletop pipeline on .pcd / .ply files and writes per-point labels.
 #include <sys/stat.h>
-#include <tabletop_segmentation/cloud_io.h>
-#include <tabletop_segmentation/eval.h>
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
 #include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/primitives.h>
 #include <tabletop_segmentation/tracker.h>
 
-#include "pipeline_options.h"
+#include "tools/pipeline_options.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>

@@ -5,7 +5,7 @@
  */
 #pragma once
 
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 #include <tabletop_segmentation/stages.h>
 
 #include <map>

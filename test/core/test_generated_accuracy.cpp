@@ -1,9 +1,9 @@
 // Accuracy of the default pipeline on generated scenes (always runs: no external data).
 // The scenes come from the project's own generator (random tables, tilts, boxes and cylinders,
 // some touching, some stacked, some cut by the image border, Kinect-like noise, NaN holes).
-#include <tabletop_segmentation/metrics.h>
+#include "tools/metrics.h"
 #include <tabletop_segmentation/pipeline.h>
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 
 #include "generated_scene.h"
 

@@ -4,7 +4,7 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/pipeline.h>
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 
 #include <cmath>
 

@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "../../src/tools/param_docs.h"
+#include "tools/param_docs.h"
 
 TEST(ParamDocs, NodeletsDocTablesMatchTheCode)
 {

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/primitives.h>
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 
 #include <algorithm>
 #include <cmath>

@@ -2,11 +2,11 @@
 #include <tabletop_segmentation/stages.h>
 
 #include "synthetic.h"
-#include "../../src/core/eigen3.h"
-#include "../../src/core/geometry2d.h"
-#include "../../src/core/grid.h"
-#include "../../src/core/parallel.h"
-#include "../../src/core/plane_distance.h"
+#include "core/eigen3.h"
+#include "core/geometry2d.h"
+#include "core/grid.h"
+#include "core/parallel.h"
+#include "core/plane_distance.h"
 
 #include <gtest/gtest.h>
 

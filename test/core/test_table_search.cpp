@@ -6,7 +6,7 @@
 #include <climits>
 #include <random>
 
-#include "../../src/core/ransac_iterations.h"
+#include "core/ransac_iterations.h"
 
 namespace
 {

@@ -3,7 +3,7 @@
 // object taken away and put back (its id is kept within the hold time, never given to another).
 #include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 #include <tabletop_segmentation/tracker.h>
 
 #include <map>

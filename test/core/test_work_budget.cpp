@@ -4,7 +4,7 @@
 #include <pcl/common/io.h>
 #include <sys/resource.h>
 #include <tabletop_segmentation/pipeline.h>
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 #include <tabletop_segmentation/work_budget.h>
 
 #include <algorithm>

@@ -31,6 +31,8 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <chrono>
+#include <condition_variable>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -114,6 +116,28 @@ Truth loadTruth(const std::string& path)
   return t;
 }
 
+/// Every message any collector of this test receives wakes the waits (waitFor), so that a wait on
+/// messages ends when they arrive instead of at the next poll.
+struct Events
+{
+  std::mutex mutex;
+  std::condition_variable cv;
+  uint64_t count = 0;
+  void notify()
+  {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++count;
+    }
+    cv.notify_all();
+  }
+};
+Events& events()
+{
+  static Events e;
+  return e;
+}
+
 template <class M>
 class Collector
 {
@@ -123,8 +147,11 @@ public:
     sub_ = nh.subscribe<M>(topic, 100,
                            [this](const boost::shared_ptr<const M>& msg)
                            {
-                             std::lock_guard<std::mutex> lock(mutex_);
-                             msgs_.push_back(msg);
+                             {
+                               std::lock_guard<std::mutex> lock(mutex_);
+                               msgs_.push_back(msg);
+                             }
+                             events().notify();
                            });
   }
   std::vector<boost::shared_ptr<const M>> get()
@@ -155,10 +182,13 @@ public:
     sub_ = nh.subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 100,
                                                           [this](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg)
                                                           {
-                                                            std::lock_guard<std::mutex> lock(mutex_);
-                                                            for (const auto& status : msg->status)
-                                                              for (const auto& kv : status.values)
-                                                                values_[status.name][kv.key] = kv.value;
+                                                            {
+                                                              std::lock_guard<std::mutex> lock(mutex_);
+                                                              for (const auto& status : msg->status)
+                                                                for (const auto& kv : status.values)
+                                                                  values_[status.name][kv.key] = kv.value;
+                                                            }
+                                                            events().notify();
                                                           });
   }
   /// Value of `key` in the first status whose name contains every part of `name_parts`; -1 if none.
@@ -181,14 +211,26 @@ private:
   ros::Subscriber sub_;
 };
 
+/// Waits until done() holds: woken by every message the test's collectors receive. Conditions on the
+/// graph (publisher and subscriber counts) have no event in roscpp's subscriber API, so the wait also
+/// wakes every 100 ms to look at them again.
 bool waitFor(const std::function<bool()>& done, double wall_seconds)
 {
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(wall_seconds);
-  while (ros::ok() && ros::WallTime::now() < end)
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(wall_seconds);
+  Events& e = events();
+  std::unique_lock<std::mutex> lock(e.mutex);
+  while (ros::ok())
   {
-    if (done()) return true;
-    ros::WallDuration(0.02).sleep();
+    lock.unlock();
+    const bool ok = done();
+    lock.lock();
+    if (ok) return true;
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= end) break;
+    const uint64_t seen = e.count;
+    e.cv.wait_until(lock, std::min(end, now + std::chrono::milliseconds(100)), [&] { return e.count != seen; });
   }
+  lock.unlock();
   return done();
 }
 

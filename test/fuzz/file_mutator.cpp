@@ -6,7 +6,7 @@
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
-#include <tabletop_segmentation/scene_generator.h>
+#include "scene/scene_generator.h"
 #include <unistd.h>
 
 #include <chrono>

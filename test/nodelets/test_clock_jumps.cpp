@@ -4,8 +4,8 @@
 #include <geometry_msgs/PointStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
-#include <tabletop_segmentation/nodelets/base.h>
-#include <tabletop_segmentation/nodelets/frames.h>
+#include "nodelets/stage_nodelet.h"
+#include "nodelets/transform_gate.h"
 
 #include <atomic>
 #include <chrono>

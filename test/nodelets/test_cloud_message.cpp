@@ -1,7 +1,7 @@
 // Offline checks of CloudMessage's PointCloud2 decoding (no master): the one-copy decoder gives
 // exactly what pcl::fromROSMsg gives, for PCL's own layouts and for foreign ones (other field
 // order, padding inside points and at row ends, rgba, normals), through the wire format too.
-#include <tabletop_segmentation/nodelets/cloud.h>
+#include "nodelets/pointcloud2_decoder.h"
 
 #include <gtest/gtest.h>
 #include <pcl_conversions/pcl_conversions.h>

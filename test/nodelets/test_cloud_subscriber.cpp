@@ -3,7 +3,7 @@
 // first cloud, which tells the input the publisher's type), a CloudMessage of our own stages as the
 // very same object, and a topic with publishers of both types delivers every cloud exactly once,
 // each read as what it is.
-#include <tabletop_segmentation/nodelets/cloud_subscriber.h>
+#include "nodelets/cloud_subscriber.h"
 
 #include <gtest/gtest.h>
 #include <pcl_conversions/pcl_conversions.h>
@@ -13,7 +13,6 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
-#include <thread>
 
 namespace
 {
@@ -89,14 +88,37 @@ struct Input : Received
   ros::Subscriber sub;
 };
 
-template <class Pub>
-bool waitConnected(const Pub& pub, double seconds = 10.0)
+/// A publisher that knows when a subscriber connected (roscpp's connect callback), so that the test
+/// waits on that event instead of polling the subscriber count.
+template <class M>
+struct Publisher
 {
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-  while (pub.getNumSubscribers() == 0 && ros::WallTime::now() < end)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  return pub.getNumSubscribers() > 0;
-}
+  Publisher(ros::NodeHandle& nh, const std::string& topic, uint32_t queue)
+  {
+    pub = nh.advertise<M>(topic, queue,
+                          [this](const ros::SingleSubscriberPublisher&)
+                          {
+                            std::lock_guard<std::mutex> lock(mutex);
+                            ++connections;
+                            cv.notify_all();
+                          });
+  }
+  bool waitConnected(double seconds = 10.0)
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    return cv.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return connections > 0; });
+  }
+  template <class P>
+  void publish(const P& m) const
+  {
+    pub.publish(m);
+  }
+
+  ros::Publisher pub;
+  std::mutex mutex;
+  std::condition_variable cv;
+  int connections = 0;
+};
 
 float firstX(const CloudMessage& m)
 {
@@ -118,8 +140,8 @@ TEST(CloudSubscriber, PointCloud2InProcessWithoutCopy)
 {
   Input got("/cs/pc2", 10);
   ros::NodeHandle nh;
-  ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>("/cs/pc2", 10);
-  ASSERT_TRUE(waitConnected(pub));
+  Publisher<sensor_msgs::PointCloud2> pub(nh, "/cs/pc2", 10);
+  ASSERT_TRUE(pub.waitConnected());
   std::vector<sensor_msgs::PointCloud2Ptr> sent;
   for (uint32_t i = 0; i < 5; ++i)
   {
@@ -127,8 +149,14 @@ TEST(CloudSubscriber, PointCloud2InProcessWithoutCopy)
     pub.publish(sent.back());
     ASSERT_TRUE(got.waitCount(i + 1)) << "cloud " << i << " did not arrive";
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  ASSERT_EQ(got.size(), 5u) << "each cloud exactly once";
+  // An XYZRGB cloud, decoded once into the typed cloud from the publisher's bytes; it is also the
+  // sentinel: one publisher's clouds arrive in order, so once it arrived as the sixth, every cloud
+  // before it came exactly once.
+  auto plain = cloud2(7.f, 9, false);
+  pub.publish(plain);
+  ASSERT_TRUE(got.waitCount(6));
+  ASSERT_EQ(got.size(), 6u) << "each cloud exactly once";
+  ASSERT_EQ(got.messages[5]->header.seq, 9u) << "each cloud exactly once, the sentinel last";
   for (std::size_t i = 0; i < 5; ++i)
   {
     SCOPED_TRACE("cloud " + std::to_string(i));
@@ -142,10 +170,6 @@ TEST(CloudSubscriber, PointCloud2InProcessWithoutCopy)
       EXPECT_EQ(m.raw.get(), sent[i].get()) << "handed over in process, the publisher's PointCloud2 itself";
     }
   }
-  // An XYZRGB cloud is decoded once into the typed cloud, from the publisher's bytes.
-  auto plain = cloud2(7.f, 9, false);
-  pub.publish(plain);
-  ASSERT_TRUE(got.waitCount(6));
   const CloudMessage& m = *got.messages[5];
   ASSERT_TRUE(std::holds_alternative<tabletop::CloudConstPtr<pcl::PointXYZRGB>>(m.cloud)) << tabletop::describe(m.cloud);
   const auto& c = *std::get<tabletop::CloudConstPtr<pcl::PointXYZRGB>>(m.cloud);
@@ -167,8 +191,8 @@ TEST(CloudSubscriber, CloudMessageInProcessIsTheSameObject)
 {
   Input got("/cs/ours", 10);
   ros::NodeHandle nh;
-  ros::Publisher pub = nh.advertise<CloudMessage>("/cs/ours", 10);
-  ASSERT_TRUE(waitConnected(pub));
+  Publisher<CloudMessage> pub(nh, "/cs/ours", 10);
+  ASSERT_TRUE(pub.waitConnected());
   std::vector<tabletop::CloudMessagePtr> sent;
   for (uint32_t i = 0; i < 4; ++i)
   {
@@ -181,8 +205,15 @@ TEST(CloudSubscriber, CloudMessageInProcessIsTheSameObject)
     pub.publish(tabletop::CloudMessageConstPtr(sent.back()));
     ASSERT_TRUE(got.waitCount(i + 1));
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  ASSERT_EQ(got.size(), 4u);
+  // A fifth cloud as the sentinel: once it arrived fifth, each of the four came exactly once.
+  std_msgs::Header last;
+  last.seq = 99;
+  last.stamp = ros::Time(200, 99);
+  pub.publish(tabletop::CloudMessageConstPtr(tabletop::makeCloudMessage<pcl::PointXYZRGB>(
+      last, boost::make_shared<pcl::PointCloud<pcl::PointXYZRGB>>(smallCloud(99.f)))));
+  ASSERT_TRUE(got.waitCount(5));
+  ASSERT_EQ(got.size(), 5u);
+  ASSERT_EQ(got.messages[4]->header.stamp, last.stamp) << "each cloud exactly once, the sentinel last";
   for (std::size_t i = 0; i < 4; ++i)
     EXPECT_EQ(got.messages[i].get(), sent[i].get()) << "cloud " << i << ": a copy, not the publisher's object";
 }
@@ -193,10 +224,10 @@ TEST(CloudSubscriber, BothTypesOnOneTopic)
 {
   Input got("/cs/mixed", 50);
   ros::NodeHandle nh;
-  ros::Publisher pc2 = nh.advertise<sensor_msgs::PointCloud2>("/cs/mixed", 50);
-  ros::Publisher ours = nh.advertise<CloudMessage>("/cs/mixed", 50);
-  ASSERT_TRUE(waitConnected(pc2));
-  ASSERT_TRUE(waitConnected(ours));
+  Publisher<sensor_msgs::PointCloud2> pc2(nh, "/cs/mixed", 50);
+  Publisher<CloudMessage> ours(nh, "/cs/mixed", 50);
+  ASSERT_TRUE(pc2.waitConnected());
+  ASSERT_TRUE(ours.waitConnected());
   const int n = 20;
   for (int i = 0; i < n; ++i)
   {
@@ -213,8 +244,21 @@ TEST(CloudSubscriber, BothTypesOnOneTopic)
     }
     ASSERT_TRUE(got.waitCount(static_cast<std::size_t>(i + 1))) << "cloud " << i << " did not arrive";
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  ASSERT_EQ(got.size(), static_cast<std::size_t>(n)) << "each cloud exactly once";
+  // A sentinel from each publisher (each one's clouds arrive in order): once both arrived, every
+  // cloud before them has, and the count says whether one came twice.
+  pc2.publish(cloud2(1000.f, 1000, false));
+  std_msgs::Header last;
+  last.seq = 1001;
+  last.stamp = ros::Time(100, 1001);
+  ours.publish(tabletop::CloudMessageConstPtr(tabletop::makeCloudMessage<pcl::PointXYZRGB>(
+      last, boost::make_shared<pcl::PointCloud<pcl::PointXYZRGB>>(smallCloud(1001.f)))));
+  ASSERT_TRUE(got.waitCount(static_cast<std::size_t>(n + 2)));
+  ASSERT_EQ(got.size(), static_cast<std::size_t>(n + 2)) << "each cloud exactly once";
+  for (int k = 0; k < 2; ++k)
+  {
+    const auto stamp = got.messages[static_cast<std::size_t>(n + k)]->header.stamp;
+    EXPECT_TRUE(stamp == ros::Time(100, 1000) || stamp == ros::Time(100, 1001)) << "the sentinels last";
+  }
   for (int i = 0; i < n; ++i)
   {
     const CloudMessage& m = *got.messages[i];

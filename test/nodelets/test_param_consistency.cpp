@@ -9,7 +9,7 @@
 #include <tabletop_segmentation/PlaneConfig.h>
 #include <tabletop_segmentation/PrismConfig.h>
 #include <tabletop_segmentation/VoxelGridConfig.h>
-#include <tabletop_segmentation/nodelets/params_ros.h>
+#include "nodelets/params_ros.h"
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/steps.h>
 

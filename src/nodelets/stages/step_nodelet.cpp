@@ -1,0 +1,310 @@
+// tabletop_segmentation/Step: one step of a step list (~step_type, parameters in the private namespace,
+// live in dynamic_reconfigure). ~input -> ~frame: the working cloud, carrying in process the frame of
+// everything earlier steps provided (steps.h), so a step never matches two topics by stamp; the next
+// step's ~input. A cloud that comes without a frame (the list's first step, or over the wire) starts
+// one. ~output: what the step made (the working cloud; plane: the table's inliers; hull: its
+// vertices; prism: the points above the table; clusters: the clustered points). Extras, lazily:
+// plane ~inliers ~model ~table; hull ~polygon ~table; prism ~indices. With ~final (the list's last
+// step) also the final outputs (~objects, ~labels, ~markers, ...), one set per frame.
+#include <geometry_msgs/PolygonStamped.h>
+#include <pcl_msgs/ModelCoefficients.h>
+#include <pcl_msgs/PointIndices.h>
+#include "nodelets/stage_nodelet.h"
+#include "nodelets/transform_gate.h"
+#include "nodelets/final_outputs.h"
+#include <tabletop_segmentation/steps.h>
+
+#include <pluginlib/class_list_macros.hpp>
+
+#include "nodelets/step_params_ros.h"
+
+namespace tabletop
+{
+
+namespace
+{
+
+/// A std::shared_ptr as the boost::shared_ptr a CloudMessage holds, sharing ownership (no copy).
+template <typename T>
+boost::shared_ptr<const T> toBoost(const std::shared_ptr<const T>& p)
+{
+  return p ? boost::shared_ptr<const T>(p.get(), [p](const T*) {}) : boost::shared_ptr<const T>();
+}
+
+template <typename T>
+std::shared_ptr<const T> toStd(const boost::shared_ptr<const T>& p)
+{
+  return p ? std::shared_ptr<const T>(p.get(), [p](const T*) {}) : std::shared_ptr<const T>();
+}
+
+template <typename PointT>
+constexpr PointLayout layoutOf()
+{
+  if constexpr (std::is_same_v<PointT, pcl::PointXYZRGB>)
+    return PointLayout::XYZRGB;
+  else if constexpr (std::is_same_v<PointT, pcl::PointXYZI>)
+    return PointLayout::XYZI;
+  else
+    return PointLayout::XYZ;
+}
+
+}  // namespace
+
+/// \brief One step of a list as a nodelet: the stage base around tabletop::runStep().
+class StepNodelet : public StageNodelet
+{
+protected:
+  void initParams() override
+  {
+    std::string type_name;
+    if (!pnh_->getParam("step_type", type_name))
+      throw InvalidParameter(pnh_->resolveName("step_type") + " is not set (a step type: voxel_grid, crop, ...)");
+    const StepTypeInfo* info = findStepType(type_name);
+    if (!info) throw InvalidParameter(pnh_->resolveName("step_type") + ": unknown step type '" + type_name + "'");
+    const std::string full = getName();
+    name_ = full.substr(full.rfind('/') + 1);
+    mark_out_ = name_ + "_out";
+    type_ = info->type;
+    pnh_->param("final", final_, false);
+    params_ = makeStepParamsRos(type_, name_, *pnh_, config_mutex_);
+    StepParamsRos* raw = params_.get();
+    startLater([raw] { raw->start(); });
+    if (type_ == StepType::Normals)
+      viewpoint_.init(*nh_, *pnh_, getName());  // ~viewpoint_frame; throws for a bad ~tf_timeout
+  }
+
+  void advertiseOutputs() override
+  {
+    frame_pub_ = advertiseOutput<CloudMessage>("frame");
+    output_pub_ = advertiseOutput<CloudMessage>("output");
+    if (type_ == StepType::Plane)
+    {
+      inliers_pub_ = advertiseOutput<pcl_msgs::PointIndices>("inliers");
+      model_pub_ = advertiseOutput<pcl_msgs::ModelCoefficients>("model");
+      table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
+    }
+    if (type_ == StepType::Hull)
+    {
+      polygon_pub_ = advertiseOutput<geometry_msgs::PolygonStamped>("polygon");
+      table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
+    }
+    if (type_ == StepType::Prism) indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("indices");
+    if (final_) out_ = advertiseFinalOutputs();
+  }
+
+  void addDiagnostics(diagnostic_updater::Updater& updater) override
+  {
+    if (!viewpoint_.frame().empty()) updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
+  }
+
+  void subscribe() override
+  {
+    sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); });
+  }
+  void unsubscribe() override { sub_.shutdown(); }
+
+private:
+  void onCloud(const CloudMessageConstPtr& in_msg)
+  {
+    const CloudMessageConstPtr& msg = in_msg;
+    FrameTimer timer(stats_);
+    traceMark(name_.c_str(), msg->header);
+    publishAddress(*msg, true);
+    Step step;
+    step.name = name_;
+    step.type = type_;
+    step.params = params_->get();
+    bool done = false;
+    if (msg->frame)
+    {
+      switch (static_cast<PointLayout>(msg->frame_layout))
+      {
+        case PointLayout::XYZ:
+          done = runOn<pcl::PointXYZ>(step, *msg);
+          break;
+        case PointLayout::XYZRGB:
+          done = runOn<pcl::PointXYZRGB>(step, *msg);
+          break;
+        case PointLayout::XYZI:
+          done = runOn<pcl::PointXYZI>(step, *msg);
+          break;
+      }
+    }
+    else
+    {
+      AnyCloud in;
+      if (!resolveInput(*msg, in))  // (resolveInput warned with the reason)
+        publishStopped(msg->header, "invalid input");
+      else if (!visitInputTypes(in,
+                                [&](const auto& cloud)
+                                {
+                                  using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
+                                  runAndPublish(step, Frame<PointT>::begin(toStd(cloud)), msg->header);
+                                }))
+      {
+        warnFrame(name_ + ": input of type " + describe(in) + " has normals; a list starts from xyz, xyzrgb or xyzi");
+        publishStopped(msg->header, "invalid input");
+      }
+      else
+        done = true;
+    }
+    timer.done(!done);
+  }
+
+  template <typename PointT>
+  bool runOn(const Step& step, const CloudMessage& msg)
+  {
+    // A copy of the frame is a copy of its shared pointers: the points stay where they are.
+    Frame<PointT> frame = *static_cast<const Frame<PointT>*>(msg.frame.get());
+    runAndPublish(step, std::move(frame), msg.header);
+    return true;
+  }
+
+  template <typename PointT>
+  void runAndPublish(const Step& step, Frame<PointT> frame, const std_msgs::Header& header)
+  {
+    if (!viewpoint_.frame().empty() && !frame.stopped && frame.points)
+    {
+      // ~viewpoint_frame: normals face that frame's origin (tf2 at the stamp), or the frame is
+      // dropped (warned, counted in the "viewpoint" diagnostics).
+      const CloudMessageConstPtr moved =
+          viewpoint_.apply(makeCloudMessage<PointT>(header, toBoost(frame.points)), layout_request_);
+      if (!moved) return;
+      const auto* typed = std::get_if<CloudConstPtr<PointT>>(&moved->cloud);
+      if (typed && *typed) frame.points = toStd(*typed);
+    }
+    const bool was_stopped = frame.stopped;
+    runStep(step, frame);
+    if (frame.stopped && !was_stopped) warnFrame(name_ + ": " + frame.status);
+    publishExtras(frame, header);
+    if (final_)
+    {
+      finishFrame(frame);
+      const TablePlane plane = frame.plane ? *frame.plane : TablePlane();
+      const TableHull hull = frame.hull ? *frame.hull : TableHull();
+      out_.publish<PointT>(header, toBoost(frame.input), *frame.labels, *frame.objects, plane, hull, frame.status);
+    }
+    auto out = boost::make_shared<CloudMessage>();
+    out->header = header;
+    if (frame.normals)
+      out->cloud = toBoost(frame.normals);
+    else
+      out->cloud = toBoost(frame.points);
+    out->frame_layout = static_cast<int>(layoutOf<PointT>());
+    auto held = std::make_shared<const Frame<PointT>>(std::move(frame));
+    out->frame = held;
+    publishAddress(*out, false);
+    frame_pub_.publish(CloudMessageConstPtr(out));
+    publishOutput(*held, out);
+    traceMark(mark_out_.c_str(), header);
+  }
+
+  /// ~output: what the step made, as the fixed-stage nodelets publish it (the table's inliers, the
+  /// hull's vertices, the points above the table, the clustered points), else the working cloud
+  /// itself (the frame's message, no copy). Subsets are copied only while someone listens.
+  template <typename PointT>
+  void publishOutput(const Frame<PointT>& f, const CloudMessagePtr& frame_msg)
+  {
+    const bool subset =
+        type_ == StepType::Plane || type_ == StepType::Hull || type_ == StepType::Prism || type_ == StepType::Clusters;
+    if (!subset)
+    {
+      output_pub_.publish(CloudMessageConstPtr(frame_msg));
+      return;
+    }
+    if (output_pub_.getNumSubscribers() == 0) return;
+    std::vector<int> idx;
+    if (type_ == StepType::Hull)
+    {
+      auto vertices = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+      if (f.hull)
+        for (const auto& v : f.hull->vertices) vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
+      output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<pcl::PointXYZ>(frame_msg->header, vertices)));
+      return;
+    }
+    if (type_ == StepType::Plane && f.plane)
+      idx = f.plane->inliers;
+    else if (type_ == StepType::Prism && f.selection)
+      idx = *f.selection;
+    else if (type_ == StepType::Clusters && f.clusters)
+      for (const auto& c : *f.clusters) idx.insert(idx.end(), c.begin(), c.end());
+    auto pick = [&](const auto& cloud)
+    {
+      using P = typename std::decay_t<decltype(*cloud)>::PointType;
+      auto part = boost::make_shared<pcl::PointCloud<P>>();
+      if (cloud && !f.stopped)
+        for (int i : idx) part->push_back((*cloud)[i]);
+      output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<P>(frame_msg->header, part)));
+    };
+    if (f.normals)
+      pick(f.normals);
+    else
+      pick(f.points);
+  }
+
+  template <typename PointT>
+  void publishExtras(const Frame<PointT>& f, const std_msgs::Header& header)
+  {
+    if (type_ == StepType::Plane)
+    {
+      const TablePlane plane = f.plane ? *f.plane : TablePlane();
+      if (inliers_pub_.getNumSubscribers() > 0)
+      {
+        auto indices = boost::make_shared<pcl_msgs::PointIndices>();
+        indices->header = header;
+        indices->indices.assign(plane.inliers.begin(), plane.inliers.end());
+        inliers_pub_.publish(indices);
+      }
+      auto model = boost::make_shared<pcl_msgs::ModelCoefficients>();
+      model->header = header;
+      if (plane.found) model->values.assign(plane.coefficients.data(), plane.coefficients.data() + 4);
+      model_pub_.publish(model);
+      table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, plane, TableHull())));
+    }
+    else if (type_ == StepType::Hull)
+    {
+      const TablePlane plane = f.plane ? *f.plane : TablePlane();
+      const TableHull hull = f.hull ? *f.hull : TableHull();
+      polygon_pub_.publish(toPolygonMessage(header, hull));
+      table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, plane, hull)));
+    }
+    else if (type_ == StepType::Prism)
+    {
+      auto indices = boost::make_shared<pcl_msgs::PointIndices>();
+      indices->header = header;
+      if (f.selection) indices->indices.assign(f.selection->begin(), f.selection->end());
+      indices_pub_.publish(indices);
+    }
+  }
+
+  /// A frame that could not start (unusable input): every later step passes it on, the last one
+  /// answers it with an empty result saying why.
+  void publishStopped(const std_msgs::Header& header, const std::string& status)
+  {
+    Frame<pcl::PointXYZ> frame = Frame<pcl::PointXYZ>::begin(std::make_shared<const pcl::PointCloud<pcl::PointXYZ>>());
+    frame.stopped = true;
+    frame.status = status;
+    publishExtras(frame, header);
+    if (final_) out_.publishEmpty(header, status);
+    auto out = boost::make_shared<CloudMessage>();
+    out->header = header;
+    out->cloud = toBoost(frame.points);
+    out->frame_layout = static_cast<int>(PointLayout::XYZ);
+    out->frame = std::make_shared<const Frame<pcl::PointXYZ>>(std::move(frame));
+    frame_pub_.publish(CloudMessageConstPtr(out));
+    output_pub_.publish(CloudMessageConstPtr(out));
+  }
+
+  std::string name_, mark_out_;  ///< the step's name; its latency-trace mark at the exit
+  StepType type_ = StepType::VoxelGrid;
+  bool final_ = false;
+  std::unique_ptr<StepParamsRos> params_;
+  ViewpointSource viewpoint_;
+  ros::Subscriber sub_;
+  ros::Publisher frame_pub_, output_pub_, inliers_pub_, model_pub_, table_pub_, polygon_pub_, indices_pub_;
+  FinalOutputs out_;
+};
+
+}  // namespace tabletop
+
+PLUGINLIB_EXPORT_CLASS(tabletop::StepNodelet, nodelet::Nodelet)
