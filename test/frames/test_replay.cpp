@@ -216,7 +216,8 @@ private:
 /// wakes every 100 ms to look at them again.
 bool waitFor(const std::function<bool()>& done, double wall_seconds)
 {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(wall_seconds);
+  const auto end = std::chrono::steady_clock::now() +
+                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall_seconds));
   Events& e = events();
   std::unique_lock<std::mutex> lock(e.mutex);
   while (ros::ok())
@@ -228,7 +229,7 @@ bool waitFor(const std::function<bool()>& done, double wall_seconds)
     const auto now = std::chrono::steady_clock::now();
     if (now >= end) break;
     const uint64_t seen = e.count;
-    e.cv.wait_until(lock, std::min(end, now + std::chrono::milliseconds(100)), [&] { return e.count != seen; });
+    e.cv.wait_until(lock, std::min<std::chrono::steady_clock::time_point>(end, now + std::chrono::milliseconds(100)), [&] { return e.count != seen; });
   }
   lock.unlock();
   return done();
