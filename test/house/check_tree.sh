@@ -34,7 +34,7 @@ if ! command -v clang-format >/dev/null; then
 else
   (cd "$src" && git ls-files -z '*.cpp' '*.h' | xargs -0 clang-format --dry-run --Werror) >"$log" 2>&1
   if [ -s "$log" ]; then
-    { echo "files not formatted with .clang-format (fix: clang-format -i FILE):"; grep -o "^[^:]*\.\(cpp\|h\)" "$log" | sort -u; } >"$tmp/f" && mv "$tmp/f" "$log"
+    { echo "files not formatted with .clang-format (fix: clang-format -i FILE):"; grep "Wclang-format-violations" "$log" | cut -d: -f1 | sort -u; } >"$tmp/f" && mv "$tmp/f" "$log"
     record format fail "$log"
   else
     record format pass "$log"
