@@ -37,3 +37,9 @@ if(TARGET tabletop_scene)
   catkin_add_gtest(test_work_budget test/core/test_work_budget.cpp)
   target_link_libraries(test_work_budget tabletop_core tabletop_scene gtest_main)
 endif()
+
+# Cluttered generated tables: the generator's clutter mode, and the accuracy on 50 seeded scenes.
+if(TARGET tabletop_scene AND TARGET tabletop_metrics)
+  catkin_add_gtest(test_clutter test/core/test_clutter.cpp)
+  target_link_libraries(test_clutter tabletop_core tabletop_scene tabletop_metrics gtest_main)
+endif()

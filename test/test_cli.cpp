@@ -541,6 +541,7 @@ TEST(Eval, CategoriesNaturalOrderAndPercentiles)
   EXPECT_EQ(tabletop::mosdCategory("test3.pcd"), "other");
   EXPECT_EQ(tabletop::mosdCategory("learn.pcd"), "other");
   EXPECT_EQ(tabletop::mosdCategory("learnx3.pcd"), "other");
+  EXPECT_EQ(tabletop::mosdCategory("clutter7.pcd"), "clutter");  // tabletop_make_scene --clutter
 
   std::vector<std::string> names = {"learn10.pcd", "learn2.pcd", "learn1.pcd", "a.pcd", "learn02.pcd"};
   std::sort(names.begin(), names.end(), tabletop::naturalLess);

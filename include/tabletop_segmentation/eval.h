@@ -51,7 +51,7 @@ struct EvalReport
 {
   std::vector<SceneResult> scenes;         ///< in evaluation order (failed loads included, with error set)
   Totals totals;                           ///< over the scenes that loaded
-  std::vector<CategoryTotals> categories;  ///< boxes, stacked boxes, occluded, cylinders, other: those present
+  std::vector<CategoryTotals> categories;  ///< boxes, stacked boxes, occluded, cylinders, clutter, other: those present
   std::vector<TimingSummary> timings;      ///< per stage in pipeline order, then "total"
   std::size_t failed = 0;                  ///< scenes that could not be loaded
   std::size_t skipped_unlabelled = 0;      ///< .pcd files without a label field
@@ -70,7 +70,8 @@ struct EvalOptions
 };
 
 /// \brief mOSD learn-set category from a file name "learnN.pcd": 0-16 "boxes", 17-24 "stacked boxes",
-/// 25-32 "occluded", 33-44 "cylinders"; anything else "other".
+/// 25-32 "occluded", 33-44 "cylinders"; a name starting "clutter" (generated clutter scenes,
+/// `tabletop_make_scene --clutter`) "clutter"; anything else "other".
 std::string mosdCategory(const std::string& file_name);
 
 /// \brief Less-than on names that compares digit runs by value ("learn2" < "learn10").

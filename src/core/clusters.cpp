@@ -125,9 +125,9 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
     }
     std::vector<std::vector<int>> parts =
         detail::mergeNoiseParts(cloud, detail::splitCluster(cloud, g, params, plane, &budget), params);
-    for (auto& part : parts)
-      if (part.size() >= static_cast<std::size_t>(params.min_cluster_size))
-        out.push_back(std::move(part));
+    for (auto& whole : parts)
+      for (auto& part : detail::splitByColour(cloud, std::move(whole), params, &budget))
+        if (part.size() >= static_cast<std::size_t>(params.min_cluster_size)) out.push_back(std::move(part));
   }
   detail::sortLargestFirst(out);
   return out;

@@ -203,9 +203,173 @@ std::vector<std::vector<int>> mergeNoiseParts(const pcl::PointCloud<PointNT>& cl
   return out;
 }
 
+/*
+ * Where two objects meet flush (equal boxes side by side, a box on a box with a side in one plane,
+ * a cylinder standing on a box's edge), no normal turns and the refinement's creases see nothing;
+ * what is left is the colour. But colour also changes inside one object (print on a box, a
+ * highlight, a shadow), so a part is cut by colour only when it falls into a few large regions of
+ * one colour each, with little in between:
+ *
+ * - region growing over the part's adjacency (neighbours within the refinement's adjacency
+ *   distance), a point joining a region when its chromaticity is within kRegionChroma of the
+ *   region's running mean (the mean, not the neighbour: mixed voxels on the edge do not chain two
+ *   colours together);
+ * - regions of at least max(min_segment_size, kBigRegionShare of the part) points are candidate
+ *   objects, those whose mean colours are within kObjectChroma of each other one candidate (two
+ *   shades of one surface differ less than two objects painted differently); when fewer than two,
+ *   the part stays whole;
+ * - when the small regions hold more than kMaxTextureShare of the part, it is a textured surface
+ *   (many colour patches), not two objects side by side: the part stays whole;
+ * - otherwise the small regions join the large region they reach first (breadth-first over the
+ *   adjacency), and each large region is a part.
+ */
+namespace
+{
+
+/// A point joins a colour region when each of its chromaticity channels is this close to the region's mean.
+constexpr float kRegionChroma = 0.035f;
+/// Large colour regions whose mean chromaticities differ by less than this in every channel are
+/// shades of one object (a highlight, a print in a similar colour), not two objects.
+constexpr float kObjectChroma = 0.12f;
+/// Share of a part that a colour region needs to count as a candidate object.
+constexpr float kBigRegionShare = 0.04f;
+/// Share of a part in small colour regions above which the part is textured: not cut by colour.
+constexpr float kMaxTextureShare = 0.12f;
+/// r + g + b below which a point is too dark for a chromaticity.
+constexpr float kDarkSum = 30.f;
+
+}  // namespace
+
+template <typename PointNT>
+std::vector<std::vector<int>> splitByColour(const pcl::PointCloud<PointNT>& cloud, std::vector<int> part,
+                                            const ClusterParams& params, WorkBudget* budget)
+{
+  if constexpr (!hasColor<PointNT>())
+  {
+    (void)cloud;
+    (void)params;
+    (void)budget;
+    return {std::move(part)};
+  }
+  else
+  {
+    const std::size_t n = part.size();
+    const std::size_t big = std::max<std::size_t>(static_cast<std::size_t>(params.min_segment_size),
+                                                  static_cast<std::size_t>(kBigRegionShare * n));
+    if (n < 2 * big || n < 8) return {std::move(part)};
+
+    std::vector<Eigen::Vector3f> P(n), C(n);
+    std::vector<uint8_t> coloured(n, 0);
+    for (std::size_t m = 0; m < n; ++m)
+    {
+      const PointNT& p = cloud[part[m]];
+      P[m] = Eigen::Vector3f(p.x, p.y, p.z);
+      const float t = static_cast<float>(p.r) + p.g + p.b;
+      coloured[m] = t >= kDarkSum;
+      C[m] = coloured[m] ? Eigen::Vector3f(Eigen::Vector3f(p.r, p.g, p.b) / t) : Eigen::Vector3f::Zero();
+    }
+    const float adj =
+        std::min(static_cast<float>(params.tolerance), 0.75f * static_cast<float>(params.boundary_radius));
+    const float adj2 = adj * adj;
+    struct ColourTag;
+    CellBuckets& grid = threadScratch<CellBuckets, ColourTag>();
+    grid.build(n, adj, [&](std::size_t m) { return P[m]; });
+    grid.linkNeighbours();
+    if (budget) budget->charge(2 * grid.pairWork(), "colour regions");  // growing, then the rest's join
+
+    // Regions of one colour (running mean), in index order of their seeds.
+    std::vector<int> region(n, -1);
+    std::vector<std::size_t> region_size;
+    std::vector<int> queue;
+    for (std::size_t s = 0; s < n; ++s)
+    {
+      if (region[s] >= 0 || !coloured[s]) continue;
+      const int r = static_cast<int>(region_size.size());
+      Eigen::Vector3f sum = C[s];
+      std::size_t count = 1;
+      region[s] = r;
+      queue.assign(1, static_cast<int>(s));
+      for (std::size_t q = 0; q < queue.size(); ++q)
+      {
+        const int i = queue[q];
+        grid.forNeighboursOf(static_cast<std::size_t>(i),
+                             [&](int j)
+                             {
+                               if (region[j] >= 0 || !coloured[j] || (P[i] - P[j]).squaredNorm() > adj2) return;
+                               const Eigen::Vector3f mean = sum / static_cast<float>(count);
+                               if ((C[j] - mean).cwiseAbs().maxCoeff() > kRegionChroma) return;
+                               region[j] = r;
+                               sum += C[j];
+                               ++count;
+                               queue.push_back(j);
+                             });
+      }
+      region_size.push_back(count);
+    }
+    // Large regions whose mean colours are close are one object's shades (a highlight, a label in
+    // a similar colour): one candidate.
+    std::vector<Eigen::Vector3f> mean(region_size.size(), Eigen::Vector3f::Zero());
+    for (std::size_t i = 0; i < n; ++i)
+      if (region[i] >= 0) mean[region[i]] += C[i];
+    std::vector<int> big_regions;
+    std::size_t in_big = 0;
+    for (std::size_t r = 0; r < region_size.size(); ++r)
+      if (region_size[r] >= big)
+      {
+        mean[r] /= static_cast<float>(region_size[r]);
+        big_regions.push_back(static_cast<int>(r));
+        in_big += region_size[r];
+      }
+    UnionFind same(region_size.size());
+    for (std::size_t a = 0; a < big_regions.size(); ++a)
+      for (std::size_t b = a + 1; b < big_regions.size(); ++b)
+        if ((mean[big_regions[a]] - mean[big_regions[b]]).cwiseAbs().maxCoeff() < kObjectChroma)
+          same.unite(big_regions[a], big_regions[b]);
+    std::vector<int> object_of(region_size.size(), -1), object_of_root(region_size.size(), -1);
+    int num_objects = 0;
+    for (int r : big_regions)
+    {
+      const int root = same.find(r);
+      if (object_of_root[root] < 0) object_of_root[root] = num_objects++;
+      object_of[r] = object_of_root[root];
+    }
+    if (num_objects < 2 || static_cast<float>(n - in_big) > kMaxTextureShare * static_cast<float>(n))
+      return {std::move(part)};
+
+    // The rest joins the large region it reaches first.
+    std::vector<int> obj(n, -1);
+    queue.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      if (region[i] >= 0 && object_of[region[i]] >= 0)
+      {
+        obj[i] = object_of[region[i]];
+        queue.push_back(static_cast<int>(i));
+      }
+    for (std::size_t q = 0; q < queue.size(); ++q)
+    {
+      const int i = queue[q];
+      grid.forNeighboursOf(static_cast<std::size_t>(i),
+                           [&](int j)
+                           {
+                             if (obj[j] >= 0 || (P[i] - P[j]).squaredNorm() > adj2) return;
+                             obj[j] = obj[i];
+                             queue.push_back(j);
+                           });
+    }
+    std::vector<std::vector<int>> out(static_cast<std::size_t>(num_objects));
+    for (std::size_t i = 0; i < n; ++i) out[static_cast<std::size_t>(obj[i] >= 0 ? obj[i] : 0)].push_back(part[i]);
+    return out;
+  }
+}
+
 #define TABLETOP_INSTANTIATE(T)                                                                                       \
   template std::vector<std::vector<int>> mergeNoiseParts<T>(const pcl::PointCloud<T>&, std::vector<std::vector<int>>, \
                                                             const ClusterParams&);
+TABLETOP_FOR_NORMAL_TYPES(TABLETOP_INSTANTIATE)
+#undef TABLETOP_INSTANTIATE
+#define TABLETOP_INSTANTIATE(T)                                                                        \
+  template std::vector<std::vector<int>> splitByColour<T>(const pcl::PointCloud<T>&, std::vector<int>, \
+                                                          const ClusterParams&, WorkBudget*);
 TABLETOP_FOR_NORMAL_TYPES(TABLETOP_INSTANTIATE)
 #undef TABLETOP_INSTANTIATE
 

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <tabletop_segmentation/stages.h>
+#include <tabletop_segmentation/work_budget.h>
 
 #include <vector>
 
@@ -20,6 +21,14 @@ namespace detail
 template <typename PointNT>
 std::vector<std::vector<int>> mergeNoiseParts(const pcl::PointCloud<PointNT>& cloud,
                                               std::vector<std::vector<int>> parts, const ClusterParams& params);
+
+/// \brief Cuts a part where it falls into a few large regions of one colour each with little in
+/// between (objects meeting flush, see part_merge.cpp); a textured or one-coloured part, or a point
+/// type without colour, gives the part back whole. Its neighbour work is charged to budget (when
+/// given), which throws OverBudget.
+template <typename PointNT>
+std::vector<std::vector<int>> splitByColour(const pcl::PointCloud<PointNT>& cloud, std::vector<int> part,
+                                            const ClusterParams& params, WorkBudget* budget = nullptr);
 
 }  // namespace detail
 }  // namespace tabletop

@@ -13,8 +13,9 @@ namespace tabletop
 
 std::string mosdCategory(const std::string& file_name)
 {
-  // learn<N>.pcd, N decimal without sign
   const std::string prefix = "learn", suffix = ".pcd";
+  if (file_name.compare(0, 7, "clutter") == 0) return "clutter";  // tabletop_make_scene --clutter scenes
+  // learn<N>.pcd, N decimal without sign
   if (file_name.size() <= prefix.size() + suffix.size() || file_name.compare(0, prefix.size(), prefix) != 0 ||
       file_name.compare(file_name.size() - suffix.size(), suffix.size(), suffix) != 0)
     return "other";
@@ -200,7 +201,7 @@ EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const 
     if (on_scene) on_scene(report.scenes.back(), i, files.size());
   }
 
-  for (const char* c : {"boxes", "stacked boxes", "occluded", "cylinders", "other"})
+  for (const char* c : {"boxes", "stacked boxes", "occluded", "cylinders", "clutter", "other"})
     if (by_category.count(c)) report.categories.push_back({c, by_category[c]});
   for (const auto& name : stage_order) report.timings.push_back(summarizeTimes(name, stage_times[name]));
   report.timings.push_back(summarizeTimes("total", totals));

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "tabletop_segmentation/scene_clutter.h"
 #include "tabletop_segmentation/scene_generator.h"
 
 namespace
@@ -26,7 +27,10 @@ const char* kUsage =
     "  --seed N            world, camera and noise seed (0 .. 4294967295), required\n"
     "  --output FILE       PCD of the default (robot) view\n"
     "  --json FILE         ground truth JSON of the default view\n"
-    "  --objects MIN:MAX   number of objects (default 3:7, at most 12)\n"
+    "  --objects MIN:MAX   number of objects (default 3:7, at most 12; with --clutter 12:25, at most 30)\n"
+    "  --clutter           a cluttered table: many objects touching, stacked two or three high, partly\n"
+    "                      hidden behind others, flush pairs of equal boxes (--no-stacked and\n"
+    "                      --no-touching do not apply)\n"
     "  --no-stacked        no box stands on another box\n"
     "  --no-touching       no objects in contact side by side\n"
     "  --no-noise          exact depth and color\n"
@@ -43,6 +47,7 @@ struct Options
   uint32_t seed = 0;
   std::string output, json, prefix;
   int min_objects = 3, max_objects = 7;
+  bool have_objects = false, clutter = false;
   bool stacked = true, touching = true, noise = true, holes = true;
   tabletop::scene::NoiseModel noise_model = tabletop::scene::NoiseModel::kinect;
   int views = 0;
@@ -99,12 +104,16 @@ bool parseArgs(int argc, char** argv, Options& o)
       unsigned long long lo = 0, hi = 0;
       if (colon == std::string::npos || !parseUnsigned(v.substr(0, colon), 1000, lo) ||
           !parseUnsigned(v.substr(colon + 1), 1000, hi) || lo > hi ||
-          hi > static_cast<unsigned long long>(tabletop::scene::kMaxObjects))
+          hi > static_cast<unsigned long long>(tabletop::scene::kMaxClutterObjects))
         throw std::invalid_argument("--objects '" + v + "' must be MIN:MAX with 0 <= MIN <= MAX <= " +
-                                    std::to_string(tabletop::scene::kMaxObjects));
+                                    std::to_string(tabletop::scene::kMaxObjects) + " (" +
+                                    std::to_string(tabletop::scene::kMaxClutterObjects) + " with --clutter)");
       o.min_objects = static_cast<int>(lo);
       o.max_objects = static_cast<int>(hi);
+      o.have_objects = true;
     }
+    else if (a == "--clutter")
+      o.clutter = true;
     else if (a == "--no-stacked")
       o.stacked = false;
     else if (a == "--no-touching")
@@ -133,6 +142,11 @@ bool parseArgs(int argc, char** argv, Options& o)
       throw std::invalid_argument("unknown argument '" + a + "' (see --help)");
   }
   if (!o.have_seed) throw std::invalid_argument("--seed is required (see --help)");
+  if (o.clutter && !o.have_objects) o.min_objects = 12, o.max_objects = 25;
+  if (o.clutter && o.min_objects < 1) throw std::invalid_argument("--objects with --clutter needs MIN >= 1");
+  if (!o.clutter && o.max_objects > tabletop::scene::kMaxObjects)
+    throw std::invalid_argument("--objects: at most " + std::to_string(tabletop::scene::kMaxObjects) +
+                                " objects without --clutter");
   if (o.views > 0 && o.prefix.empty()) throw std::invalid_argument("--views needs --output-prefix");
   if (o.views == 0 && !o.prefix.empty()) throw std::invalid_argument("--output-prefix needs --views");
   if (o.output.empty() && o.views == 0)
@@ -202,7 +216,12 @@ int main(int argc, char** argv)
     ws.max_objects = opt.max_objects;
     ws.allow_stacked = opt.stacked;
     ws.allow_touching = opt.touching;
-    const tabletop::scene::World world = tabletop::scene::generateWorld(ws);
+    tabletop::scene::ClutterSpec cs;
+    cs.seed = opt.seed;
+    cs.min_objects = opt.min_objects;
+    cs.max_objects = opt.max_objects;
+    const tabletop::scene::World world =
+        opt.clutter ? tabletop::scene::generateClutterWorld(cs) : tabletop::scene::generateWorld(ws);
     tabletop::scene::RenderSpec rs;
     rs.seed = opt.seed;
     rs.noise = opt.noise;
