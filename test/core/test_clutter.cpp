@@ -158,3 +158,67 @@ TEST(ClutterScenes, FiftySeededScenesAtIoU50And75)
   EXPECT_GE(at75.f1(), 0.80);
   EXPECT_LT(at50.tablePercent(), 1.0);
 }
+
+namespace
+{
+
+/// A table with the given objects (table frame poses: x y on the top, z of the bottom), seen by the default camera.
+ts::Scene sceneWith(const std::vector<ts::Object>& objects_in_table, uint32_t seed)
+{
+  ts::World w = ts::generateWorld({seed, 0, 0});
+  for (std::size_t i = 0; i < objects_in_table.size(); ++i)
+  {
+    ts::Object o = objects_in_table[i];
+    o.label = ts::kFirstObjectLabel + ts::kLabelStep * static_cast<uint32_t>(i);
+    o.pose = w.table_pose * o.pose;
+    w.objects.push_back(o);
+  }
+  ts::RenderSpec rs;
+  rs.seed = seed;
+  return ts::render(w, ts::defaultCamera(w, seed), rs);
+}
+
+ts::Object box(float x, float y, float z_bottom, const Eigen::Vector3f& dims, uint8_t r, uint8_t g, uint8_t b)
+{
+  ts::Object o;
+  o.shape = "box";
+  o.dimensions = dims;
+  o.pose = Eigen::Isometry3f::Identity();
+  o.pose.translation() = Eigen::Vector3f(x, y, z_bottom + 0.5f * dims.z());
+  o.r = r, o.g = g, o.b = b;
+  return o;
+}
+
+std::size_t matchedObjects(const ts::Scene& s)
+{
+  std::vector<uint32_t> gt;
+  const auto cloud = tabletop_test::colorCloud(s.cloud, gt);
+  tabletop::TabletopPipeline pipe;
+  tabletop::PipelineResult<pcl::PointXYZRGB> r;
+  pipe.process(cloud, r);
+  const tabletop::SceneScore sc = tabletop::scoreScene(gt, r.labels);
+  return sc.matches == sc.gt_segments && sc.pred_segments == sc.gt_segments ? sc.matches : 0;
+}
+
+}  // namespace
+
+// No crease where they meet: only the colour tells the objects apart (splitByColour).
+TEST(ClutterCues, FlushObjectsOfDifferentColoursAreSeparated)
+{
+  const Eigen::Vector3f dims(0.10f, 0.10f, 0.12f);
+  for (uint32_t seed = 1; seed <= 5; ++seed)
+  {
+    // Two equal boxes side by side, faces in one plane.
+    EXPECT_EQ(matchedObjects(
+                  sceneWith({box(-0.05f, 0.f, 0.f, dims, 220, 40, 40), box(0.05f, 0.f, 0.f, dims, 40, 60, 220)}, seed)),
+              2u)
+        << "flush pair, seed " << seed;
+    // A box on a box of the same footprint: its sides continue the lower box's.
+    EXPECT_EQ(matchedObjects(
+                  sceneWith({box(0.f, 0.f, 0.f, dims, 40, 200, 60), box(0.f, 0.f, 0.12f, dims, 230, 200, 30)}, seed)),
+              2u)
+        << "flush stack, seed " << seed;
+    // One box alone stays one (its shaded faces are one colour).
+    EXPECT_EQ(matchedObjects(sceneWith({box(0.f, 0.f, 0.f, dims, 200, 120, 40)}, seed)), 1u) << "single, seed " << seed;
+  }
+}
