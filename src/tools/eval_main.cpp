@@ -25,8 +25,9 @@ void usage(std::ostream& os)
         "  learn2 before learn10) and scores it against that ground truth (labels >= 20 are object\n"
         "  segments, 1..9 table; segments under 100 points ignored; match at IoU >= 0.5).\n"
         "  Prints per scene and overall: precision, recall, F1 (micro-averaged over scenes), over- and\n"
-        "  under-segmented counts, % of table points labelled as object, F1 per mOSD category, and the\n"
-        "  median and p95 time of each stage and of the whole. --csv writes one row per scene.\n"
+        "  under-segmented counts, % of table points labelled as object, F1 per mOSD category (files\n"
+        "  clutter*.pcd, from tabletop_make_scene --clutter: category clutter), and the median and p95\n"
+        "  time of each stage and of the whole. --csv writes one row per scene.\n"
         "  --verbose also lists, per scene, the missed / unmatched / split / merged segment labels.\n"
         "  The pipeline:\n"
      << tabletop::PipelineOptions::help()
