@@ -6,7 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "tabletop_segmentation/scene_clutter.h"
+#include "scene/scene_clutter.h"
 
 namespace tabletop
 {

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "tabletop_segmentation/scene_clutter.h"
-#include "tabletop_segmentation/scene_generator.h"
+#include "scene/scene_clutter.h"
+#include "scene/scene_generator.h"
 
 namespace
 {

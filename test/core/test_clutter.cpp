@@ -5,9 +5,7 @@
 // TABLETOP_CLUTTER_VERBOSE=1 prints, per scene, each predicted object that covers more than one
 // ground-truth object and how those objects are related (touching, stacked, flush pair, apart).
 #include <gtest/gtest.h>
-#include <tabletop_segmentation/metrics.h>
 #include <tabletop_segmentation/pipeline.h>
-#include <tabletop_segmentation/scene_clutter.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -15,6 +13,8 @@
 #include <set>
 
 #include "generated_scene.h"
+#include "scene/scene_clutter.h"
+#include "tools/metrics.h"
 
 namespace
 {
