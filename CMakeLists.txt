@@ -54,6 +54,7 @@ add_library(tabletop_core
   src/core/parallel.cpp
   src/core/table_plane.cpp
   src/core/table_search.cpp
+  src/core/surfaces.cpp
   src/core/table_hull.cpp
   src/core/prism.cpp
   src/core/clusters.cpp

@@ -18,6 +18,9 @@ if(TARGET tabletop_scene AND TARGET tabletop_metrics)
   target_link_libraries(test_core_mesh tabletop_core tabletop_scene gtest_main)
   catkin_add_gtest(test_core_tracker test/core/test_tracker.cpp)
   target_link_libraries(test_core_tracker tabletop_core tabletop_scene gtest_main)
+  # Several surfaces (max_surfaces) on generated shelf scenes.
+  catkin_add_gtest(test_core_shelves test/core/test_shelves.cpp)
+  target_link_libraries(test_core_shelves tabletop_core tabletop_scene gtest_main)
 endif()
 
 # Step lists: registry checks, the default list against the stages one by one, the new steps.

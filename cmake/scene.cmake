@@ -1,5 +1,5 @@
 # ---- synthetic scene generator: ROS-free, PCL common/io + Eigen only (no tabletop_core) ----
-add_library(tabletop_scene src/scene/scene_generator.cpp)
+add_library(tabletop_scene src/scene/scene_generator.cpp src/scene/shelves.cpp)
 target_include_directories(tabletop_scene PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_compile_definitions(tabletop_scene PUBLIC ${PCL_DEFINITIONS})
 target_link_libraries(tabletop_scene PUBLIC ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES} Eigen3::Eigen)

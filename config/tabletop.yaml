@@ -38,6 +38,7 @@ plane:
   probability: 0.99
   seed: 0
   min_inliers: 300             # points
+  max_surfaces: 1              # >1: also other horizontal surfaces with objects on them (shelves)
 hull:
   scale: 1.0
   padding: 0.0                 # m

@@ -133,6 +133,7 @@ struct PlaneParams
   double probability = 0.99;
   int seed = 0;                                      ///< RANSAC random seed, for repeatable results
   int min_inliers = 300;                             ///< fewer: no table
+  int max_surfaces = 1;  ///< horizontal surfaces at most: the table, then others with objects on them
 
   template <class V>
   void visit(V&& v)
@@ -149,6 +150,9 @@ struct PlaneParams
     v(probability, ParamInfo{"probability", 0.5, 0.99999, "", "RANSAC stops early at this confidence", nullptr});
     v(seed, ParamInfo{"seed", 0, 2147483647, "", "RANSAC random seed", nullptr});
     v(min_inliers, ParamInfo{"min_inliers", 3, 10000000, "points", "A table needs at least this many inliers", nullptr});
+    v(max_surfaces,
+      ParamInfo{"max_surfaces", 1, 8, "",
+                "Horizontal surfaces at most (the table first), each with its hull, prism and objects", nullptr});
   }
 };
 

@@ -30,6 +30,9 @@ struct PipelineResult
   TablePlane plane;                        ///< inliers index into normals
   TableHull hull;
   std::vector<int> above;                  ///< prism: indices into normals
+  std::vector<TablePlane> more_planes;     ///< surfaces after the table (max_surfaces > 1): entry k is surface k + 1
+  std::vector<TableHull> more_hulls;       ///< their hulls (as more_planes, once a hull step ran)
+  std::vector<std::vector<int>> more_above;  ///< their prisms: indices into normals (the table's is `above`)
   std::vector<std::vector<int>> clusters;  ///< indices into normals, largest first
   std::vector<uint32_t> labels;            ///< per input point: 0 or object label 1..N (full resolution)
   std::vector<ObjectInfo> objects;         ///< label i+1 is objects[i]

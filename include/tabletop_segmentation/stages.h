@@ -149,6 +149,7 @@ struct ObjectInfo
   uint8_t r = 0, g = 0, b = 0;           ///< mean color
   bool has_intensity = false;
   float intensity = 0.f;                 ///< mean intensity
+  uint32_t surface = 0;                  ///< the surface it stands on: 0 the table, k > 0 the k-th other (max_surfaces)
 };
 
 /// \brief Properties of each labelled object, computed from the full-resolution points.

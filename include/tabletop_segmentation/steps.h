@@ -216,6 +216,12 @@ struct Frame
   /// Full-resolution points lower than this above the table stay unlabelled (table points in a
   /// voxel that also holds object points); a prism step sets it to half its height_min.
   float label_min_height = -std::numeric_limits<float>::infinity();
+  /// The horizontal surfaces after the table (a plane step with max_surfaces > 1 that found
+  /// more): entry k is surface k + 1, its hull (hull step) and its selection (prism step). Null
+  /// with one surface; each object says which surface it stands on (ObjectInfo::surface).
+  Ptr<std::vector<TablePlane>> more_planes;
+  Ptr<std::vector<TableHull>> more_hulls;
+  Ptr<std::vector<std::vector<int>>> more_selections;
 
   Ptr<std::vector<std::vector<int>>> clusters;  ///< into the working cloud, largest first
   Ptr<std::vector<uint32_t>> labels;            ///< per input point: 0 or object label 1..N

@@ -152,6 +152,9 @@ void TabletopPipeline::process(const std::shared_ptr<const pcl::PointCloud<Point
   take(f.plane, out.plane);
   take(f.hull, out.hull);
   take(f.selection, out.above);
+  take(f.more_planes, out.more_planes);
+  take(f.more_hulls, out.more_hulls);
+  take(f.more_selections, out.more_above);
   take(f.clusters, out.clusters);
   take(f.labels, out.labels);
   take(f.objects, out.objects);

@@ -3,6 +3,7 @@
 #include <pcl/common/io.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/steps.h>
+#include <tabletop_segmentation/surfaces.h>
 #include <tabletop_segmentation/table_search.h>
 #include <tabletop_segmentation/work_budget.h>
 
@@ -92,10 +93,19 @@ void filterStep(Frame<PointT>& f, const char* what, IndicesOf&& indicesOf)
   if (!ok) stop(f, std::string(what) + ": " + why);
 }
 
-/// Full-resolution labels: each input point takes the label of its base point, unless it lies
-/// lower than frame.label_min_height above the table.
+/// The plane of surface s (0 the table, else f.more_planes[s - 1]).
 template <typename PointT>
-void labelInput(const Frame<PointT>& f, const std::vector<std::vector<int>>& clusters, std::vector<uint32_t>& labels)
+const TablePlane* surfacePlane(const Frame<PointT>& f, uint32_t s)
+{
+  return s == 0 ? f.plane.get() : &(*f.more_planes)[s - 1];
+}
+
+/// Full-resolution labels: each input point takes the label of its base point, unless it lies
+/// lower than frame.label_min_height above the table (with several surfaces: above the surface its
+/// object stands on, surface_of[label - 1]).
+template <typename PointT>
+void labelInput(const Frame<PointT>& f, const std::vector<std::vector<int>>& clusters,
+                const std::vector<uint32_t>& surface_of, std::vector<uint32_t>& labels)
 {
   const pcl::PointCloud<PointT>& input = *f.input;
   std::vector<uint32_t> base_labels(f.base_size, 0u);
@@ -105,13 +115,28 @@ void labelInput(const Frame<PointT>& f, const std::vector<std::vector<int>>& clu
       const int b = f.origin ? (*f.origin)[i] : i;
       if (b >= 0 && static_cast<std::size_t>(b) < base_labels.size()) base_labels[b] = static_cast<uint32_t>(k + 1);
     }
-  if (f.input_to_base && f.plane)
+  if (f.input_to_base && f.plane && !f.more_planes)
   {
     // The common case (a voxel grid, then a table): the same loop as propagateLabels.
     propagateLabels(input, *f.input_to_base, base_labels, *f.plane, f.label_min_height, labels);
     return;
   }
   labels.assign(input.size(), 0u);
+  if (f.more_planes)
+  {
+    const float min_height =
+        std::isfinite(f.label_min_height) ? f.label_min_height : -std::numeric_limits<float>::max();
+    for (std::size_t j = 0; j < input.size(); ++j)
+    {
+      const int b = f.input_to_base ? (j < f.input_to_base->size() ? (*f.input_to_base)[j] : -1) : static_cast<int>(j);
+      if (b < 0 || static_cast<std::size_t>(b) >= base_labels.size() || base_labels[b] == 0) continue;
+      const PointT& p = input[j];
+      const TablePlane* plane = surfacePlane(f, surface_of[base_labels[b] - 1]);
+      if (!(plane->height(Eigen::Vector3f(p.x, p.y, p.z)) >= min_height)) continue;
+      labels[j] = base_labels[b];
+    }
+    return;
+  }
   const bool height_test = f.plane && std::isfinite(f.label_min_height);
   const Eigen::Vector4f coefficients = f.plane ? f.plane->coefficients : Eigen::Vector4f::Zero();
   const Eigen::Vector3f n = coefficients.head<3>();
@@ -126,21 +151,51 @@ void labelInput(const Frame<PointT>& f, const std::vector<std::vector<int>>& clu
   }
 }
 
+/// Objects on the surfaces after the table: their boxes in their own surface's frame.
+template <typename PointT>
+void objectsOnSurfaces(const Frame<PointT>& f, const std::vector<uint32_t>& labels,
+                       const std::vector<uint32_t>& surface_of, std::vector<ObjectInfo>& objects)
+{
+  for (std::size_t s = 1; s <= f.more_planes->size(); ++s)
+  {
+    if (std::find(surface_of.begin(), surface_of.end(), s) == surface_of.end()) continue;
+    std::vector<uint32_t> own(labels.size(), 0u);
+    for (std::size_t j = 0; j < labels.size(); ++j)
+      if (labels[j] && surface_of[labels[j] - 1] == s) own[j] = labels[j];
+    const TableHull hull = f.more_hulls && s <= f.more_hulls->size() ? (*f.more_hulls)[s - 1] : TableHull();
+    std::vector<ObjectInfo> on_s =
+        computeObjects(*f.input, own, static_cast<uint32_t>(objects.size()), (*f.more_planes)[s - 1], hull);
+    for (std::size_t k = 0; k < objects.size() && k < on_s.size(); ++k)
+      if (surface_of[k] == s)
+      {
+        objects[k] = std::move(on_s[k]);
+        objects[k].surface = static_cast<uint32_t>(s);
+      }
+  }
+}
+
 template <typename PointT>
 void clustersStep(Frame<PointT>& f, const ClusterParams& params)
 {
   using PointNT = typename WithNormal<PointT>::type;
   auto clusters = std::make_shared<std::vector<std::vector<int>>>();
-  const bool empty_selection = f.selection && f.selection->empty();  // (empty indices mean "all points")
-  if (!empty_selection)
+  std::vector<uint32_t> surface_of;  // per cluster: the surface it stands on
+  // With several surfaces each one's selection is clustered on its own, with its own plane; the
+  // table's objects come first.
+  const std::size_t surfaces = f.more_selections ? 1 + f.more_selections->size() : 1;
+  try
   {
-    const std::vector<int> no_indices;
-    const std::vector<int>& indices = f.selection ? *f.selection : no_indices;
-    const TablePlane* plane = f.plane.get();
-    try
+    for (std::size_t s = 0; s < surfaces; ++s)
     {
+      const Ptr<std::vector<int>> held =
+          s == 0 ? f.selection : Ptr<std::vector<int>>(f.more_selections, &(*f.more_selections)[s - 1]);
+      if (held && held->empty()) continue;  // (empty indices mean "all points")
+      const std::vector<int> no_indices;
+      const std::vector<int>& indices = held ? *held : no_indices;
+      const TablePlane* plane = surfacePlane(f, static_cast<uint32_t>(s));
+      std::vector<std::vector<int>> found;
       if (f.normals)
-        *clusters = clusterObjects(*f.normals, indices, params, plane);
+        found = clusterObjects(*f.normals, indices, params, plane);
       else
       {
         // Without normals there is nothing to refine with: plain Euclidean clusters.
@@ -148,18 +203,24 @@ void clustersStep(Frame<PointT>& f, const ClusterParams& params)
         pcl::copyPointCloud(*f.points, points);
         ClusterParams plain = params;
         plain.refine = false;
-        *clusters = clusterObjects(points, indices, plain, plane);
+        found = clusterObjects(points, indices, plain, plane);
       }
+      if (clusters->empty())
+        *clusters = std::move(found);
+      else
+        for (auto& c : found) clusters->push_back(std::move(c));
+      surface_of.resize(clusters->size(), static_cast<uint32_t>(s));
     }
-    catch (const OverBudget& e)  // an empty result that says why (work_budget.h)
-    {
-      clusters->clear();
-      f.status = e.what();
-    }
+  }
+  catch (const OverBudget& e)  // an empty result that says why (work_budget.h)
+  {
+    clusters->clear();
+    surface_of.clear();
+    f.status = e.what();
   }
   const auto lap = std::chrono::steady_clock::now();
   auto labels = std::make_shared<std::vector<uint32_t>>();
-  labelInput(f, *clusters, *labels);
+  labelInput(f, *clusters, surface_of, *labels);
   const auto lap2 = std::chrono::steady_clock::now();
   TablePlane plane;
   TableHull hull;
@@ -173,6 +234,7 @@ void clustersStep(Frame<PointT>& f, const ClusterParams& params)
   if (f.hull) hull = *f.hull;
   auto objects = std::make_shared<std::vector<ObjectInfo>>(
       computeObjects(*f.input, *labels, static_cast<uint32_t>(clusters->size()), plane, hull));
+  if (f.more_planes) objectsOnSurfaces(f, *labels, surface_of, *objects);
   const auto end = std::chrono::steady_clock::now();
   // The step's own timing is the clustering; labels and objects get theirs.
   f.timings.push_back({"labels", std::chrono::duration<double, std::milli>(lap2 - lap).count()});
@@ -267,6 +329,20 @@ void run(const Step& step, Frame<PointT>& f)
       // steps: the step decides alone, the same in the chain as in one process.
       PipelineParams table_test;
       table_test.plane = std::get<PlaneParams>(step.params);
+      if (table_test.plane.max_surfaces > 1)
+      {
+        std::vector<TablePlane> surfaces = findSurfaces(*f.normals, table_test);
+        if (!surfaces.front().found)
+        {
+          stop(f, "no table: " + surfaces.front().reason);
+          break;
+        }
+        f.plane = std::make_shared<TablePlane>(std::move(surfaces.front()));
+        if (surfaces.size() > 1)
+          f.more_planes = std::make_shared<std::vector<TablePlane>>(std::make_move_iterator(surfaces.begin() + 1),
+                                                                    std::make_move_iterator(surfaces.end()));
+        break;
+      }
       auto plane = std::make_shared<TablePlane>(findTablePlane(*f.normals, table_test));
       if (!plane->found)
       {
@@ -282,15 +358,36 @@ void run(const Step& step, Frame<PointT>& f)
       auto hull = std::make_shared<TableHull>(f.normals ? computeTableHull(*f.normals, f.plane->inliers, *f.plane, p)
                                                         : computeTableHull(*f.points, f.plane->inliers, *f.plane, p));
       f.hull = hull;
+      if (f.more_planes)
+      {
+        auto more = std::make_shared<std::vector<TableHull>>();
+        for (const TablePlane& s : *f.more_planes)
+          more->push_back(f.normals ? computeTableHull(*f.normals, s.inliers, s, p)
+                                    : computeTableHull(*f.points, s.inliers, s, p));
+        f.more_hulls = more;
+      }
       break;
     }
     case StepType::Prism:
     {
       const auto& p = std::get<PrismParams>(step.params);
+      f.label_min_height = static_cast<float>(0.5 * p.height_min);
+      if (f.more_planes && f.more_hulls)
+      {
+        std::vector<const TablePlane*> planes{f.plane.get()};
+        std::vector<const TableHull*> hulls{f.hull.get()};
+        for (std::size_t k = 0; k < f.more_planes->size(); ++k)
+          planes.push_back(&(*f.more_planes)[k]), hulls.push_back(&(*f.more_hulls)[k]);
+        std::vector<std::vector<int>> all =
+            f.normals ? surfacePrisms(*f.normals, planes, hulls, p) : surfacePrisms(*f.points, planes, hulls, p);
+        f.selection = std::make_shared<std::vector<int>>(std::move(all.front()));
+        f.more_selections = std::make_shared<std::vector<std::vector<int>>>(std::make_move_iterator(all.begin() + 1),
+                                                                            std::make_move_iterator(all.end()));
+        break;
+      }
       auto above = std::make_shared<std::vector<int>>(f.normals ? extractPrism(*f.normals, *f.plane, *f.hull, p)
                                                                 : extractPrism(*f.points, *f.plane, *f.hull, p));
       f.selection = above;
-      f.label_min_height = static_cast<float>(0.5 * p.height_min);
       break;
     }
     case StepType::Clusters:

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "tabletop_segmentation/scene_generator.h"
+#include "tabletop_segmentation/shelves.h"
 
 namespace
 {
@@ -32,6 +33,9 @@ const char* kUsage =
     "  --no-noise          exact depth and color\n"
     "  --noise MODEL       depth noise: kinect (default), stereo or tof\n"
     "  --no-holes          no blobs of invalid pixels\n"
+    "  --shelf N           N (2 or 3) surfaces at different heights: the table (label 1), a side table\n"
+    "                      (label 2) and a shelf board behind (label 3), objects on each (--objects:\n"
+    "                      per surface, default 2:4); the JSON says which surface each object stands on\n"
     "  --views K           also K views around the table (1 .. 64): P<k>.pcd and P<k>.json, k = 0..K-1\n"
     "  --output-prefix P   prefix of the view files (required with --views)\n"
     "  --time-render R     render the default view R more times and print the time per render\n"
@@ -47,6 +51,8 @@ struct Options
   tabletop::scene::NoiseModel noise_model = tabletop::scene::NoiseModel::kinect;
   int views = 0;
   int time_render = 0;
+  int shelf = 0;
+  bool have_objects = false;
 };
 
 bool parseUnsigned(const std::string& s, unsigned long long max, unsigned long long& out)
@@ -104,6 +110,7 @@ bool parseArgs(int argc, char** argv, Options& o)
                                     std::to_string(tabletop::scene::kMaxObjects));
       o.min_objects = static_cast<int>(lo);
       o.max_objects = static_cast<int>(hi);
+      o.have_objects = true;
     }
     else if (a == "--no-stacked")
       o.stacked = false;
@@ -122,6 +129,12 @@ bool parseArgs(int argc, char** argv, Options& o)
         throw std::invalid_argument("--views '" + v + "' must be an integer in [1, 64]");
       o.views = static_cast<int>(n);
     }
+    else if (a == "--shelf")
+    {
+      const std::string v = value("a number of surfaces");
+      if (!parseUnsigned(v, 3, n) || n < 2) throw std::invalid_argument("--shelf '" + v + "' must be 2 or 3");
+      o.shelf = static_cast<int>(n);
+    }
     else if (a == "--time-render")
     {
       const std::string v = value("a number");
@@ -137,6 +150,10 @@ bool parseArgs(int argc, char** argv, Options& o)
   if (o.views == 0 && !o.prefix.empty()) throw std::invalid_argument("--output-prefix needs --views");
   if (o.output.empty() && o.views == 0)
     throw std::invalid_argument("--output is required (or --views with --output-prefix)");
+  if (o.shelf > 0 && (o.views > 0 || o.time_render > 0))
+    throw std::invalid_argument("--shelf writes one view (no --views, no --time-render)");
+  if (o.shelf > 0 && o.have_objects && (o.min_objects < 1 || o.max_objects > 6))
+    throw std::invalid_argument("--objects with --shelf counts per surface: 1 <= MIN <= MAX <= 6");
   if (!o.json.empty() && o.output.empty())
     throw std::invalid_argument("--json goes with --output (the views write their own JSON)");
   return true;
@@ -175,6 +192,35 @@ void writeOrThrow(const tabletop::scene::Scene& s, const std::string& pcd, const
   }
 }
 
+/// --shelf: one view of a shelf scene, its ground truth in its own JSON layout (shelves.h).
+int writeShelfScene(const Options& o)
+{
+  tabletop::scene::ShelfSpec spec;
+  spec.seed = o.seed;
+  spec.surfaces = o.shelf;
+  if (o.have_objects) spec.min_objects = o.min_objects, spec.max_objects = o.max_objects;
+  spec.render.seed = o.seed;
+  spec.render.noise = o.noise;
+  spec.render.noise_model = o.noise_model;
+  spec.render.nan_holes = o.holes;
+  const tabletop::scene::ShelfScene s = tabletop::scene::generateShelfScene(spec);
+  for (const auto& f : s.surfaces)
+    std::printf("surface: label %u, %s, %.1f x %.1f cm, height %.1f cm, %d points\n", f.label, f.kind.c_str(),
+                100.0 * f.size.x(), 100.0 * f.size.y(), 100.0 * f.pose.translation().z(), f.visible_points);
+  const auto& objects = s.scene.world.objects;
+  for (std::size_t i = 0; i < objects.size(); ++i)
+    std::printf("object: label %u, %s, on surface %u, %d points\n", objects[i].label, objects[i].shape.c_str(),
+                s.surfaces[s.object_surface[i]].label, s.scene.visible_points[i]);
+  tabletop::scene::writeScenePcd(s.scene, o.output);
+  std::printf("wrote %s\n", o.output.c_str());
+  if (!o.json.empty())
+  {
+    if (!tabletop::scene::writeShelfGroundTruthJson(s, o.json)) throw std::runtime_error("cannot write " + o.json);
+    std::printf("wrote %s\n", o.json.c_str());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv)
@@ -196,6 +242,7 @@ int main(int argc, char** argv)
 
   try
   {
+    if (opt.shelf > 0) return writeShelfScene(opt);
     tabletop::scene::WorldSpec ws;
     ws.seed = opt.seed;
     ws.min_objects = opt.min_objects;

@@ -43,7 +43,8 @@ void usage(std::ostream& os)
         "  The label cloud has fields x y z label (uint32: 0 = not an object, 1..N = objects) and the\n"
         "  input's width, height and point order; binary PLY when --output ends in .ply, PCD otherwise.\n"
         "  Without --output nothing is written. --objects JSON holds per object its box, its fitted\n"
-        "  primitive (box or cylinder, with residuals) and its id (stable over the inputs, in order).\n"
+        "  primitive (box or cylinder, with residuals), its id (stable over the inputs, in order) and the\n"
+        "  surface it stands on (0 = the table; plane.max_surfaces > 1 finds others) with that plane.\n"
         "  --meshes DIR writes one PLY mesh per object: DIR/<name>_object_<label>.ply.\n"
         "  --list-steps prints the step types and their parameters (doc/pipelines.md's reference).\n"
         "  The pipeline:\n"
@@ -73,8 +74,9 @@ std::string vec3(const Eigen::Vector3f& v, int precision = 6)
   return "[" + num(v.x(), precision) + ", " + num(v.y(), precision) + ", " + num(v.z(), precision) + "]";
 }
 
+/// `surfaces`: the plane (a b c d) of every surface, the table first (max_surfaces).
 std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects, const std::vector<tabletop::Primitive>& prims,
-                        const std::vector<tabletop::TrackedId>& ids)
+                        const std::vector<tabletop::TrackedId>& ids, const std::vector<Eigen::Vector4f>& surfaces)
 {
   std::ostringstream os;
   os << "[";
@@ -94,6 +96,12 @@ std::string objectsJson(const std::vector<tabletop::ObjectInfo>& objects, const 
     else
       os << "null";
     if (o.has_intensity) os << ", \"intensity\": " << num(o.intensity);
+    os << ",\n  \"surface\": " << o.surface;
+    if (o.surface < surfaces.size())
+    {
+      const Eigen::Vector4f& c = surfaces[o.surface];
+      os << ", \"surface_plane\": [" << num(c[0]) << ", " << num(c[1]) << ", " << num(c[2]) << ", " << num(c[3]) << "]";
+    }
     if (i < ids.size()) os << ",\n  \"id\": " << ids[i].id << ", \"age\": " << ids[i].age;
     if (i < prims.size())
     {
@@ -137,11 +145,19 @@ void printResult(const std::string& name, const tabletop::LoadedCloud& cloud, co
   {
     std::printf("table: none (%s)\n", p.reason.empty() ? r.status.c_str() : p.reason.c_str());
   }
+  for (std::size_t k = 0; k < r.more_planes.size(); ++k)
+  {
+    const auto& c = r.more_planes[k].coefficients;
+    const Eigen::Vector2f size = k < r.more_hulls.size() ? r.more_hulls[k].size : Eigen::Vector2f::Zero();
+    std::printf("surface %zu: plane %.4f %.4f %.4f %.4f (a b c d, m), size %.2f x %.2f m, %zu inliers\n", k + 1, c[0],
+                c[1], c[2], c[3], size.x(), size.y(), r.more_planes[k].inliers.size());
+  }
   for (const auto& o : r.objects)
   {
     std::printf("object %u: %zu points, centroid (%.3f, %.3f, %.3f) m, box %.1f x %.1f x %.1f cm", o.label,
                 o.point_count, o.centroid.x(), o.centroid.y(), o.centroid.z(), 100.0 * o.box_dimensions.x(),
                 100.0 * o.box_dimensions.y(), 100.0 * o.box_dimensions.z());
+    if (!r.more_planes.empty()) std::printf(", on surface %u", o.surface);
     if (o.has_color) std::printf(", color (%d, %d, %d)", o.r, o.g, o.b);
     if (o.has_intensity) std::printf(", intensity %.3f", o.intensity);
     const std::size_t k = static_cast<std::size_t>(&o - r.objects.data());
@@ -244,7 +260,9 @@ int processOne(const tabletop::TabletopPipeline& pipeline, tabletop::ObjectTrack
                                }
                                if (!objects_out.empty())
                                {
-                                 tabletop::writeTextAtomic(objects_out, objectsJson(r.objects, prims, ids));
+                                 std::vector<Eigen::Vector4f> surfaces{r.plane.coefficients};
+                                 for (const auto& p : r.more_planes) surfaces.push_back(p.coefficients);
+                                 tabletop::writeTextAtomic(objects_out, objectsJson(r.objects, prims, ids, surfaces));
                                  if (verbose) std::printf("wrote %s\n", objects_out.c_str());
                                }
                                const std::string stem = fs::path(input).stem().string();

@@ -399,7 +399,7 @@ TEST(StepList, DocReferenceIsGeneratedFromTheRegistry)
 TEST(StepList, ShippedExampleListsLoadAndRun)
 {
   const auto scene = clutteredScene();
-  for (const char* name : {"default", "outlier_removal", "no_table"})
+  for (const char* name : {"default", "outlier_removal", "no_table", "shelves"})
   {
     SCOPED_TRACE(name);
     const StepList list = StepList::fromFile(std::string(TABLETOP_SOURCE_DIR "/config/pipelines/") + name + ".yaml");
