@@ -3,7 +3,7 @@
  * \brief Shelf scenes: several horizontal surfaces at different heights with objects on each
  * (shelves.h). The surfaces other than the table are rendered as thin boards, i.e. boxes.
  */
-#include "tabletop_segmentation/shelves.h"
+#include "scene/shelves.h"
 
 #include <algorithm>
 #include <cmath>

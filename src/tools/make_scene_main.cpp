@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "tabletop_segmentation/scene_generator.h"
-#include "tabletop_segmentation/shelves.h"
+#include "scene/scene_generator.h"
+#include "scene/shelves.h"
 
 namespace
 {

@@ -2,7 +2,7 @@
 // at different heights, objects on each (always runs: the project's own generator).
 #include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
-#include <tabletop_segmentation/shelves.h>
+#include "scene/shelves.h"
 
 #include <cmath>
 #include <cstdio>
