@@ -61,7 +61,14 @@ target_link_libraries(tabletop_pipeline_loader tabletop_nodelets ${catkin_LIBRAR
 set_target_properties(tabletop_pipeline_loader PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 add_dependencies(tabletop_nodes tabletop_pipeline_loader)
 
-install(TARGETS tabletop_nodelets tabletop_pipeline_loader ${TABLETOP_STANDALONE_TARGETS}
+# A nodelet manager that unloads its nodelets (and so their bonds) before it ends (the file's comment).
+add_executable(tabletop_manager src/nodelets/manager_main.cpp)
+target_include_directories(tabletop_manager PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(tabletop_manager ${catkin_LIBRARIES})
+set_target_properties(tabletop_manager PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+add_dependencies(tabletop_nodes tabletop_manager)
+
+install(TARGETS tabletop_nodelets tabletop_pipeline_loader tabletop_manager ${TABLETOP_STANDALONE_TARGETS}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -11,7 +11,7 @@
   <arg name="rviz" default="false"/>
   <arg name="lazy" default="true"/>
 
-  <node pkg="nodelet" type="nodelet" name="tabletop_manager" args="manager" output="screen"/>
+  <node pkg="tabletop_segmentation" type="tabletop_manager" name="tabletop_manager" output="screen"/>
   <node pkg="nodelet" type="nodelet" name="cloud_file_source" args="load tabletop_segmentation/CloudFileSource /tabletop_manager" output="screen">
     <param name="file" value="$(arg file)"/>
     <param name="frame_id" value="$(arg frame_id)"/>

@@ -53,7 +53,9 @@
 
   <group ns="$(arg ns)">
     <arg name="manager_name" value="$(eval '/' + ns + '/manager' if manager == '' else ('' if manager.startswith('/') else '/') + manager)"/>
-    <node if="$(eval manager == '')" pkg="nodelet" type="nodelet" name="manager" args="manager" output="screen">
+    <!-- tabletop_manager: `nodelet manager` that unloads its nodelets (and their bonds) before it ends
+         (src/nodelets/manager_main.cpp: nodelet's own crashed at shutdown when a bond was left) -->
+    <node if="$(eval manager == '')" pkg="tabletop_segmentation" type="tabletop_manager" name="manager" output="screen">
       <param name="num_worker_threads" value="$(arg manager_threads)"/>
       <!-- glibc returns every buffer over 128 KiB to the kernel on free, so each 640x480 frame's
            buffers are paged in again (measured, bench/: 75 % of the chain's CPU). Keeping them mapped

@@ -166,7 +166,9 @@ int main(int argc, char** argv)
     srv.request.name = loaded[i];
     ros::service::call(unload_service, srv);
   }
-  for (auto& b : bonds) b->breakBond();
+  // Destroyed (and so broken) while ROS is up: a bond destroyed after ros::shutdown() publishes on an
+  // invalid publisher.
+  bonds.clear();
   ros::shutdown();
   return failed ? 1 : 0;
 }
