@@ -16,6 +16,7 @@
 
 #include <pluginlib/class_list_macros.hpp>
 
+#include "frame_queue.h"
 #include "step_params_ros.h"
 
 namespace tabletop
@@ -53,6 +54,10 @@ constexpr PointLayout layoutOf()
 /// \brief One step of a list as a nodelet: the stage base around tabletop::runStep().
 class StepNodelet : public StageNodelet
 {
+public:
+  // The queue's thread ends (after the frame in hand) before the publishers it uses go.
+  ~StepNodelet() override { queue_.stop(); }
+
 protected:
   void initParams() override
   {
@@ -94,16 +99,74 @@ protected:
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override
   {
+    updater.add("input queue", this, &StepNodelet::reportQueue);
     if (!viewpoint_.frame().empty()) updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
   }
 
   void subscribe() override
   {
-    sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); });
+    queue_.start(std::size_t(queue_size_),
+                 [this](const CloudMessageConstPtr& m)
+                 {
+                   try
+                   {
+                     onCloud(m);
+                   }
+                   catch (const std::exception& e)
+                   {
+                     NODELET_ERROR("frame %u.%09u: %s", m->header.stamp.sec, m->header.stamp.nsec, e.what());
+                   }
+                 });
+    // The callback only queues the frame (frame_queue.h): roscpp's own queue, which drops without a
+    // count, empties as fast as the manager's threads run; its size only covers their delays.
+    sub_ = subscribeCloud(*pnh_, "input", uint32_t(std::max(queue_size_, kTransportQueue)),
+                          [this](const CloudMessageConstPtr& m)
+                          {
+                            if (queue_.push(m)) warnDropped();
+                          });
   }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
+  static constexpr int kTransportQueue = 100;
+
+  const char* dropReason() const
+  {
+    return queue_size_ == 1 ? "superseded by a newer frame (~queue_size 1)" : "input queue full while busy";
+  }
+
+  /// One warning per 5 s per step naming it, the reason and the total so far.
+  void warnDropped()
+  {
+    const ros::WallTime now = ros::WallTime::now();
+    {
+      std::lock_guard<std::mutex> lock(warn_mutex_);
+      if (!last_drop_warning_.isZero() && (now - last_drop_warning_).toSec() < 5.0) return;
+      last_drop_warning_ = now;
+    }
+    const auto c = queue_.counts();
+    NODELET_WARN("%s: frame(s) dropped, %s (~queue_size %d): %llu of %llu so far", name_.c_str(), dropReason(),
+                 queue_size_, static_cast<unsigned long long>(c.dropped), static_cast<unsigned long long>(c.in));
+  }
+
+  /// Diagnostics task "input queue": every frame that reached the step is done, waiting, in hand or
+  /// counted as dropped (in == done + dropped + dropped at stop + waiting + in hand).
+  void reportQueue(diagnostic_updater::DiagnosticStatusWrapper& stat)
+  {
+    const auto c = queue_.counts();
+    if (c.dropped > 0)
+      stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, std::string("frames dropped: ") + dropReason());
+    else
+      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "ok");
+    stat.add("capacity", c.capacity);
+    stat.add("frames in", c.in);
+    stat.add("frames done", c.done);
+    stat.add(queue_size_ == 1 ? "frames dropped (superseded)" : "frames dropped (queue full while busy)", c.dropped);
+    stat.add("frames dropped (stopping)", c.dropped_stopped);
+    stat.add("frames waiting", c.waiting);
+    stat.add("frame in hand", c.busy ? 1 : 0);
+  }
+
   void onCloud(const CloudMessageConstPtr& in_msg)
   {
     const CloudMessageConstPtr& msg = in_msg;
@@ -301,6 +364,9 @@ private:
   std::unique_ptr<StepParamsRos> params_;
   ViewpointSource viewpoint_;
   ros::Subscriber sub_;
+  FrameQueue<CloudMessageConstPtr> queue_;
+  std::mutex warn_mutex_;
+  ros::WallTime last_drop_warning_;
   ros::Publisher frame_pub_, output_pub_, inliers_pub_, model_pub_, table_pub_, polygon_pub_, indices_pub_;
   FinalOutputs out_;
 };

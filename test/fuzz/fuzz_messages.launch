@@ -1,0 +1,11 @@
+<!-- The long message fuzz run (scripts/fuzz_messages N SEED): the pipelines and the fuzzer, which
+     prints its report and ends the launch. -->
+<launch>
+  <arg name="messages" default="100000"/>
+  <arg name="seed" default="1"/>
+  <include file="$(find tabletop_segmentation)/test/fuzz/pipelines.launch"/>
+  <node pkg="tabletop_segmentation" type="tabletop_fuzz_messages" name="fuzz_messages" output="screen" required="true">
+    <param name="messages" value="$(arg messages)"/>
+    <param name="seed" value="$(arg seed)"/>
+  </node>
+</launch>

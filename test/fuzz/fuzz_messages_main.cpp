@@ -1,0 +1,39 @@
+// tabletop_fuzz_messages: the long run of the message fuzzer (message_fuzzer.h) against pipelines
+// already running (test/fuzz/fuzz_messages.launch, scripts/fuzz_messages). Private parameters:
+// ~messages (default 100000), ~seed (1), ~input (/fuzz/points), ~prefixes ([/chain, /composite]),
+// ~timeout (s per message, 60). Prints progress every 1000 messages and the report; exit 0 when
+// the contract held.
+#include <cstdio>
+
+#include "message_fuzzer.h"
+
+int main(int argc, char** argv)
+{
+  ros::init(argc, argv, "fuzz_messages");
+  ros::NodeHandle nh, pnh("~");
+  tabletop::fuzz::MessageFuzzOptions opts;
+  int messages = 100000, seed = 1;
+  pnh.param("messages", messages, messages);
+  pnh.param("seed", seed, seed);
+  pnh.param("input", opts.input, opts.input);
+  pnh.param("prefixes", opts.prefixes, opts.prefixes);
+  pnh.param("timeout", opts.timeout_s, opts.timeout_s);
+  opts.messages = std::size_t(std::max(messages, 0));
+  opts.seed = uint32_t(seed);
+  opts.progress_every = 1000;
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const auto rep = tabletop::fuzz::runMessageFuzz(
+      nh, opts,
+      [](const tabletop::fuzz::MessageFuzzReport& r)
+      {
+        std::size_t missing = 0;
+        for (const auto& p : r.pipelines) missing += p.missing;
+        std::printf("fuzz_messages: %zu sent, %zu without a result, %.0f s\n", r.sent, missing, r.seconds);
+        std::fflush(stdout);
+      });
+  std::printf("fuzz_messages (seed %d):\n%s\n", seed, rep.summary().c_str());
+  std::fflush(stdout);
+  ros::shutdown();
+  return rep.passed() ? 0 : 1;
+}

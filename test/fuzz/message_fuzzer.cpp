@@ -1,0 +1,277 @@
+#include "message_fuzzer.h"
+
+#include <ros/master.h>
+#include <ros/network.h>
+#include <signal.h>
+#include <tabletop_segmentation/ObjectArray.h>
+#include <xmlrpcpp/XmlRpcClient.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <deque>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <sstream>
+
+namespace tabletop
+{
+namespace fuzz
+{
+
+using tabletop_segmentation::ObjectArray;
+
+int nodePid(const std::string& node)
+{
+  XmlRpc::XmlRpcValue req, res, payload;
+  req[0] = ros::this_node::getName();
+  req[1] = node;
+  if (!ros::master::execute("lookupNode", req, res, payload, false) ||
+      payload.getType() != XmlRpc::XmlRpcValue::TypeString)
+    return -1;
+  std::string host;
+  uint32_t port = 0;
+  if (!ros::network::splitURI(static_cast<std::string>(payload), host, port)) return -1;
+  XmlRpc::XmlRpcClient client(host.c_str(), int(port), "/");
+  XmlRpc::XmlRpcValue args, out;
+  args[0] = ros::this_node::getName();
+  if (!client.execute("getPid", args, out) || out.getType() != XmlRpc::XmlRpcValue::TypeArray || out.size() < 3 ||
+      out[2].getType() != XmlRpc::XmlRpcValue::TypeInt)
+    return -1;
+  return static_cast<int>(out[2]);
+}
+
+long rssKb(int pid)
+{
+  if (pid <= 0) return -1;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+namespace
+{
+
+bool alive(int pid)
+{
+  return pid > 0 && ::kill(pid, 0) == 0 && rssKb(pid) >= 0;
+}
+
+/// The results of one pipeline, in arrival order.
+struct Inbox
+{
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::deque<ObjectArray::ConstPtr> results;
+  ros::Subscriber sub;
+
+  void push(const ObjectArray::ConstPtr& m)
+  {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      results.push_back(m);
+    }
+    cv.notify_all();
+  }
+
+  /// The result with this header, waiting until `deadline`; results before it are counted as
+  /// `skipped` (answers that came after their own time limit).
+  ObjectArray::ConstPtr take(const std_msgs::Header& h, std::chrono::steady_clock::time_point deadline,
+                             std::size_t& skipped)
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    for (;;)
+    {
+      while (!results.empty())
+      {
+        ObjectArray::ConstPtr m = results.front();
+        results.pop_front();
+        if (m->header.stamp == h.stamp && m->header.frame_id == h.frame_id) return m;
+        ++skipped;
+      }
+      if (cv.wait_until(lock, deadline) == std::cv_status::timeout && results.empty()) return nullptr;
+    }
+  }
+};
+
+}  // namespace
+
+bool MessageFuzzReport::passed() const
+{
+  for (const auto& p : pipelines)
+    if (p.crashed || p.hung || p.missing > 0 || p.broken_promise > 0) return false;
+  return !pipelines.empty();
+}
+
+std::string MessageFuzzReport::summary() const
+{
+  std::ostringstream s;
+  s << sent << " messages (" << valid << " valid, " << invalid << " invalid, " << any << " either) in " << seconds
+    << " s\n";
+  for (const auto& p : pipelines)
+    s << "  " << p.prefix << ": crashed " << (p.crashed ? "yes" : "no") << ", hung " << (p.hung ? "yes" : "no")
+      << ", answered " << p.answered << " (ok " << p.ok << ", empty " << p.empty << "), frames without a result "
+      << p.missing << ", late or foreign results " << p.wrong_header << ", broken promises " << p.broken_promise << "; "
+      << p.manager << " RSS start " << p.rss_start_kb << " kB, end " << p.rss_end_kb << " kB, max " << p.rss_max_kb
+      << " kB\n";
+  for (const auto& f : failures) s << "  " << f << "\n";
+  s << (passed() ? "PASSED" : "FAILED");
+  return s.str();
+}
+
+MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& opts,
+                                 const std::function<void(const MessageFuzzReport&)>& progress)
+{
+  MessageFuzzReport rep;
+  const auto t0 = std::chrono::steady_clock::now();
+  const CloudSeeds seeds = makeCloudSeeds(opts.seed);
+  ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>(opts.input, 2);
+  std::vector<std::unique_ptr<Inbox>> inboxes;
+  std::vector<int> pids;
+  for (const auto& prefix : opts.prefixes)
+  {
+    PipelineTotals t;
+    t.prefix = prefix;
+    t.manager = prefix + "/manager";
+    rep.pipelines.push_back(t);
+    inboxes.emplace_back(new Inbox);
+    Inbox* box = inboxes.back().get();
+    box->sub =
+        nh.subscribe<ObjectArray>(prefix + "/objects", 1000, [box](const ObjectArray::ConstPtr& m) { box->push(m); });
+  }
+  auto fail = [&](const std::string& line)
+  {
+    if (rep.failures.size() < 50) rep.failures.push_back(line);
+  };
+  // Every pipeline subscribed, and answering: valid frames (stamped before the stream) until each
+  // answered one.
+  const auto wait_until = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (pub.getNumSubscribers() < opts.prefixes.size() && std::chrono::steady_clock::now() < wait_until && ros::ok())
+    ros::WallDuration(0.05).sleep();
+  std::vector<bool> warm(opts.prefixes.size(), false);
+  for (int attempt = 0; attempt < 60 && ros::ok(); ++attempt)
+  {
+    sensor_msgs::PointCloud2 c = seeds.clouds[0];
+    c.header.frame_id = "camera_rgb_optical_frame";
+    c.header.stamp = ros::Time(1600000000 + attempt, 0);
+    pub.publish(c);
+    bool all = true;
+    for (std::size_t k = 0; k < inboxes.size(); ++k)
+    {
+      std::size_t skipped = 0;
+      if (!warm[k])
+        warm[k] =
+            inboxes[k]->take(c.header, std::chrono::steady_clock::now() + std::chrono::seconds(1), skipped) != nullptr;
+      all = all && warm[k];
+    }
+    if (all) break;
+  }
+  // Late answers to the warm-up's earlier frames are not the stream's.
+  ros::WallDuration(2.0).sleep();
+  for (auto& box : inboxes)
+  {
+    std::lock_guard<std::mutex> lock(box->mutex);
+    box->results.clear();
+  }
+  for (std::size_t k = 0; k < rep.pipelines.size(); ++k)
+  {
+    pids.push_back(nodePid(rep.pipelines[k].manager));
+    rep.pipelines[k].rss_start_kb = rep.pipelines[k].rss_max_kb = rssKb(pids.back());
+    if (!warm[k])
+    {
+      rep.pipelines[k].hung = !(rep.pipelines[k].crashed = !alive(pids.back()));
+      fail(rep.pipelines[k].prefix + ": no answer to a valid frame before the stream");
+    }
+  }
+  if (!rep.passed() && !rep.pipelines.empty())
+  {
+    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return rep;
+  }
+
+  std::mt19937 rng(opts.seed);
+  std::vector<int> in_a_row(opts.prefixes.size(), 0);
+  bool stop = false;
+  for (std::size_t i = 0; i < opts.messages && !stop && ros::ok(); ++i)
+  {
+    const CloudMutant m = mutateCloud(seeds, rng, i);
+    ++rep.sent;
+    if (m.expect == Expect::Valid)
+      ++rep.valid;
+    else if (m.expect == Expect::Invalid)
+      ++rep.invalid;
+    else
+      ++rep.any;
+    pub.publish(m.cloud);
+    const auto deadline =
+        std::chrono::steady_clock::now() +
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(opts.timeout_s));
+    for (std::size_t k = 0; k < inboxes.size(); ++k)
+    {
+      PipelineTotals& t = rep.pipelines[k];
+      const ObjectArray::ConstPtr r = inboxes[k]->take(m.cloud.header, deadline, t.wrong_header);
+      const std::string where =
+          "#" + std::to_string(i) + " " + t.prefix + " [" + expectName(m.expect) + "]" + m.description;
+      if (!r)
+      {
+        ++t.missing;
+        if (!alive(pids[k]))
+        {
+          t.crashed = true;
+          fail(where + ": the manager died");
+          stop = true;
+        }
+        else
+        {
+          fail(where + ": no result within " + std::to_string(opts.timeout_s) + " s");
+          if (++in_a_row[k] >= 3)
+          {
+            t.hung = true;
+            stop = true;
+          }
+        }
+        continue;
+      }
+      in_a_row[k] = 0;
+      ++t.answered;
+      const bool ok = r->status.rfind("ok", 0) == 0;
+      if (ok) ++t.ok;
+      if (r->objects.empty()) ++t.empty;
+      if (m.expect == Expect::Invalid && (r->status != "invalid input" || !r->objects.empty() || r->table.found))
+      {
+        ++t.broken_promise;
+        fail(where + ": not refused (status '" + r->status + "', " + std::to_string(r->objects.size()) + " objects)");
+      }
+      if (m.expect == Expect::Valid && !ok)
+      {
+        ++t.broken_promise;
+        fail(where + ": a valid frame answered with status '" + r->status + "'");
+      }
+    }
+    if (i % 200 == 0)
+      for (std::size_t k = 0; k < pids.size(); ++k)
+        rep.pipelines[k].rss_max_kb = std::max(rep.pipelines[k].rss_max_kb, rssKb(pids[k]));
+    if (progress && opts.progress_every > 0 && (i + 1) % opts.progress_every == 0)
+    {
+      rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      progress(rep);
+    }
+  }
+  for (std::size_t k = 0; k < pids.size(); ++k)
+  {
+    if (!alive(pids[k]) && !rep.pipelines[k].crashed)
+    {
+      rep.pipelines[k].crashed = true;
+      fail(rep.pipelines[k].prefix + ": the manager died");
+    }
+    rep.pipelines[k].rss_end_kb = rssKb(pids[k]);
+    rep.pipelines[k].rss_max_kb = std::max(rep.pipelines[k].rss_max_kb, rep.pipelines[k].rss_end_kb);
+  }
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace fuzz
+}  // namespace tabletop

@@ -1,0 +1,68 @@
+/**
+ * \file message_fuzzer.h
+ * \brief Publishes a seeded stream of malformed and valid PointCloud2 messages (cloud_mutator.h)
+ * to pipelines already running (the chain, the composite) and checks their contract: no crash,
+ * every frame answered on <prefix>/objects with the input's header (an empty result for bad input)
+ * within a time limit. One message at a time: the next is sent when every pipeline answered (or
+ * the time limit passed), so no frame is dropped for being late.
+ */
+#pragma once
+
+#include <ros/ros.h>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "cloud_mutator.h"
+
+namespace tabletop
+{
+namespace fuzz
+{
+
+struct MessageFuzzOptions
+{
+  std::size_t messages = 300;
+  uint32_t seed = 1;
+  std::string input = "/fuzz/points";
+  std::vector<std::string> prefixes = {"/chain", "/composite"};  ///< results on <prefix>/objects
+  double timeout_s = 60.0;                                       ///< per message, for every pipeline's answer
+  std::size_t progress_every = 0;                                ///< > 0: the callback every that many messages
+};
+
+/// \brief One pipeline's totals.
+struct PipelineTotals
+{
+  std::string prefix, manager;
+  std::size_t answered = 0, ok = 0, empty = 0;
+  std::size_t missing = 0;         ///< frames without a result in time
+  std::size_t wrong_header = 0;    ///< results whose header was not the input's (late answers)
+  std::size_t broken_promise = 0;  ///< an Invalid mutant not refused, or a Valid frame not "ok"
+  bool crashed = false;            ///< its manager stopped answering
+  bool hung = false;               ///< alive, but 3 frames in a row without a result
+  long rss_start_kb = -1, rss_end_kb = -1, rss_max_kb = -1;
+};
+
+struct MessageFuzzReport
+{
+  std::size_t sent = 0, valid = 0, invalid = 0, any = 0;
+  std::vector<PipelineTotals> pipelines;
+  std::vector<std::string> failures;  ///< the first 50, one line each (message index, mutation, what went wrong)
+  double seconds = 0.0;
+  bool passed() const;
+  std::string summary() const;
+};
+
+/// \brief The PID of a node (its XML-RPC getPid), or -1.
+int nodePid(const std::string& node);
+/// \brief VmRSS of a process in kB, or -1.
+long rssKb(int pid);
+
+/// \brief Runs the stream. Waits (up to 60 s) for every pipeline to subscribe first.
+MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& opts,
+                                 const std::function<void(const MessageFuzzReport&)>& progress = {});
+
+}  // namespace fuzz
+}  // namespace tabletop

@@ -1,0 +1,241 @@
+// Counted drops in the chain (counted_drops.test, counted_drops_sim.test): on a machine loaded by
+// busy threads (started here, one per core), a 30 Hz stream with one slow frame (a 1.2 million
+// point cloud) through the chain in a manager with 4 worker threads. Once every step is idle, at
+// every step: frames in == frames done + frames dropped (each counted with its reason in the
+// step's "input queue" diagnostics), the first step got every frame sent, each later step every
+// frame the one before it finished, the last step's results are the ones received, and frames sent
+// == results + drops. The slow frame is answered, and no clock-jump reset is reported (the clock
+// did not jump). ~sim_time: this node publishes /clock (the .test sets /use_sim_time).
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <rosgraph_msgs/Clock.h>
+#include <rosgraph_msgs/Log.h>
+#include <tabletop_segmentation/ObjectArray.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../fuzz/cloud_mutator.h"
+
+namespace
+{
+
+const std::vector<std::string> kSteps = {"voxel_grid", "crop", "normals", "plane", "hull", "prism", "clusters"};
+
+struct QueueCounts
+{
+  uint64_t in = 0, done = 0, dropped = 0, stopped = 0, waiting = 0, busy = 0;
+  bool operator==(const QueueCounts& o) const
+  {
+    return in == o.in && done == o.done && dropped == o.dropped && stopped == o.stopped && waiting == o.waiting &&
+           busy == o.busy;
+  }
+};
+
+struct Observer
+{
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::set<ros::Time> results;
+  uint64_t result_count = 0;
+  std::map<std::string, QueueCounts> queues;  // step -> latest
+  uint64_t diagnostics_rounds = 0;
+  std::vector<std::string> clock_warnings;
+  ros::Subscriber objects, diagnostics, rosout;
+
+  explicit Observer(ros::NodeHandle& nh, const std::string& prefix)
+  {
+    objects =
+        nh.subscribe<tabletop_segmentation::ObjectArray>(prefix + "/objects", 1000,
+                                                         [this](const tabletop_segmentation::ObjectArray::ConstPtr& m)
+                                                         {
+                                                           std::lock_guard<std::mutex> lock(mutex);
+                                                           results.insert(m->header.stamp);
+                                                           ++result_count;
+                                                           cv.notify_all();
+                                                         });
+    diagnostics = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+        "/diagnostics", 1000,
+        [this, prefix](const diagnostic_msgs::DiagnosticArray::ConstPtr& a)
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          for (const auto& s : a->status)
+            for (const auto& step : kSteps)
+              if (s.name == prefix + "/" + step + ": input queue")
+              {
+                QueueCounts c;
+                for (const auto& kv : s.values)
+                {
+                  const uint64_t v = std::stoull(kv.value);
+                  if (kv.key == "frames in") c.in = v;
+                  if (kv.key == "frames done") c.done = v;
+                  if (kv.key.rfind("frames dropped (queue", 0) == 0 || kv.key == "frames dropped (superseded)")
+                    c.dropped = v;
+                  if (kv.key == "frames dropped (stopping)") c.stopped = v;
+                  if (kv.key == "frames waiting") c.waiting = v;
+                  if (kv.key == "frame in hand") c.busy = v;
+                }
+                queues[step] = c;
+                ++diagnostics_rounds;
+              }
+          cv.notify_all();
+        });
+    rosout = nh.subscribe<rosgraph_msgs::Log>("/rosout", 1000,
+                                              [this](const rosgraph_msgs::Log::ConstPtr& m)
+                                              {
+                                                std::lock_guard<std::mutex> lock(mutex);
+                                                if (m->msg.find("clock jumped") != std::string::npos)
+                                                  clock_warnings.push_back(m->name + ": " + m->msg);
+                                              });
+  }
+};
+
+}  // namespace
+
+TEST(CountedDrops, EveryFrameAnsweredOrCounted)
+{
+  ros::NodeHandle nh, pnh("~");
+  bool sim_time = false;
+  std::string prefix = "/chain";
+  pnh.param("sim_time", sim_time, false);
+  pnh.param<std::string>("prefix", prefix, prefix);
+  const auto seeds = tabletop::fuzz::makeCloudSeeds(18);
+  sensor_msgs::PointCloud2 normal = seeds.clouds[0], slow = seeds.huge;
+  normal.header.frame_id = slow.header.frame_id = "camera_rgb_optical_frame";
+
+  Observer obs(nh, prefix);
+  ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>("/drops/points", 200);
+  ros::Publisher clock = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  const ros::Time origin(1700000000, 0);
+  auto tick = [&](const ros::Time& t)
+  {
+    if (!sim_time) return;
+    rosgraph_msgs::Clock c;
+    c.clock = t;
+    clock.publish(c);
+  };
+  tick(origin);
+  for (int i = 0; i < 600 && pub.getNumSubscribers() == 0; ++i) ros::WallDuration(0.05).sleep();
+  ASSERT_GT(pub.getNumSubscribers(), 0u);
+
+  // The busy threads: one per core (at least two), spinning until the steps are idle again.
+  std::atomic<bool> busy{true};
+  std::vector<std::thread> spinners;
+  const unsigned cores = std::max(2u, std::thread::hardware_concurrency());
+  for (unsigned i = 0; i < cores; ++i)
+    spinners.emplace_back(
+        [&busy]
+        {
+          volatile uint64_t x = 0;
+          while (busy.load(std::memory_order_relaxed)) x = x + 1;
+        });
+
+  // Warm-up: frames until the chain answers one (all counted as sent).
+  uint64_t sent = 0;
+  ros::Time t = origin;
+  bool warm = false;
+  for (int i = 0; i < 60 && !warm; ++i)
+  {
+    t = origin + ros::Duration(0.5 * i);
+    tick(t);
+    sensor_msgs::PointCloud2 c = normal;
+    c.header.stamp = t;
+    pub.publish(c);
+    ++sent;
+    std::unique_lock<std::mutex> lock(obs.mutex);
+    warm = obs.cv.wait_for(lock, std::chrono::milliseconds(500), [&] { return obs.results.count(t) > 0; });
+  }
+  ASSERT_TRUE(warm) << "the chain never answered";
+
+  // The stream: 150 frames at 30 Hz, the 20th the slow one.
+  const ros::Time start = t + ros::Duration(1.0);
+  ros::Time slow_stamp;
+  ros::WallRate rate(30.0);
+  for (int i = 0; i < 150; ++i)
+  {
+    const ros::Time stamp = start + ros::Duration(i / 30.0);
+    tick(stamp);
+    sensor_msgs::PointCloud2 c = i == 20 ? slow : normal;
+    c.header.stamp = stamp;
+    if (i == 20) slow_stamp = stamp;
+    pub.publish(c);
+    ++sent;
+    rate.sleep();
+  }
+  // Idle: two diagnostics rounds in a row with the same counts, nothing waiting or in hand.
+  std::map<std::string, QueueCounts> final_counts;
+  {
+    std::map<std::string, QueueCounts> previous;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    std::unique_lock<std::mutex> lock(obs.mutex);
+    for (;;)
+    {
+      const uint64_t round = obs.diagnostics_rounds;
+      if (!obs.cv.wait_until(lock, until, [&] { return obs.diagnostics_rounds >= round + kSteps.size(); }))
+      {
+        final_counts = obs.queues;  // not idle in time: the checks below say where
+        break;
+      }
+      bool idle = obs.queues.size() == kSteps.size();
+      for (const auto& [step, c] : obs.queues) idle = idle && c.waiting == 0 && c.busy == 0;
+      if (idle && obs.queues == previous && obs.queues.at(kSteps.front()).in == sent)
+      {
+        final_counts = obs.queues;
+        break;
+      }
+      previous = obs.queues;
+      // Sim time: keep the clock going while the steps catch up (the stamps stay as sent).
+      if (sim_time)
+      {
+        lock.unlock();
+        tick(start + ros::Duration(5.0));
+        lock.lock();
+      }
+    }
+  }
+  busy = false;
+  for (auto& s : spinners) s.join();
+  ASSERT_EQ(final_counts.size(), kSteps.size()) << "no input queue diagnostics from every step";
+
+  std::lock_guard<std::mutex> lock(obs.mutex);
+  uint64_t drops = 0;
+  for (std::size_t k = 0; k < kSteps.size(); ++k)
+  {
+    const QueueCounts& c = final_counts.at(kSteps[k]);
+    SCOPED_TRACE(kSteps[k]);
+    EXPECT_EQ(c.in, c.done + c.dropped + c.stopped);
+    EXPECT_EQ(c.stopped, 0u);
+    if (k == 0)
+      EXPECT_EQ(c.in, sent) << "frames lost before the first step's queue";
+    else
+      EXPECT_EQ(c.in, final_counts.at(kSteps[k - 1]).done)
+          << "frames lost between " << kSteps[k - 1] << " and " << kSteps[k];
+    drops += c.dropped;
+  }
+  EXPECT_EQ(obs.result_count, final_counts.at(kSteps.back()).done);
+  EXPECT_EQ(obs.result_count, obs.results.size()) << "a frame answered twice";
+  EXPECT_EQ(sent, obs.result_count + drops);
+  EXPECT_EQ(obs.results.count(slow_stamp), 1u) << "the slow frame was not answered";
+  EXPECT_TRUE(obs.clock_warnings.empty()) << obs.clock_warnings.front();
+  std::printf("sent %llu, results %llu, drops %llu\n", static_cast<unsigned long long>(sent),
+              static_cast<unsigned long long>(obs.result_count), static_cast<unsigned long long>(drops));
+}
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_counted_drops");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  const int rc = RUN_ALL_TESTS();
+  ros::shutdown();
+  return rc;
+}
