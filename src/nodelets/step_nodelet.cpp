@@ -94,7 +94,19 @@ protected:
       table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
     }
     if (type_ == StepType::Prism) indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("indices");
-    if (final_) out_ = advertiseFinalOutputs();
+    if (final_)
+    {
+      // The final outputs as advertiseFinalOutputs() has them, with a publisher queue: roscpp's
+      // queue of 1 dropped results (without a count) for a listener over TCP that fell behind for
+      // a moment, as when the frames queued behind a slow one come out together. (roscpp keeps the
+      // queue size of a topic's first advertise, so these are advertised here, not re-advertised.)
+      out_.objects = advertise<tabletop_segmentation::ObjectArray>(*pnh_, "objects", kResultQueue);
+      out_.biggest = advertise<CloudMessage>(*pnh_, "biggest", kResultQueue);
+      out_.labels = advertise<sensor_msgs::PointCloud2>(*pnh_, "labels", kResultQueue);
+      out_.centroids = advertise<geometry_msgs::PoseArray>(*pnh_, "centroids", kResultQueue);
+      out_.biggest_centroid = advertise<geometry_msgs::PointStamped>(*pnh_, "biggest_centroid", kResultQueue);
+      out_.markers = advertise<visualization_msgs::MarkerArray>(*pnh_, "markers", kResultQueue);
+    }
   }
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override
@@ -129,6 +141,7 @@ protected:
 
 private:
   static constexpr int kTransportQueue = 100;
+  static constexpr int kResultQueue = 50;
 
   const char* dropReason() const
   {

@@ -67,9 +67,11 @@ struct Observer
         [this, prefix](const diagnostic_msgs::DiagnosticArray::ConstPtr& a)
         {
           std::lock_guard<std::mutex> lock(mutex);
+          // diagnostic_updater names a status "<node name without its leading slash>: <task>".
+          const std::string ns = prefix.substr(prefix.rfind('/', 0) == 0 ? 1 : 0);
           for (const auto& s : a->status)
             for (const auto& step : kSteps)
-              if (s.name == prefix + "/" + step + ": input queue")
+              if (s.name == ns + "/" + step + ": input queue")
               {
                 QueueCounts c;
                 for (const auto& kv : s.values)
@@ -154,6 +156,39 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
     warm = obs.cv.wait_for(lock, std::chrono::milliseconds(500), [&] { return obs.results.count(t) > 0; });
   }
   ASSERT_TRUE(warm) << "the chain never answered";
+  // Idle: two diagnostics rounds in a row with the same counts, nothing waiting or in hand, the
+  // first step having taken `first_in` frames. Returns the counts (also when not idle in time: the
+  // checks then say where).
+  auto waitIdle = [&](uint64_t first_in, const ros::Time& clock_at)
+  {
+    std::map<std::string, QueueCounts> previous;
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    std::unique_lock<std::mutex> lock(obs.mutex);
+    for (;;)
+    {
+      const uint64_t round = obs.diagnostics_rounds;
+      if (!obs.cv.wait_until(lock, until, [&] { return obs.diagnostics_rounds >= round + kSteps.size(); }))
+        return obs.queues;
+      bool idle = obs.queues.size() == kSteps.size();
+      for (const auto& [step, c] : obs.queues) idle = idle && c.waiting == 0 && c.busy == 0;
+      if (idle && obs.queues == previous && obs.queues.at(kSteps.front()).in == first_in) return obs.queues;
+      previous = obs.queues;
+      // Sim time: keep the clock going while the steps catch up (the stamps stay as sent).
+      lock.unlock();
+      tick(clock_at);
+      lock.lock();
+    }
+  };
+  // The counts once the warm-up is through: frames that came while the chain was still being loaded
+  // (published by a step before the next one subscribed) are not the stream's.
+  const std::map<std::string, QueueCounts> before = waitIdle(sent, t);
+  ASSERT_EQ(before.size(), kSteps.size()) << "no input queue diagnostics from every step";
+  uint64_t results_before = 0;
+  {
+    std::lock_guard<std::mutex> lock(obs.mutex);
+    results_before = obs.result_count;
+  }
+  const uint64_t warm_up = sent;
 
   // The stream: 150 frames at 30 Hz, the 20th the slow one.
   const ros::Time start = t + ros::Duration(1.0);
@@ -170,63 +205,42 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
     ++sent;
     rate.sleep();
   }
-  // Idle: two diagnostics rounds in a row with the same counts, nothing waiting or in hand.
-  std::map<std::string, QueueCounts> final_counts;
-  {
-    std::map<std::string, QueueCounts> previous;
-    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(120);
-    std::unique_lock<std::mutex> lock(obs.mutex);
-    for (;;)
-    {
-      const uint64_t round = obs.diagnostics_rounds;
-      if (!obs.cv.wait_until(lock, until, [&] { return obs.diagnostics_rounds >= round + kSteps.size(); }))
-      {
-        final_counts = obs.queues;  // not idle in time: the checks below say where
-        break;
-      }
-      bool idle = obs.queues.size() == kSteps.size();
-      for (const auto& [step, c] : obs.queues) idle = idle && c.waiting == 0 && c.busy == 0;
-      if (idle && obs.queues == previous && obs.queues.at(kSteps.front()).in == sent)
-      {
-        final_counts = obs.queues;
-        break;
-      }
-      previous = obs.queues;
-      // Sim time: keep the clock going while the steps catch up (the stamps stay as sent).
-      if (sim_time)
-      {
-        lock.unlock();
-        tick(start + ros::Duration(5.0));
-        lock.lock();
-      }
-    }
-  }
+  std::map<std::string, QueueCounts> final_counts = waitIdle(sent, start + ros::Duration(5.0));
   busy = false;
   for (auto& s : spinners) s.join();
   ASSERT_EQ(final_counts.size(), kSteps.size()) << "no input queue diagnostics from every step";
 
   std::lock_guard<std::mutex> lock(obs.mutex);
+  // What the stream did at each step: the counts since the warm-up.
+  auto delta = [&](const std::string& step)
+  {
+    QueueCounts d = final_counts.at(step);
+    const QueueCounts& b = before.at(step);
+    d.in -= b.in, d.done -= b.done, d.dropped -= b.dropped, d.stopped -= b.stopped;
+    return d;
+  };
+  const uint64_t stream = sent - warm_up, results = obs.result_count - results_before;
   uint64_t drops = 0;
   for (std::size_t k = 0; k < kSteps.size(); ++k)
   {
-    const QueueCounts& c = final_counts.at(kSteps[k]);
+    const QueueCounts c = delta(kSteps[k]);
     SCOPED_TRACE(kSteps[k]);
     EXPECT_EQ(c.in, c.done + c.dropped + c.stopped);
     EXPECT_EQ(c.stopped, 0u);
     if (k == 0)
-      EXPECT_EQ(c.in, sent) << "frames lost before the first step's queue";
+      EXPECT_EQ(c.in, stream) << "frames lost before the first step's queue";
     else
-      EXPECT_EQ(c.in, final_counts.at(kSteps[k - 1]).done)
-          << "frames lost between " << kSteps[k - 1] << " and " << kSteps[k];
+      EXPECT_EQ(c.in, delta(kSteps[k - 1]).done) << "frames lost between " << kSteps[k - 1] << " and " << kSteps[k];
     drops += c.dropped;
   }
-  EXPECT_EQ(obs.result_count, final_counts.at(kSteps.back()).done);
+  EXPECT_EQ(results, delta(kSteps.back()).done) << "results lost after the last step";
   EXPECT_EQ(obs.result_count, obs.results.size()) << "a frame answered twice";
-  EXPECT_EQ(sent, obs.result_count + drops);
+  EXPECT_EQ(stream, results + drops);
   EXPECT_EQ(obs.results.count(slow_stamp), 1u) << "the slow frame was not answered";
+  EXPECT_GT(drops, 0u) << "nothing was dropped: the slow frame did not hold the chain up (no test of the counts)";
   EXPECT_TRUE(obs.clock_warnings.empty()) << obs.clock_warnings.front();
-  std::printf("sent %llu, results %llu, drops %llu\n", static_cast<unsigned long long>(sent),
-              static_cast<unsigned long long>(obs.result_count), static_cast<unsigned long long>(drops));
+  std::printf("stream %llu frames, results %llu, counted drops %llu\n", static_cast<unsigned long long>(stream),
+              static_cast<unsigned long long>(results), static_cast<unsigned long long>(drops));
 }
 
 int main(int argc, char** argv)
