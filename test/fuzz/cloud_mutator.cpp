@@ -92,6 +92,14 @@ bool hasXYZ(const PointCloud2& c)
   return fieldIndex(c, "x") >= 0 && fieldIndex(c, "y") >= 0 && fieldIndex(c, "z") >= 0;
 }
 
+/// stamp + seconds, kept inside what a ros::Time can hold (an earlier mutation may have put the
+/// stamp at an edge already; ros::Time throws outside it).
+ros::Time shiftedStamp(const ros::Time& stamp, double seconds)
+{
+  const double t = std::min(std::max(stamp.toSec() + seconds, 0.0), 4294967295.0);
+  return ros::Time(t);
+}
+
 /// Keeps only the first n points of an unorganized copy.
 void shrinkTo(PointCloud2& c, uint32_t n)
 {
@@ -384,9 +392,9 @@ void mutateOnce(PointCloud2& c, std::mt19937& rng, std::string& what, Expect& ex
       if (k < 5)
         c.header.stamp = stamps[k];
       else if (k == 5)
-        c.header.stamp = c.header.stamp - ros::Duration(uniform(rng, 0.001, 1000.0));  // back
+        c.header.stamp = shiftedStamp(c.header.stamp, -uniform(rng, 0.001, 1000.0));  // back
       else
-        c.header.stamp = c.header.stamp + ros::Duration(uniform(rng, 3600.0, 1e6));  // far ahead
+        c.header.stamp = shiftedStamp(c.header.stamp, uniform(rng, 3600.0, 1e6));  // far ahead
       what += " stamp " + std::to_string(c.header.stamp.sec) + "." + std::to_string(c.header.stamp.nsec);
       break;
     }

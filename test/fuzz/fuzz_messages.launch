@@ -3,9 +3,11 @@
 <launch>
   <arg name="messages" default="100000"/>
   <arg name="seed" default="1"/>
+  <arg name="first" default="0"/>
   <include file="$(find tabletop_segmentation)/test/fuzz/pipelines.launch"/>
   <node pkg="tabletop_segmentation" type="tabletop_fuzz_messages" name="fuzz_messages" output="screen" required="true">
     <param name="messages" value="$(arg messages)"/>
     <param name="seed" value="$(arg seed)"/>
+    <param name="first" value="$(arg first)"/>
   </node>
 </launch>

@@ -1,7 +1,8 @@
 // tabletop_fuzz_messages: the long run of the message fuzzer (message_fuzzer.h) against pipelines
 // already running (test/fuzz/fuzz_messages.launch, scripts/fuzz_messages). Private parameters:
 // ~messages (default 100000), ~seed (1), ~input (/fuzz/points), ~prefixes ([/chain, /composite]),
-// ~timeout (s per message, 60). Prints progress every 1000 messages and the report; exit 0 when
+// ~timeout (s per message, 60), ~first (0: the messages of the stream before it are generated,
+// not sent, to resume a run). Prints progress every 1000 messages and the report; exit 0 when
 // the contract held.
 #include <cstdio>
 
@@ -12,8 +13,10 @@ int main(int argc, char** argv)
   ros::init(argc, argv, "fuzz_messages");
   ros::NodeHandle nh, pnh("~");
   tabletop::fuzz::MessageFuzzOptions opts;
-  int messages = 100000, seed = 1;
+  int messages = 100000, seed = 1, first = 0;
   pnh.param("messages", messages, messages);
+  pnh.param("first", first, first);
+  opts.first = std::size_t(std::max(first, 0));
   pnh.param("seed", seed, seed);
   pnh.param("input", opts.input, opts.input);
   pnh.param("prefixes", opts.prefixes, opts.prefixes);

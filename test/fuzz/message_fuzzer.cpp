@@ -197,6 +197,7 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
   for (std::size_t i = 0; i < opts.messages && !stop && ros::ok(); ++i)
   {
     const CloudMutant m = mutateCloud(seeds, rng, i);
+    if (i < opts.first) continue;
     ++rep.sent;
     if (m.expect == Expect::Valid)
       ++rep.valid;

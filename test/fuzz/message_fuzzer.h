@@ -30,6 +30,7 @@ struct MessageFuzzOptions
   std::vector<std::string> prefixes = {"/chain", "/composite"};  ///< results on <prefix>/objects
   double timeout_s = 60.0;                                       ///< per message, for every pipeline's answer
   std::size_t progress_every = 0;                                ///< > 0: the callback every that many messages
+  std::size_t first = 0;  ///< the stream's messages before this one are generated, not sent (to resume a run)
 };
 
 /// \brief One pipeline's totals.
