@@ -3,13 +3,14 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl_conversions/pcl_conversions.h>
-#include <tabletop_segmentation/scene_generator.h>
 
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
 #include <cstring>
 #include <limits>
+
+#include "scene/scene_generator.h"
 
 namespace tabletop
 {
