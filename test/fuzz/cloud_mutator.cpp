@@ -250,6 +250,7 @@ void mutateOnce(PointCloud2& c, std::mt19937& rng, std::string& what, Expect& ex
       if (c.fields.empty()) break;
       PointField& f = c.fields[pick(rng, uint32_t(c.fields.size()))];
       static const uint32_t counts[] = {0u, 2u, 3u, 16u, 0xffffffffu};
+      relayout();  // may undo an earlier lie about this field (a huge count)
       f.count = counts[pick(rng, 5)];
       what += " field " + f.name + " count " + std::to_string(f.count);
       if (f.count == 0xffffffffu)
@@ -277,6 +278,7 @@ void mutateOnce(PointCloud2& c, std::mt19937& rng, std::string& what, Expect& ex
       what += " field " + f.name + " datatype " + std::to_string(f.datatype) + " -> " + std::to_string(t);
       // The first field of a name is the one read.
       const bool xyz = isXYZ(f.name) && fieldIndex(c, f.name) == int(k);
+      relayout();  // may undo an earlier lie about this field
       const bool changed = t != f.datatype;
       f.datatype = t;
       if (changed && (xyz || t == 0 || t > 8 || extentOf(c) > c.point_step))
