@@ -67,7 +67,14 @@ target_link_libraries(tabletop_pipeline_loader tabletop_nodelets ${catkin_LIBRAR
 set_target_properties(tabletop_pipeline_loader PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 add_dependencies(tabletop_nodes tabletop_pipeline_loader)
 
-install(TARGETS tabletop_nodelets tabletop_pipeline_loader ${TABLETOP_STANDALONE_TARGETS}
+# A nodelet manager that unloads its nodelets (and so their bonds) before it ends (the file's comment).
+add_executable(tabletop_manager src/nodelets/manager_main.cpp)
+target_include_directories(tabletop_manager PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(tabletop_manager ${catkin_LIBRARIES})
+set_target_properties(tabletop_manager PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+add_dependencies(tabletop_nodes tabletop_manager)
+
+install(TARGETS tabletop_nodelets tabletop_pipeline_loader tabletop_manager ${TABLETOP_STANDALONE_TARGETS}
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -138,5 +145,48 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_cloud_message test/nodelets/test_cloud_message.cpp)
   if(TARGET test_cloud_message)
     target_link_libraries(test_cloud_message tabletop_nodelets gtest_main)
+  endif()
+endif()
+
+# Fuzzers against the running pipelines (test/fuzz/): seeded malformed PointCloud2 streams
+# (tabletop_fuzz_messages is the long run, scripts/fuzz_messages; fuzz_messages.test a short one)
+# and random / extreme reconfigures of every server while frames flow (fuzz_params.test).
+if(TARGET tabletop_scene)
+  add_library(tabletop_message_fuzzer STATIC test/fuzz/cloud_mutator.cpp test/fuzz/message_fuzzer.cpp test/fuzz/param_fuzzer.cpp)
+  target_include_directories(tabletop_message_fuzzer PUBLIC include ${catkin_INCLUDE_DIRS})
+  target_link_libraries(tabletop_message_fuzzer PUBLIC tabletop_scene ${catkin_LIBRARIES} ${PCL_LIBRARIES})
+  add_dependencies(tabletop_message_fuzzer ${PROJECT_NAME}_generate_messages_cpp)
+  add_executable(tabletop_fuzz_messages test/fuzz/fuzz_messages_main.cpp)
+  target_link_libraries(tabletop_fuzz_messages tabletop_message_fuzzer)
+  set_target_properties(tabletop_fuzz_messages PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  if(CATKIN_ENABLE_TESTING)
+    add_rostest_gtest(test_fuzz_messages test/fuzz/fuzz_messages.test test/fuzz/test_fuzz_messages.cpp)
+    if(TARGET test_fuzz_messages)
+      target_link_libraries(test_fuzz_messages tabletop_message_fuzzer)
+      add_dependencies(test_fuzz_messages tabletop_nodelets tabletop_nodes)
+      set_target_properties(test_fuzz_messages PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+    endif()
+    # Every frame that enters the chain answered or counted as dropped, under load (wall and sim time).
+    add_rostest_gtest(test_counted_drops test/nodelets/counted_drops.test test/nodelets/test_counted_drops.cpp)
+    if(TARGET test_counted_drops)
+      target_link_libraries(test_counted_drops tabletop_message_fuzzer)
+      add_dependencies(test_counted_drops tabletop_nodelets tabletop_nodes)
+      set_target_properties(test_counted_drops PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+      add_rostest(test/nodelets/counted_drops_sim.test DEPENDENCIES test_counted_drops)
+    endif()
+    # Three start / stream / SIGINT cycles of the chain (scripts/shutdown_cycles; 100 is the long run).
+    catkin_add_gtest(test_shutdown_cycles test/nodelets/test_shutdown_cycles.cpp)
+    if(TARGET test_shutdown_cycles)
+      target_compile_definitions(test_shutdown_cycles PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                 TABLETOP_BUILD_DIR="${CMAKE_BINARY_DIR}")
+      target_link_libraries(test_shutdown_cycles gtest_main)
+      add_dependencies(test_shutdown_cycles tabletop_nodelets tabletop_nodes tabletop_make_scene)
+    endif()
+    add_rostest_gtest(test_fuzz_params test/fuzz/fuzz_params.test test/fuzz/test_fuzz_params.cpp)
+    if(TARGET test_fuzz_params)
+      target_link_libraries(test_fuzz_params tabletop_message_fuzzer)
+      add_dependencies(test_fuzz_params tabletop_nodelets tabletop_nodes)
+      set_target_properties(test_fuzz_params PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+    endif()
   endif()
 endif()
