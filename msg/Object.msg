@@ -18,6 +18,10 @@ geometry_msgs/Point aabb_max
 # Number of full-resolution points
 uint32 point_count
 
+# The surface it stands on: index into ObjectArray.surfaces (0 = the table; more with the plane
+# step's max_surfaces > 1). box_pose, aabb_min/max and the primitive refer to that surface's plane
+uint32 surface
+
 # Mean color (has_color) and mean intensity (has_intensity) of the points
 bool has_color
 std_msgs/ColorRGBA color

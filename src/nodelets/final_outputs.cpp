@@ -24,12 +24,18 @@ std::size_t largestObject(const std::vector<ObjectInfo>& objects)
 
 void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects,
                                  const TablePlane& plane, const TableHull& hull, const std::string& status,
-                                 long inlier_count,
+                                 long inlier_count, const MoreSurfaces& more,
                                  const std::function<void(tabletop_segmentation::ObjectArray&)>& decorate) const
 {
   auto array = boost::make_shared<tabletop_segmentation::ObjectArray>();
   array->header = header;
   array->table = toTableMessage(header, plane, hull, inlier_count);
+  if (plane.found)
+    array->surfaces.push_back(array->table);
+  if (plane.found && more.planes)
+    for (std::size_t k = 0; k < more.planes->size(); ++k)
+      array->surfaces.push_back(toTableMessage(
+          header, (*more.planes)[k], more.hulls && k < more.hulls->size() ? (*more.hulls)[k] : TableHull()));
   array->status = status;
   for (const auto& o : objects)
     array->objects.push_back(toObjectMessage(header, o));
@@ -57,14 +63,14 @@ void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vect
     point->point = toPoint(objects[largestObject(objects)].centroid);
   biggest_centroid.publish(point);
 
-  markers.publish(boost::make_shared<visualization_msgs::MarkerArray>(makeMarkers(header, objects, hull)));
+  markers.publish(boost::make_shared<visualization_msgs::MarkerArray>(makeMarkers(header, objects, hull, more.hulls)));
 }
 
 template <typename PointT>
 void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points,
                            const std::vector<uint32_t>& labels, const std::vector<ObjectInfo>& objects,
                            const TablePlane& plane, const TableHull& hull, const std::string& status,
-                           long inlier_count) const
+                           long inlier_count, const MoreSurfaces& more) const
 {
   auto biggest_cloud = boost::make_shared<pcl::PointCloud<PointT>>();
   if (points && !objects.empty() && biggest.getNumSubscribers() > 0)
@@ -84,7 +90,7 @@ void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<P
   if (planning)
     decorate = [&](tabletop_segmentation::ObjectArray& array)
     { planning->apply<PointT>(header, points.get(), labels, objects, hull, array); };
-  publishCommon(header, objects, plane, hull, status, inlier_count, decorate);
+  publishCommon(header, objects, plane, hull, status, inlier_count, more, decorate);
 }
 
 void FinalOutputs::publishEmpty(const std_msgs::Header& header, const std::string& status) const
@@ -95,7 +101,8 @@ void FinalOutputs::publishEmpty(const std_msgs::Header& header, const std::strin
 #define TABLETOP_INSTANTIATE_FINAL(T)                                                                                 \
   template void FinalOutputs::publish<T>(const std_msgs::Header&, const CloudConstPtr<T>&,                        \
                                          const std::vector<uint32_t>&, const std::vector<ObjectInfo>&,             \
-                                         const TablePlane&, const TableHull&, const std::string&, long) const;
+                                         const TablePlane&, const TableHull&, const std::string&, long,   \
+                                         const MoreSurfaces&) const;
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZ)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZRGB)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZI)

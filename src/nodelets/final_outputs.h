@@ -23,6 +23,13 @@
 namespace tabletop
 {
 
+/// \brief The surfaces after the table (plane max_surfaces > 1): entry k is surface k + 1. Null: none.
+struct MoreSurfaces
+{
+  const std::vector<TablePlane>* planes = nullptr;
+  const std::vector<TableHull>* hulls = nullptr;  ///< null or shorter: no hull for the rest
+};
+
 /// \brief The final outputs: ~objects, ~biggest, ~labels, ~centroids, ~biggest_centroid, ~markers.
 struct FinalOutputs
 {
@@ -40,18 +47,19 @@ struct FinalOutputs
 
   /// \brief Publishes all six for one frame. `points` is the cloud that `labels` (one per point,
   /// 0 = none) and the objects' indices refer to; it may be null (then: empty clouds). Always
-  /// publishes, also when there is no table or no object.
+  /// publishes, also when there is no table or no object. `more`: the other surfaces, after the
+  /// table in ObjectArray.surfaces and as marker namespaces surface_1, surface_2, ...
   template <typename PointT>
   void publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points, const std::vector<uint32_t>& labels,
                const std::vector<ObjectInfo>& objects, const TablePlane& plane, const TableHull& hull,
-               const std::string& status, long inlier_count = -1) const;
+               const std::string& status, long inlier_count = -1, const MoreSurfaces& more = {}) const;
 
   /// \brief Empty result for a frame whose input was unusable.
   void publishEmpty(const std_msgs::Header& header, const std::string& status) const;
 
 private:
   void publishCommon(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects, const TablePlane& plane,
-                     const TableHull& hull, const std::string& status, long inlier_count,
+                     const TableHull& hull, const std::string& status, long inlier_count, const MoreSurfaces& more,
                      const std::function<void(tabletop_segmentation::ObjectArray&)>& decorate) const;
 };
 

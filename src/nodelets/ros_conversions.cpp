@@ -148,6 +148,7 @@ tabletop_segmentation::Object toObjectMessage(const std_msgs::Header& header, co
   m.aabb_min = toPoint(o.aabb_min);
   m.aabb_max = toPoint(o.aabb_max);
   m.point_count = static_cast<uint32_t>(o.point_count);
+  m.surface = o.surface;
   m.has_color = o.has_color;
   m.color.r = o.r / 255.f;
   m.color.g = o.g / 255.f;
@@ -193,7 +194,7 @@ sensor_msgs::PointCloud2Ptr makeLabelCloud(const CloudMessage& points, const std
 }
 
 visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects,
-                                            const TableHull& hull)
+                                            const TableHull& hull, const std::vector<TableHull>* more_hulls)
 {
   visualization_msgs::MarkerArray array;
   visualization_msgs::Marker clear;
@@ -235,23 +236,31 @@ visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, cons
     text.text = std::to_string(o.label);
     array.markers.push_back(text);
   }
-  if (hull.valid())
+  // The table in green, the other surfaces in yellow, one namespace each (shown or hidden apart in RViz).
+  auto addOutline = [&](const TableHull& h, const std::string& ns, float red)
   {
+    if (!h.valid())
+      return;
     visualization_msgs::Marker outline;
     outline.header = header;
-    outline.ns = "table";
+    outline.ns = ns;
     outline.id = id++;
     outline.type = visualization_msgs::Marker::LINE_STRIP;
     outline.action = visualization_msgs::Marker::ADD;
     outline.pose.orientation.w = 1.0;
     outline.scale.x = 0.01;
+    outline.color.r = red;
     outline.color.g = 1.f;
     outline.color.a = 1.f;
-    for (const auto& v : hull.vertices)
+    for (const auto& v : h.vertices)
       outline.points.push_back(toPoint(v));
-    outline.points.push_back(toPoint(hull.vertices.front()));
+    outline.points.push_back(toPoint(h.vertices.front()));
     array.markers.push_back(outline);
-  }
+  };
+  addOutline(hull, "table", 0.f);
+  if (more_hulls)
+    for (std::size_t k = 0; k < more_hulls->size(); ++k)
+      addOutline((*more_hulls)[k], "surface_" + std::to_string(k + 1), 1.f);
   return array;
 }
 

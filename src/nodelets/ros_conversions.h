@@ -52,8 +52,9 @@ tabletop_segmentation::Object toObjectMessage(const std_msgs::Header& header, co
 /// points' size, else labels are 0).
 sensor_msgs::PointCloud2Ptr makeLabelCloud(const CloudMessage& points, const std::vector<uint32_t>& labels);
 
-/// \brief RViz markers for the objects (box + text) and the table outline; starts with DELETEALL.
+/// \brief RViz markers for the objects (box + text) and the table outline (namespace "table"), the
+/// other surfaces' outlines in namespaces "surface_1", "surface_2", ...; starts with DELETEALL.
 visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, const std::vector<ObjectInfo>& objects,
-                                            const TableHull& hull);
+                                            const TableHull& hull, const std::vector<TableHull>* more_hulls = nullptr);
 
 }  // namespace tabletop

@@ -183,7 +183,8 @@ private:
     prism_indices->indices.assign(result->above.begin(), result->above.end());
     prism_indices_pub_.publish(prism_indices);
 
-    out_.publish<PointT>(header, cloud, result->labels, result->objects, result->plane, result->hull, result->status);
+    out_.publish<PointT>(header, cloud, result->labels, result->objects, result->plane, result->hull, result->status,
+                         -1, MoreSurfaces{&result->more_planes, &result->more_hulls});
   }
 
   void publishEmpty(const std_msgs::Header& header)

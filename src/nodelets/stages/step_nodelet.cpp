@@ -258,7 +258,8 @@ private:
       finishFrame(frame);
       const TablePlane plane = frame.plane ? *frame.plane : TablePlane();
       const TableHull hull = frame.hull ? *frame.hull : TableHull();
-      out_.publish<PointT>(header, toBoost(frame.input), *frame.labels, *frame.objects, plane, hull, frame.status);
+      out_.publish<PointT>(header, toBoost(frame.input), *frame.labels, *frame.objects, plane, hull, frame.status, -1,
+                           MoreSurfaces{frame.more_planes.get(), frame.more_hulls.get()});
     }
     auto out = boost::make_shared<CloudMessage>();
     out->header = header;
