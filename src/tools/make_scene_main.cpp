@@ -57,7 +57,6 @@ struct Options
   int views = 0;
   int time_render = 0;
   int shelf = 0;
-  bool have_objects = false;
 };
 
 bool parseUnsigned(const std::string& s, unsigned long long max, unsigned long long& out)
