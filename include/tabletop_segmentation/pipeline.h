@@ -33,6 +33,10 @@ struct PipelineResult
   std::vector<std::vector<int>> clusters;  ///< indices into normals, largest first
   std::vector<uint32_t> labels;            ///< per input point: 0 or object label 1..N (full resolution)
   std::vector<ObjectInfo> objects;         ///< label i+1 is objects[i]
+  std::vector<Primitive> primitives;       ///< a primitives step's, one per object (empty without one)
+  Primitive table_primitive;               ///< a primitives step's table box (type None without one)
+  std::vector<TrackedId> ids;              ///< a track step's, one per object (empty without one)
+  std::vector<TriangleMesh> meshes;        ///< a mesh step's, one per object (empty without one)
   std::vector<StageTiming> timings;        ///< in list order (clusters add "labels" and "objects")
   double total_ms = 0.0;
   std::string status;                      ///< "ok", "ok (no objects)" or why the result is empty ("empty input", "no table: ...")

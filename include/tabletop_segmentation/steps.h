@@ -25,6 +25,7 @@
 #include <pcl/point_cloud.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/point_types.h>
+#include <tabletop_segmentation/result_steps.h>
 #include <tabletop_segmentation/stages.h>
 
 #include <cstdint>
@@ -47,12 +48,15 @@ struct StageTiming
 /// \brief What a frame carries, as bits: each step type declares what it needs and provides.
 enum Capability : unsigned
 {
-  kPoints = 1u << 0,     ///< a working cloud (every frame has one)
-  kNormals = 1u << 1,    ///< the working cloud has normals
-  kTable = 1u << 2,      ///< a table plane (its inliers index the working cloud)
-  kHull = 1u << 3,       ///< the table's convex hull
-  kSelection = 1u << 4,  ///< a selection of the working cloud (the points above the table)
-  kClusters = 1u << 5,   ///< objects: clusters, labels at full resolution, object properties
+  kPoints = 1u << 0,      ///< a working cloud (every frame has one)
+  kNormals = 1u << 1,     ///< the working cloud has normals
+  kTable = 1u << 2,       ///< a table plane (its inliers index the working cloud)
+  kHull = 1u << 3,        ///< the table's convex hull
+  kSelection = 1u << 4,   ///< a selection of the working cloud (the points above the table)
+  kClusters = 1u << 5,    ///< objects: clusters, labels at full resolution, object properties
+  kPrimitives = 1u << 6,  ///< a box or cylinder per object, the table's box
+  kIds = 1u << 7,         ///< a stable id and age per object
+  kMeshes = 1u << 8,      ///< a triangle mesh per object
 };
 
 /// \brief "points, normals, table" for a set of capability bits ("nothing" for none).
@@ -70,11 +74,15 @@ enum class StepType
   Hull,
   Prism,
   Clusters,
+  Primitives,
+  Track,
+  Mesh,
 };
 
 /// \brief One step's parameters: the alternative matches its StepType.
-using StepParams = std::variant<VoxelGridParams, CropParams, PassthroughParams, OutlierRemovalParams, NormalParams,
-                                PlaneParams, HullParams, PrismParams, ClusterParams>;
+using StepParams =
+    std::variant<VoxelGridParams, CropParams, PassthroughParams, OutlierRemovalParams, NormalParams, PlaneParams,
+                 HullParams, PrismParams, ClusterParams, PrimitiveStepParams, TrackStepParams, MeshStepParams>;
 
 /// \brief What the registry knows of a step type.
 struct StepTypeInfo
@@ -105,12 +113,20 @@ StepParams defaultStepParams(StepType type);
 /// test compares with this, and `tabletop_segment --list-steps` prints.
 std::string stepReferenceMarkdown();
 
+/// \brief What a step keeps from one frame to the next: the track step's ObjectTracker (step_run.cpp).
+struct StepState;
+/// \brief A new, empty StepState.
+std::shared_ptr<StepState> makeStepState();
+
 /// \brief One step of a list.
 struct Step
 {
   std::string name;  ///< unique in its list; the type's name unless given
   StepType type = StepType::VoxelGrid;
   StepParams params;
+  /// Shared by the copies of a step (a list copied per frame keeps its tracks); a new Step starts
+  /// empty. Thread-safe.
+  std::shared_ptr<StepState> state = makeStepState();
 
   const StepTypeInfo& info() const { return stepTypeInfo(type); }
 };
@@ -221,6 +237,11 @@ struct Frame
   Ptr<std::vector<uint32_t>> labels;            ///< per input point: 0 or object label 1..N
   Ptr<std::vector<ObjectInfo>> objects;         ///< label i+1 is objects[i]
 
+  Ptr<std::vector<Primitive>> primitives;  ///< set by a primitives step: one per object, in order
+  Ptr<Primitive> table_primitive;          ///< set by a primitives step: the table's box (None without a hull)
+  Ptr<std::vector<TrackedId>> ids;         ///< set by a track step: one per object, in order
+  Ptr<std::vector<TriangleMesh>> meshes;   ///< set by a mesh step: one per object, in order (may be empty meshes)
+
   std::string status = "ok";  ///< "ok", "ok (no objects)", or why the result is empty
   bool stopped = false;       ///< a step gave up (status says why); the remaining steps do nothing
   std::vector<StageTiming> timings;
@@ -242,7 +263,8 @@ struct Frame
   unsigned capabilities() const
   {
     return kPoints | (normals ? kNormals : 0u) | (plane ? kTable : 0u) | (hull ? kHull : 0u) |
-           (selection ? kSelection : 0u) | (clusters ? kClusters : 0u);
+           (selection ? kSelection : 0u) | (clusters ? kClusters : 0u) | (primitives ? kPrimitives : 0u) |
+           (ids ? kIds : 0u) | (meshes ? kMeshes : 0u);
   }
 };
 

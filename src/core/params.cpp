@@ -1,4 +1,5 @@
 #include <tabletop_segmentation/params.h>
+#include <tabletop_segmentation/result_steps.h>
 
 #include <yaml-cpp/yaml.h>
 
@@ -222,6 +223,46 @@ void validate(const PassthroughParams& p)
     fail("passthrough", "min", formatNumber(p.min), "is greater than passthrough.max " + formatNumber(p.max));
 }
 
+void validate(const PrimitiveStepParams& p)
+{
+  checkRanges("primitives", p);
+}
+void validate(const TrackStepParams& p)
+{
+  checkRanges("track", p);
+}
+void validate(const MeshStepParams& p)
+{
+  checkRanges("mesh", p);
+}
+
+PrimitiveParams PrimitiveStepParams::core() const
+{
+  PrimitiveParams c;
+  c.table_thickness = static_cast<float>(table_thickness);
+  c.outline_spacing = static_cast<float>(outline_spacing);
+  c.trim = static_cast<float>(trim);
+  return c;
+}
+
+TrackerParams TrackStepParams::core() const
+{
+  TrackerParams c;
+  c.max_distance = static_cast<float>(max_distance);
+  c.hold_frames = hold_frames;
+  return c;
+}
+
+MeshParams MeshStepParams::core() const
+{
+  MeshParams c;
+  c.max_edge = static_cast<float>(max_edge);
+  c.pixel_step = pixel_step;
+  c.search_radius = static_cast<float>(search_radius);
+  c.max_points = max_points;
+  return c;
+}
+
 void validate(const PipelineParams& p)
 {
   validate(p.voxel_grid);
@@ -292,6 +333,9 @@ TABLETOP_INSTANTIATE_PARAMS(PlaneParams)
 TABLETOP_INSTANTIATE_PARAMS(HullParams)
 TABLETOP_INSTANTIATE_PARAMS(PrismParams)
 TABLETOP_INSTANTIATE_PARAMS(ClusterParams)
+TABLETOP_INSTANTIATE_PARAMS(PrimitiveStepParams)
+TABLETOP_INSTANTIATE_PARAMS(TrackStepParams)
+TABLETOP_INSTANTIATE_PARAMS(MeshStepParams)
 #undef TABLETOP_INSTANTIATE_PARAMS
 
 PipelineParams loadParamsYaml(const std::string& path)

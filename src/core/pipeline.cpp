@@ -155,6 +155,10 @@ void TabletopPipeline::process(const std::shared_ptr<const pcl::PointCloud<Point
   take(f.clusters, out.clusters);
   take(f.labels, out.labels);
   take(f.objects, out.objects);
+  take(f.primitives, out.primitives);
+  take(f.table_primitive, out.table_primitive);
+  take(f.ids, out.ids);
+  take(f.meshes, out.meshes);
   out.timings = std::move(f.timings);
   out.status = f.status;
   out.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();

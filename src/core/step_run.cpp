@@ -7,11 +7,26 @@
 #include <tabletop_segmentation/work_budget.h>
 
 #include <chrono>
+#include <mutex>
 
 #include "point_access.h"
 
 namespace tabletop
 {
+
+struct StepState
+{
+  std::mutex mutex;
+  std::unique_ptr<ObjectTracker> tracker;  ///< the track step's, made at its first frame
+  std::string frame_id;                    ///< the frame its tracks are in
+  uint64_t stamp = 0;                      ///< the last frame's stamp (pcl: microseconds)
+};
+
+std::shared_ptr<StepState> makeStepState()
+{
+  return std::make_shared<StepState>();
+}
+
 namespace
 {
 
@@ -183,6 +198,32 @@ void clustersStep(Frame<PointT>& f, const ClusterParams& params)
   f.objects = objects;
 }
 
+/// Ids of the frame's objects from the step's tracker. Centroids are compared in the cloud's frame:
+/// another frame id, or a stamp going back (a bag played again), starts the tracks over.
+template <typename PointT>
+void trackStep(const Step& step, Frame<PointT>& f, const TrackStepParams& params)
+{
+  auto ids = std::make_shared<std::vector<TrackedId>>();
+  if (step.state)
+  {
+    StepState& st = *step.state;
+    std::lock_guard<std::mutex> lock(st.mutex);
+    const auto& h = f.input->header;
+    if (!st.tracker)
+      st.tracker = std::make_unique<ObjectTracker>(params.core());
+    else
+      st.tracker->setParams(params.core());  // live reconfiguration keeps the tracks
+    if (h.frame_id != st.frame_id || h.stamp < st.stamp)
+    {
+      st.tracker->reset();
+      st.frame_id = h.frame_id;
+    }
+    st.stamp = h.stamp;
+    *ids = st.tracker->update(*f.objects);
+  }
+  f.ids = ids;
+}
+
 template <typename PointT>
 void run(const Step& step, Frame<PointT>& f)
 {
@@ -295,6 +336,20 @@ void run(const Step& step, Frame<PointT>& f)
     }
     case StepType::Clusters:
       clustersStep(f, std::get<ClusterParams>(step.params));
+      break;
+    case StepType::Primitives:
+    {
+      const PrimitiveParams p = std::get<PrimitiveStepParams>(step.params).core();
+      f.primitives = std::make_shared<std::vector<Primitive>>(fitPrimitives(*f.input, *f.objects, p));
+      f.table_primitive = std::make_shared<Primitive>(f.hull ? tablePrimitive(*f.hull, p) : Primitive());
+      break;
+    }
+    case StepType::Track:
+      trackStep(step, f, std::get<TrackStepParams>(step.params));
+      break;
+    case StepType::Mesh:
+      f.meshes = std::make_shared<std::vector<TriangleMesh>>(
+          objectMeshes(*f.input, *f.objects, std::get<MeshStepParams>(step.params).core()));
       break;
   }
 }

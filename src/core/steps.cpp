@@ -33,15 +33,26 @@ const std::vector<StepTypeInfo> kTypes = {
     {StepType::Clusters, "clusters", nullptr, kPoints, kClusters, kClusters,
      "Euclidean clusters (of the selection, else of every point), split at creases; labels and objects "
      "at full resolution"},
+    {StepType::Primitives, "primitives", nullptr, kPoints | kClusters, kPrimitives, kPrimitives,
+     "Per object the box or upright cylinder that fits its full-resolution points better (residuals kept), and "
+     "the table as a thin box under its hull"},
+    {StepType::Track, "track", "ids", kPoints | kClusters, kIds, kIds,
+     "Stable object ids from frame to frame (nearest centroid within max_distance, in the cloud's frame) and "
+     "their age; tracks start over when the frame id changes or the stamp goes back"},
+    {StepType::Mesh, "mesh", "meshes", kPoints | kClusters, kMeshes, kMeshes,
+     "Per object a triangle mesh of its full-resolution points (the pixel grid for organized clouds, greedy "
+     "projection otherwise)"},
 };
 
-const char* const kCapabilityNames[] = {"points", "normals", "table", "hull", "selection", "clusters"};
+const char* const kCapabilityNames[] = {"points",   "normals",    "table", "hull",  "selection",
+                                        "clusters", "primitives", "ids",   "meshes"};
 
 std::string capabilityHint(unsigned missing)
 {
   if (missing & kNormals) return " (add a normals step before it)";
   if (missing & kTable) return " (add a plane step before it)";
   if (missing & kHull) return " (add a hull step before it)";
+  if (missing & kClusters) return " (add a clusters step before it)";
   return "";
 }
 
@@ -205,6 +216,12 @@ StepParams defaultStepParams(StepType type)
       return PrismParams();
     case StepType::Clusters:
       return ClusterParams();
+    case StepType::Primitives:
+      return PrimitiveStepParams();
+    case StepType::Track:
+      return TrackStepParams();
+    case StepType::Mesh:
+      return MeshStepParams();
   }
   return VoxelGridParams();
 }

@@ -212,25 +212,36 @@ int processOne(const tabletop::TabletopPipeline& pipeline, tabletop::ObjectTrack
                                using PointT = typename std::decay_t<decltype(typed)>::PointType;
                                tabletop::PipelineResult<PointT> r;
                                pipeline.process(typed, r);
-                               // Primitives and ids are computed when printed or written; meshes only for --meshes.
+                               // The list's primitives, track and mesh steps give theirs (timed with the
+                               // steps); without such a step, primitives and ids are computed when printed
+                               // or written, meshes only for --meshes.
+                               const unsigned provided = pipeline.steps().provides();
                                ExtraTimings extra;
-                               std::vector<tabletop::Primitive> prims;
-                               std::vector<tabletop::TrackedId> ids;
-                               if (verbose || !objects_out.empty())
+                               std::vector<tabletop::Primitive> prims = std::move(r.primitives);
+                               std::vector<tabletop::TrackedId> ids = std::move(r.ids);
+                               if ((verbose || !objects_out.empty()) && !(provided & tabletop::kPrimitives))
                                {
-                                 auto t0 = std::chrono::steady_clock::now();
+                                 const auto t0 = std::chrono::steady_clock::now();
                                  prims = tabletop::fitPrimitives(typed, r.objects);
                                  extra.primitives = msSince(t0);
-                                 t0 = std::chrono::steady_clock::now();
+                               }
+                               if ((verbose || !objects_out.empty()) && !(provided & tabletop::kIds))
+                               {
+                                 const auto t0 = std::chrono::steady_clock::now();
                                  ids = tracker.update(r.objects);
                                  extra.ids = msSince(t0);
                                }
                                std::vector<tabletop::TriangleMesh> meshes;
                                if (!meshes_dir.empty())
                                {
-                                 const auto t0 = std::chrono::steady_clock::now();
-                                 meshes = tabletop::objectMeshes(typed, r.objects);
-                                 extra.meshes = msSince(t0);
+                                 if (provided & tabletop::kMeshes)
+                                   meshes = std::move(r.meshes);
+                                 else
+                                 {
+                                   const auto t0 = std::chrono::steady_clock::now();
+                                   meshes = tabletop::objectMeshes(typed, r.objects);
+                                   extra.meshes = msSince(t0);
+                                 }
                                }
                                if (verbose) printResult(fs::path(input).filename().string(), cloud, r, prims, extra);
                                if (r.labels.size() != cloud.size())
