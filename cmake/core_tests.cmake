@@ -27,6 +27,7 @@ target_compile_definitions(test_core_steps PRIVATE TABLETOP_SOURCE_DIR="${PROJEC
 # The steps after the objects (primitives, track, mesh) in lists, one process and chains of frames.
 catkin_add_gtest(test_core_result_steps test/core/test_result_steps.cpp)
 target_link_libraries(test_core_result_steps tabletop_core gtest_main)
+target_compile_definitions(test_core_result_steps PRIVATE TABLETOP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # Single objects under the generator's stereo / ToF noise, and PCL's stereo mug scene (skips without ../shared).
 if(TARGET tabletop_scene AND TARGET tabletop_metrics AND TARGET tabletop_tools)

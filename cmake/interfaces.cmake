@@ -25,4 +25,7 @@ generate_dynamic_reconfigure_options(
   cfg/Clusters.cfg
   cfg/Passthrough.cfg
   cfg/OutlierRemoval.cfg
+  cfg/Primitives.cfg
+  cfg/Track.cfg
+  cfg/Mesh.cfg
 )

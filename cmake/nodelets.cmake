@@ -95,6 +95,8 @@ if(CATKIN_ENABLE_TESTING)
     add_dependencies(tests test_planning_outputs)
   endif()
   add_rostest(test/nodelets/segment_service.test DEPENDENCIES test_planning_outputs tabletop_nodelets ${PROJECT_NAME}_generate_messages)
+  # The same client against the chain, primitives / track / mesh as steps: ~segment and ~find_objects on its last step.
+  add_rostest(test/nodelets/segment_chain.test DEPENDENCIES test_planning_outputs tabletop_nodelets tabletop_pipeline_loader ${PROJECT_NAME}_generate_messages)
 
   # subscribeCloud() in one process (a master, no nodelet): both types handed over without a copy.
   add_rostest_gtest(test_cloud_subscriber test/nodelets/cloud_subscriber.test test/nodelets/test_cloud_subscriber.cpp)

@@ -52,6 +52,33 @@ void FrameStats::report(diagnostic_updater::DiagnosticStatusWrapper& stat)
 
 StageNodelet::~StageNodelet() = default;
 
+void StageNodelet::holdInput(bool on)
+{
+  boost::mutex::scoped_lock lock(connection_mutex_);
+  input_held_ = on;
+  bool listened = !lazy_;
+  for (const auto& pub : publishers_) listened = listened || pub.getNumSubscribers() > 0;
+  if (on && connection_status_ != nodelet_topic_tools::SUBSCRIBED)
+  {
+    subscribe();
+    connection_status_ = nodelet_topic_tools::SUBSCRIBED;
+  }
+  else if (!on && !listened && connection_status_ == nodelet_topic_tools::SUBSCRIBED)
+  {
+    unsubscribe();
+    connection_status_ = nodelet_topic_tools::NOT_SUBSCRIBED;
+  }
+}
+
+void StageNodelet::connectionCallback(const ros::SingleSubscriberPublisher& pub)
+{
+  {
+    boost::mutex::scoped_lock lock(connection_mutex_);
+    if (input_held_) return;  // subscribed until the waiting request ends (holdInput(false) decides then)
+  }
+  NodeletLazy::connectionCallback(pub);
+}
+
 void StageNodelet::onInit()
 {
   NodeletLazy::onInit();

@@ -12,8 +12,11 @@
 //   ~manager_timeout seconds to wait for the manager's services before giving up (default 30)
 //   ~step_params     a map of parameters every step gets (lazy, point_type, debug_addresses, ...)
 //   ~input_queue_size ~queue_size of the first step (default 5)
-//   ~outputs_public  true: the last step's final outputs in the namespace (objects, labels, ...),
-//                    not under the step's name (default true)
+//   ~outputs_public  true: the last step's final outputs in the namespace (objects, labels, ...,
+//                    collision_scene, mesh_markers, label_image), its ~segment service and its
+//                    ~find_objects action, not under the step's name (default true)
+// The last step gets the list in ~chain, to run a cloud given in a ~segment request through it, and
+// the chain's input in ~chain_input (named in the status of a request that timed out).
 #include <bondcpp/bond.h>
 #include <nodelet/NodeletLoad.h>
 #include <nodelet/NodeletUnload.h>
@@ -101,6 +104,11 @@ int main(int argc, char** argv)
     ros::NodeHandle step_nh(nh, step.name);
     step_nh.setParam("step_type", std::string(step.info().name));
     step_nh.setParam("final", i + 1 == list.size());
+    if (i + 1 == list.size())
+    {
+      step_nh.setParam("chain", list.toYaml());
+      step_nh.setParam("chain_input", input);  // what a ~segment request waits for, in its status
+    }
     if (have_common)
       for (auto it = common.begin(); it != common.end(); ++it) step_nh.setParam(it->first, it->second);
     if (i == 0) step_nh.setParam("queue_size", input_queue_size);
@@ -111,7 +119,10 @@ int main(int argc, char** argv)
     srv.request.remap_source_args.push_back(name + "/input");
     srv.request.remap_target_args.push_back(previous_output);
     if (outputs_public && i + 1 == list.size())
-      for (const char* topic : {"objects", "biggest", "labels", "centroids", "biggest_centroid", "markers"})
+      for (const char* topic :
+           {"objects", "biggest", "labels", "centroids", "biggest_centroid", "markers", "collision_scene",
+            "mesh_markers", "label_image", "segment", "find_objects/goal", "find_objects/cancel", "find_objects/status",
+            "find_objects/feedback", "find_objects/result"})
       {
         srv.request.remap_source_args.push_back(name + "/" + topic);
         srv.request.remap_target_args.push_back(nh.resolveName(topic));

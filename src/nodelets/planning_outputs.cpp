@@ -187,13 +187,22 @@ PlanningOutputs::PlanningOutputs(const PlanningParams& params) : params_(params)
 template <typename PointT>
 void PlanningOutputs::apply(const std_msgs::Header& header, const pcl::PointCloud<PointT>* points,
                             const std::vector<uint32_t>& labels, const std::vector<ObjectInfo>& objects,
-                            const TableHull& hull, tabletop_segmentation::ObjectArray& array)
+                            const TableHull& hull, tabletop_segmentation::ObjectArray& array, const StepResults& given)
 {
   const bool want_scene = collision_scene && collision_scene.getNumSubscribers() > 0;
   const bool want_meshes = mesh_markers && mesh_markers.getNumSubscribers() > 0;
   const bool want_image = label_image && label_image.getNumSubscribers() > 0;
   const bool have_points = points && array.objects.size() == objects.size();
-  if (params_.track_ids && array.objects.size() == objects.size())
+  const std::size_t n = array.objects.size();
+  if (given.ids && given.ids->size() == n)
+  {
+    for (std::size_t k = 0; k < n; ++k)
+    {
+      array.objects[k].id = (*given.ids)[k].id;
+      array.objects[k].age = (*given.ids)[k].age;
+    }
+  }
+  else if (params_.track_ids && array.objects.size() == objects.size())
   {
     std::lock_guard<std::mutex> lock(tracker_mutex_);
     if (header.frame_id != tracker_frame_ || header.stamp < last_stamp_)
@@ -209,7 +218,20 @@ void PlanningOutputs::apply(const std_msgs::Header& header, const pcl::PointClou
       array.objects[k].age = ids[k].age;
     }
   }
-  if ((params_.primitives || want_scene))
+  if (given.primitives && given.primitives->size() == n)
+  {
+    const Primitive table = given.table_primitive ? *given.table_primitive : Primitive();
+    array.table.primitive = toSolid(table);
+    array.table.primitive_pose = toPose(table.pose);
+    for (std::size_t k = 0; k < n; ++k)
+    {
+      const Primitive& p = (*given.primitives)[k];
+      array.objects[k].primitive = toSolid(p);
+      array.objects[k].primitive_pose = toPose(p.pose);
+      array.objects[k].primitive_residual = p.residual;
+    }
+  }
+  else if ((params_.primitives || want_scene))
   {
     const Primitive table = tablePrimitive(hull, params_.primitive);
     array.table.primitive = toSolid(table);
@@ -225,7 +247,11 @@ void PlanningOutputs::apply(const std_msgs::Header& header, const pcl::PointClou
       }
     }
   }
-  if ((params_.meshes || want_meshes) && have_points)
+  if (given.meshes && given.meshes->size() == n)
+  {
+    for (std::size_t k = 0; k < n; ++k) array.objects[k].mesh = toMesh((*given.meshes)[k]);
+  }
+  else if ((params_.meshes || want_meshes) && have_points)
   {
     const std::vector<TriangleMesh> meshes = objectMeshes(*points, objects, params_.mesh);
     for (std::size_t k = 0; k < meshes.size(); ++k) array.objects[k].mesh = toMesh(meshes[k]);
@@ -242,7 +268,7 @@ void PlanningOutputs::apply(const std_msgs::Header& header, const pcl::PointClou
 #define TABLETOP_INSTANTIATE_PLANNING(T)                                                                \
   template void PlanningOutputs::apply<T>(const std_msgs::Header&, const pcl::PointCloud<T>*,           \
                                           const std::vector<uint32_t>&, const std::vector<ObjectInfo>&, \
-                                          const TableHull&, tabletop_segmentation::ObjectArray&);
+                                          const TableHull&, tabletop_segmentation::ObjectArray&, const StepResults&);
 TABLETOP_INSTANTIATE_PLANNING(pcl::PointXYZ)
 TABLETOP_INSTANTIATE_PLANNING(pcl::PointXYZRGB)
 TABLETOP_INSTANTIATE_PLANNING(pcl::PointXYZI)

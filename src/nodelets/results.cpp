@@ -306,8 +306,8 @@ void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vect
 template <typename PointT>
 void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points,
                            const std::vector<uint32_t>& labels, const std::vector<ObjectInfo>& objects,
-                           const TablePlane& plane, const TableHull& hull, const std::string& status,
-                           long inlier_count) const
+                           const TablePlane& plane, const TableHull& hull, const std::string& status, long inlier_count,
+                           const StepResults& given) const
 {
   auto biggest_cloud = boost::make_shared<pcl::PointCloud<PointT>>();
   if (points && !objects.empty() && biggest.getNumSubscribers() > 0)
@@ -326,7 +326,10 @@ void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<P
   std::function<void(tabletop_segmentation::ObjectArray&)> decorate;
   if (planning)
     decorate = [&](tabletop_segmentation::ObjectArray& array)
-    { planning->apply<PointT>(header, points.get(), labels, objects, hull, array); };
+    { planning->apply<PointT>(header, points.get(), labels, objects, hull, array, given); };
+  else if (given.primitives || given.ids || given.meshes)
+    decorate = [&](tabletop_segmentation::ObjectArray& array)
+    { PlanningOutputs().apply<PointT>(header, points.get(), labels, objects, hull, array, given); };
   publishCommon(header, objects, plane, hull, status, inlier_count, decorate);
 }
 
@@ -336,9 +339,9 @@ void FinalOutputs::publishEmpty(const std_msgs::Header& header, const std::strin
 }
 
 #define TABLETOP_INSTANTIATE_FINAL(T)                                                                                 \
-  template void FinalOutputs::publish<T>(const std_msgs::Header&, const CloudConstPtr<T>&,                        \
-                                         const std::vector<uint32_t>&, const std::vector<ObjectInfo>&,             \
-                                         const TablePlane&, const TableHull&, const std::string&, long) const;
+  template void FinalOutputs::publish<T>(                                                                             \
+      const std_msgs::Header&, const CloudConstPtr<T>&, const std::vector<uint32_t>&, const std::vector<ObjectInfo>&, \
+      const TablePlane&, const TableHull&, const std::string&, long, const StepResults&) const;
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZ)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZRGB)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZI)

@@ -80,7 +80,7 @@ std::string SegmentService::checkTimeout(double timeout) const
 SegmentService::Outcome SegmentService::segmentGiven(const sensor_msgs::PointCloud2& cloud)
 {
   Outcome out;
-  const std::string why = checkPointCloud2(cloud);
+  const std::string why = refuse_given_.empty() ? checkPointCloud2(cloud) : refuse_given_;
   if (!why.empty())
   {
     out.status = "invalid request: " + why;

@@ -5,13 +5,19 @@
 // one. ~output: what the step made (the working cloud; plane: the table's inliers; hull: its
 // vertices; prism: the points above the table; clusters: the clustered points). Extras, lazily:
 // plane ~inliers ~model ~table; hull ~polygon ~table; prism ~indices. With ~final (the list's last
-// step) also the final outputs (~objects, ~labels, ~markers, ...), one set per frame.
+// step) also the final outputs (~objects, ~labels, ~markers, ...), one set per frame, the outputs a
+// robot uses directly (~collision_scene, ~mesh_markers, ~label_image: primitives, meshes and ids come
+// from the list's primitives, track and mesh steps) and the results on request: the ~segment
+// service and the ~find_objects action (segment_service.h). A cloud in a request runs through the
+// whole list here, with the parameters every step has now (~chain: the list, set by the loader).
 #include <geometry_msgs/PolygonStamped.h>
 #include <pcl_msgs/ModelCoefficients.h>
 #include <pcl_msgs/PointIndices.h>
+#include <ros/names.h>
 #include <tabletop_segmentation/nodelets/base.h>
 #include <tabletop_segmentation/nodelets/frames.h>
 #include <tabletop_segmentation/nodelets/results.h>
+#include <tabletop_segmentation/nodelets/segment_service.h>
 #include <tabletop_segmentation/steps.h>
 
 #include <pluginlib/class_list_macros.hpp>
@@ -53,6 +59,13 @@ constexpr PointLayout layoutOf()
 /// \brief One step of a list as a nodelet: the stage base around tabletop::runStep().
 class StepNodelet : public StageNodelet
 {
+public:
+  ~StepNodelet() override
+  {
+    segment_.stop();  // before the members its requests use go
+    out_.on_result = nullptr;
+  }
+
 protected:
   void initParams() override
   {
@@ -65,7 +78,11 @@ protected:
     name_ = full.substr(full.rfind('/') + 1);
     mark_out_ = name_ + "_out";
     type_ = info->type;
+    step_.name = name_;
+    step_.type = type_;  // (its state, the track step's tracks, lives as long as the nodelet)
     pnh_->param("final", final_, false);
+    pnh_->param<std::string>("chain", chain_, "");
+    pnh_->param<std::string>("chain_input", chain_input_, "");
     params_ = makeStepParamsRos(type_, name_, *pnh_, config_mutex_);
     StepParamsRos* raw = params_.get();
     startLater([raw] { raw->start(); });
@@ -89,7 +106,23 @@ protected:
       table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
     }
     if (type_ == StepType::Prism) indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("indices");
-    if (final_) out_ = advertiseFinalOutputs();
+    if (final_)
+    {
+      out_ = advertiseFinalOutputs();
+      auto planning = std::make_shared<PlanningOutputs>();  // the list's steps fill what is on
+      planning->collision_scene = advertiseOutput<visualization_msgs::MarkerArray>("collision_scene");
+      planning->mesh_markers = advertiseOutput<visualization_msgs::MarkerArray>("mesh_markers");
+      planning->label_image = advertiseOutput<sensor_msgs::Image>("label_image");
+      out_.planning = planning;
+      out_.on_result = [this](const tabletop_segmentation::ObjectArrayConstPtr& a) { segment_.onResult(a); };
+      if (chain_.empty())
+        segment_.refuseGivenClouds(pnh_->resolveName("chain") +
+                                   " is not set (the list this step ends): only requests without a cloud, for the "
+                                   "next one the chain gets");
+      segment_.start(
+          *pnh_, chain_input_.empty() ? pnh_->resolveName("input") : chain_input_,
+          [this](const CloudMessageConstPtr& m) { onGivenCloud(m); }, [this](bool on) { holdInput(on); });
+    }
   }
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override
@@ -110,9 +143,7 @@ private:
     FrameTimer timer(stats_);
     traceMark(name_.c_str(), msg->header);
     publishAddress(*msg, true);
-    Step step;
-    step.name = name_;
-    step.type = type_;
+    Step step = step_;
     step.params = params_->get();
     bool done = false;
     if (msg->frame)
@@ -182,7 +213,13 @@ private:
       finishFrame(frame);
       const TablePlane plane = frame.plane ? *frame.plane : TablePlane();
       const TableHull hull = frame.hull ? *frame.hull : TableHull();
-      out_.publish<PointT>(header, toBoost(frame.input), *frame.labels, *frame.objects, plane, hull, frame.status);
+      StepResults given;
+      given.primitives = frame.primitives.get();
+      given.table_primitive = frame.table_primitive.get();
+      given.ids = frame.ids.get();
+      given.meshes = frame.meshes.get();
+      out_.publish<PointT>(header, toBoost(frame.input), *frame.labels, *frame.objects, plane, hull, frame.status, -1,
+                           given);
     }
     auto out = boost::make_shared<CloudMessage>();
     out->header = header;
@@ -295,7 +332,46 @@ private:
     output_pub_.publish(CloudMessageConstPtr(out));
   }
 
+  /// A cloud of a ~segment request (on the service's thread): the steps of ~chain before this one
+  /// with the parameters in their namespaces now, then this step as for any frame, so that its
+  /// final outputs (and the request) get the result.
+  void onGivenCloud(const CloudMessageConstPtr& msg)
+  {
+    StepList list;
+    try
+    {
+      list = StepList::fromYaml(chain_, pnh_->resolveName("chain"));
+      readStepParams(ros::NodeHandle(ros::names::parentNamespace(pnh_->getNamespace())), list);
+      if (list.steps().back().name != name_ || list.steps().back().type != type_)
+        throw InvalidParameter(pnh_->resolveName("chain") + ": its last step is '" + list.steps().back().name +
+                               "', not this one ('" + name_ + "')");
+    }
+    catch (const std::exception& e)
+    {
+      warnFrame(std::string("~segment: ") + e.what());
+      out_.publishEmpty(msg->header, std::string("invalid chain: ") + e.what());
+      return;
+    }
+    Step step = step_;
+    step.params = params_->get();
+    AnyCloud in;
+    if (!resolveInput(*msg, in) || !visitInputTypes(in,
+                                                    [&](const auto& cloud)
+                                                    {
+                                                      using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
+                                                      auto frame = Frame<PointT>::begin(toStd(cloud));
+                                                      for (std::size_t i = 0; i + 1 < list.size(); ++i)
+                                                        runStep(list[i], frame);
+                                                      runAndPublish(step, std::move(frame), msg->header);
+                                                    }))
+      out_.publishEmpty(msg->header, "invalid input");
+  }
+
   std::string name_, mark_out_;  ///< the step's name; its latency-trace mark at the exit
+  Step step_;                    ///< name and type; its state lives from frame to frame
+  std::string chain_;            ///< ~chain: the list this step ends (YAML), for clouds given in requests
+  std::string chain_input_;      ///< ~chain_input: the chain's first input (for messages)
+  SegmentService segment_;       ///< ~segment, ~find_objects (the list's last step only)
   StepType type_ = StepType::VoxelGrid;
   bool final_ = false;
   std::unique_ptr<StepParamsRos> params_;

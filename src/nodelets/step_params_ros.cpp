@@ -3,11 +3,14 @@
 #include <tabletop_segmentation/ClustersConfig.h>
 #include <tabletop_segmentation/CropConfig.h>
 #include <tabletop_segmentation/HullConfig.h>
+#include <tabletop_segmentation/MeshConfig.h>
 #include <tabletop_segmentation/NormalsConfig.h>
 #include <tabletop_segmentation/OutlierRemovalConfig.h>
 #include <tabletop_segmentation/PassthroughConfig.h>
 #include <tabletop_segmentation/PlaneConfig.h>
+#include <tabletop_segmentation/PrimitivesConfig.h>
 #include <tabletop_segmentation/PrismConfig.h>
+#include <tabletop_segmentation/TrackConfig.h>
 #include <tabletop_segmentation/VoxelGridConfig.h>
 #include <yaml-cpp/yaml.h>
 
@@ -114,6 +117,12 @@ std::unique_ptr<StepParamsRos> makeStepParamsRos(StepType type, const std::strin
       return std::make_unique<StepParamsImpl<PrismParams, PrismConfig>>(name, nh, mutex);
     case StepType::Clusters:
       return std::make_unique<StepParamsImpl<ClusterParams, ClustersConfig>>(name, nh, mutex);
+    case StepType::Primitives:
+      return std::make_unique<StepParamsImpl<PrimitiveStepParams, PrimitivesConfig>>(name, nh, mutex);
+    case StepType::Track:
+      return std::make_unique<StepParamsImpl<TrackStepParams, TrackConfig>>(name, nh, mutex);
+    case StepType::Mesh:
+      return std::make_unique<StepParamsImpl<MeshStepParams, MeshConfig>>(name, nh, mutex);
   }
   throw InvalidParameter(name + ": unknown step type");
 }

@@ -40,6 +40,8 @@ protected:
     }
     viewpoint_.init(*nh_, *pnh_, getName());  // ~viewpoint_frame (unused when empty)
     steps_ = loadStepListParam(*pnh_);  // throws InvalidParameter naming the step
+    PlanningParams planning = readPlanningParams(*pnh_);  // throws InvalidParameter
+    appendDeprecatedSteps(planning);
     if (!layout_request_.automatic)
       steps_.check(layout_request_.layout);
     for (const auto& note : steps_.notes())
@@ -52,7 +54,7 @@ protected:
     }
     NODELET_INFO("pipeline: %s", steps_.describe().c_str());
     currentSteps();  // every step's parameters valid together
-    planning_ = std::make_shared<PlanningOutputs>(readPlanningParams(*pnh_));  // throws InvalidParameter
+    planning_ = std::make_shared<PlanningOutputs>(planning);
     // A misspelt key right in ~ (target_frme, a section clustres/) would be ignored: refuse it. Known
     // here: the nodelet's own parameters, the list, each step's namespace, the default list's stage
     // sections (a config for another list), and the planning outputs'.
@@ -90,6 +92,52 @@ protected:
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
+  /// ~primitives, ~track_ids and ~meshes (before the steps existed) append the step they stand for
+  /// to the list, named after the namespace of its parameters (~primitive/, ~tracker/, ~mesh/), so
+  /// old launch files keep working with one implementation; the list's own step wins.
+  void appendDeprecatedSteps(PlanningParams& planning)
+  {
+    struct Old
+    {
+      bool* on;
+      const char* param;
+      StepType type;
+      const char* name;
+      unsigned capability;
+    };
+    const Old olds[] = {{&planning.primitives, "~primitives", StepType::Primitives, "primitive", kPrimitives},
+                        {&planning.track_ids, "~track_ids", StepType::Track, "tracker", kIds},
+                        {&planning.meshes, "~meshes", StepType::Mesh, "mesh", kMeshes}};
+    for (const Old& old : olds)
+    {
+      if (!*old.on) continue;
+      *old.on = false;
+      const char* type = stepTypeInfo(old.type).name;
+      if (steps_.provides() & old.capability)
+      {
+        NODELET_WARN("%s is deprecated and ignored: ~pipeline has a %s step already", old.param, type);
+        continue;
+      }
+      NODELET_WARN(
+          "%s is deprecated: add a %s step to ~pipeline (- {name: %s, %s: {}}); appended one now, "
+          "its parameters in ~%s/",
+          old.param, type, old.name, type, old.name);
+      Step step;
+      step.type = old.type;
+      step.name = old.name;
+      step.params = defaultStepParams(old.type);
+      steps_.push_back(step);
+      try
+      {
+        steps_.check();
+      }
+      catch (const InvalidParameter& e)
+      {
+        throw InvalidParameter(std::string(old.param) + ": " + e.what());
+      }
+    }
+  }
+
   /// The list with the parameters in force (taken under the lock; checked together).
   StepList currentSteps()
   {
@@ -183,7 +231,17 @@ private:
     prism_indices->indices.assign(result->above.begin(), result->above.end());
     prism_indices_pub_.publish(prism_indices);
 
-    out_.publish<PointT>(header, cloud, result->labels, result->objects, result->plane, result->hull, result->status);
+    const unsigned provided = pipeline.steps().provides();
+    StepResults given;
+    if (provided & kPrimitives)
+    {
+      given.primitives = &result->primitives;
+      given.table_primitive = &result->table_primitive;
+    }
+    if (provided & kIds) given.ids = &result->ids;
+    if (provided & kMeshes) given.meshes = &result->meshes;
+    out_.publish<PointT>(header, cloud, result->labels, result->objects, result->plane, result->hull, result->status,
+                         -1, given);
   }
 
   void publishEmpty(const std_msgs::Header& header)
@@ -224,7 +282,6 @@ private:
   // ---- results a robot uses directly: ids, primitives, meshes, label image, ~segment ----
   std::shared_ptr<PlanningOutputs> planning_;
   SegmentService segment_;
-  bool input_held_ = false;  ///< a ~segment request waits for the next cloud: keep ~input subscribed
 
 public:
   ~TabletopSegmentationNodelet() override
@@ -244,35 +301,6 @@ private:
     segment_.start(
         *pnh_, pnh_->resolveName("input"), [this](const CloudMessageConstPtr& m) { onCloud(m); },
         [this](bool on) { holdInput(on); });
-  }
-
-  void holdInput(bool on)
-  {
-    boost::mutex::scoped_lock lock(connection_mutex_);
-    input_held_ = on;
-    bool listened = !lazy_;
-    for (const auto& pub : publishers_)
-      listened = listened || pub.getNumSubscribers() > 0;
-    if (on && connection_status_ != nodelet_topic_tools::SUBSCRIBED)
-    {
-      subscribe();
-      connection_status_ = nodelet_topic_tools::SUBSCRIBED;
-    }
-    else if (!on && !listened && connection_status_ == nodelet_topic_tools::SUBSCRIBED)
-    {
-      unsubscribe();
-      connection_status_ = nodelet_topic_tools::NOT_SUBSCRIBED;
-    }
-  }
-
-  void connectionCallback(const ros::SingleSubscriberPublisher& pub) override
-  {
-    {
-      boost::mutex::scoped_lock lock(connection_mutex_);
-      if (input_held_)
-        return;  // subscribed until the waiting request ends (holdInput(false) decides then)
-    }
-    StageNodelet::connectionCallback(pub);
   }
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override

@@ -247,3 +247,22 @@ TEST(ResultSteps, FramesWithoutObjectsGiveEmptyResults)
   EXPECT_TRUE(r.meshes.empty());
   EXPECT_EQ(r.table_primitive.type, tabletop::Primitive::Type::None);
 }
+
+TEST(ResultSteps, ShippedRobotListIsTheDefaultWithTheThreeSteps)
+{
+  const StepList list = StepList::fromFile(TABLETOP_SOURCE_DIR "/config/pipelines/robot.yaml");
+  const StepList defaults = StepList::defaults();
+  ASSERT_EQ(list.size(), defaults.size() + 3);
+  // The same steps with the same parameters first: the default list's YAML begins the robot list's.
+  const std::string yaml = list.toYaml(), head = defaults.toYaml();
+  EXPECT_EQ(yaml.substr(0, head.size()), head);
+  EXPECT_EQ(list[defaults.size()].type, StepType::Primitives);
+  EXPECT_EQ(list[defaults.size() + 1].type, StepType::Track);
+  EXPECT_EQ(list[defaults.size() + 2].type, StepType::Mesh);
+  tabletop::PipelineResult<pcl::PointXYZRGB> r;
+  tabletop::TabletopPipeline(list).process(scene().cloud, r);
+  EXPECT_EQ(r.status, "ok");
+  EXPECT_EQ(r.primitives.size(), r.objects.size());
+  EXPECT_EQ(r.ids.size(), r.objects.size());
+  EXPECT_EQ(r.meshes.size(), r.objects.size());
+}

@@ -3,11 +3,14 @@
 #include <tabletop_segmentation/ClustersConfig.h>
 #include <tabletop_segmentation/CropConfig.h>
 #include <tabletop_segmentation/HullConfig.h>
+#include <tabletop_segmentation/MeshConfig.h>
 #include <tabletop_segmentation/NormalsConfig.h>
 #include <tabletop_segmentation/OutlierRemovalConfig.h>
 #include <tabletop_segmentation/PassthroughConfig.h>
 #include <tabletop_segmentation/PlaneConfig.h>
+#include <tabletop_segmentation/PrimitivesConfig.h>
 #include <tabletop_segmentation/PrismConfig.h>
+#include <tabletop_segmentation/TrackConfig.h>
 #include <tabletop_segmentation/VoxelGridConfig.h>
 #include <tabletop_segmentation/nodelets/params_ros.h>
 #include <tabletop_segmentation/params.h>
@@ -141,6 +144,13 @@ TEST(ParamConsistency, OutlierRemoval)
 {
   checkStepType<tabletop_segmentation::OutlierRemovalConfig>(tabletop::StepType::OutlierRemoval);
 }
+
+TEST(ParamConsistency, Primitives)
+{
+  checkStepType<tabletop_segmentation::PrimitivesConfig>(tabletop::StepType::Primitives);
+}
+TEST(ParamConsistency, Track) { checkStepType<tabletop_segmentation::TrackConfig>(tabletop::StepType::Track); }
+TEST(ParamConsistency, Mesh) { checkStepType<tabletop_segmentation::MeshConfig>(tabletop::StepType::Mesh); }
 
 TEST(ParamConsistency, VoxelGrid) { checkStage<tabletop_segmentation::VoxelGridConfig>("voxel_grid"); }
 TEST(ParamConsistency, Crop) { checkStage<tabletop_segmentation::CropConfig>("crop"); }

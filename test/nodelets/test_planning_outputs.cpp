@@ -2,8 +2,9 @@
 // given cloud, the next published cloud, timeout, malformed requests), the primitives, ids and
 // meshes in the objects, ~collision_scene, ~mesh_markers and ~label_image (pixel for pixel the
 // labels cloud). The composite runs under /tabletop (launch/tabletop.launch composite:=true) with
-// ~primitives, ~track_ids and ~meshes on. Also the ~find_objects action: result, feedback, cancel. Every wait is on a
-// message or a call, with a timeout.
+// ~primitives, ~track_ids and ~meshes on (segment_service.test), or the chain with primitives, track
+// and mesh steps (segment_chain.test; ~action names its action). Also the ~find_objects action: result, feedback,
+// cancel. Every wait is on a message or a call, with a timeout.
 #include <actionlib/client/simple_action_client.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -353,7 +354,9 @@ TEST(Action, ReturnsReportsFeedbackAndCancels)
 {
   ros::NodeHandle nh;
   CloudPublisher pub(nh);
-  Client client("/tabletop/segmentation/find_objects", false);
+  std::string action;
+  ros::NodeHandle("~").param<std::string>("action", action, "/tabletop/segmentation/find_objects");
+  Client client(action, false);
   ASSERT_TRUE(client.waitForServer(ros::Duration(30.0)));
 
   // A given cloud: one feedback, succeeded with the scene's objects.

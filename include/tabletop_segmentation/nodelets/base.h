@@ -143,6 +143,11 @@ protected:
   /// \brief Runs `start` once every parameter of the nodelet proved valid (a reconfigure server).
   void startLater(std::function<void()> start) { starters_.push_back(std::move(start)); }
 
+  /// \brief Keeps the input subscribed while `on` (a ~segment request waits for the next cloud),
+  /// whoever listens; when it ends, lazy subscription decides again (unsubscribes when nobody listens).
+  void holdInput(bool on);
+  void connectionCallback(const ros::SingleSubscriberPublisher& pub) override;
+
   boost::recursive_mutex config_mutex_;  ///< shared by every reconfigure server of the nodelet
   LayoutRequest layout_request_;         ///< ~point_type
   bool approximate_sync_ = false;        ///< ~approximate_sync
@@ -154,6 +159,7 @@ private:
   [[noreturn]] void refuse(const std::string& why);
 
   std::vector<std::function<void()>> starters_;
+  bool input_held_ = false;  ///< holdInput(true): guarded by connection_mutex_
 
   bool debug_addresses_ = false;
   ros::Publisher address_pub_;

@@ -76,13 +76,13 @@ void readParams(const ros::NodeHandle& nh, P& p)
 
 /// \brief The plain ROS parameters (not the core's) that our stage nodelets read from their own
 /// namespace: StageNodelet's common ones, the tf2 gate's, the viewpoint's, the clusters stage's and a
-/// Step nodelet's (its type and whether it is the list's last).
+/// Step nodelet's (its type, whether it is the list's last, the list it ends, its ~segment wait).
 inline const std::vector<std::string>& nodeletParameterNames()
 {
   static const std::vector<std::string> names = {
       "lazy",         "point_type", "approximate_sync", "queue_size",      "debug_addresses",     "keep_buffers_mapped",
       "target_frame", "tf_timeout", "tf_cache_time",    "viewpoint_frame", "use_full_resolution", "voxel_grid_ns",
-      "prism_ns",     "step_type",  "final"};
+      "prism_ns",     "step_type",  "final",            "chain",           "chain_input",         "segment_timeout"};
   return names;
 }
 

@@ -1,11 +1,13 @@
 /**
  * \file planning_outputs.h
  * \brief What a robot's planner and 2D pipelines take from a result, on top of the objects: stable
- * ids, collision primitives, meshes, the label image. The composite nodelet owns one and hands it
- * to its FinalOutputs; everything here costs nothing while its parameter is off and nobody
+ * ids, collision primitives, meshes, the label image. The composite nodelet and the chain's last
+ * step own one and hand it to their FinalOutputs; what the list's primitives, track and mesh steps
+ * made (StepResults) is used as it is. Everything here costs nothing while it is off and nobody
  * subscribes to its topic.
  *
- * Parameters (private namespace of the nodelet):
+ * Parameters (private namespace of the nodelet; the composite turns the three switches into the
+ * steps they stand for and gives PlanningOutputs the rest, for its topics' subscribers):
  * - `~primitives` (bool, false): fill each Object's primitive (box or cylinder) and the Table's box
  * - `~primitive/table_thickness` (double, 0.02 m, > 0)
  * - `~track_ids` (bool, false): fill each Object's id and age (ObjectTracker, in the cloud's frame,
@@ -47,6 +49,16 @@ struct PlanningParams
   MeshParams mesh;
 };
 
+/// \brief What the list's primitives, track and mesh steps made for a frame (steps.h); null where
+/// the list has no such step. PlanningOutputs::apply() takes these instead of computing its own.
+struct StepResults
+{
+  const std::vector<Primitive>* primitives = nullptr;  ///< one per object
+  const Primitive* table_primitive = nullptr;
+  const std::vector<TrackedId>* ids = nullptr;        ///< one per object
+  const std::vector<TriangleMesh>* meshes = nullptr;  ///< one per object
+};
+
 /// \brief Reads PlanningParams from `pnh`. \throws InvalidParameter naming the bad one
 PlanningParams readPlanningParams(ros::NodeHandle& pnh);
 
@@ -76,10 +88,12 @@ public:
 
   /// \brief Adds what is switched on (or listened to) to `array` (its objects in the order of
   /// `objects`) and publishes the three topics when they have subscribers. `points` (may be
-  /// null) is the cloud that `labels` and the objects' indices refer to. Thread-safe.
+  /// null) is the cloud that `labels` and the objects' indices refer to. What `given` holds (the
+  /// list's steps made it) is used as it is, not computed again. Thread-safe.
   template <typename PointT>
   void apply(const std_msgs::Header& header, const pcl::PointCloud<PointT>* points, const std::vector<uint32_t>& labels,
-             const std::vector<ObjectInfo>& objects, const TableHull& hull, tabletop_segmentation::ObjectArray& array);
+             const std::vector<ObjectInfo>& objects, const TableHull& hull, tabletop_segmentation::ObjectArray& array,
+             const StepResults& given = StepResults());
 
 private:
   PlanningParams params_;

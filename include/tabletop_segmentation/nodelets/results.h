@@ -54,18 +54,19 @@ struct FinalOutputs
   ros::Publisher biggest_centroid;  ///< geometry_msgs/PointStamped (NaN when there is no object)
   ros::Publisher markers;           ///< visualization_msgs/MarkerArray: boxes, labels, table outline
 
-  /// Ids, primitives, meshes, label image (the composite's; null: none of them).
+  /// Ids, primitives, meshes, label image (the composite's and the chain's last step's; null: none).
   std::shared_ptr<PlanningOutputs> planning;
   /// Called with every ObjectArray published (the composite's ~segment service waits on it).
   std::function<void(const tabletop_segmentation::ObjectArrayConstPtr&)> on_result;
 
   /// \brief Publishes all six for one frame. `points` is the cloud that `labels` (one per point,
   /// 0 = none) and the objects' indices refer to; it may be null (then: empty clouds). Always
-  /// publishes, also when there is no table or no object.
+  /// publishes, also when there is no table or no object. `given`: what the list's primitives, track
+  /// and mesh steps made (into the ObjectArray as they are).
   template <typename PointT>
   void publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points, const std::vector<uint32_t>& labels,
                const std::vector<ObjectInfo>& objects, const TablePlane& plane, const TableHull& hull,
-               const std::string& status, long inlier_count = -1) const;
+               const std::string& status, long inlier_count = -1, const StepResults& given = StepResults()) const;
 
   /// \brief Empty result for a frame whose input was unusable.
   void publishEmpty(const std_msgs::Header& header, const std::string& status) const;

@@ -1,6 +1,6 @@
 /**
  * \file segment_service.h
- * \brief Results on request for the composite nodelet: the `~segment` service
+ * \brief Results on request for the composite nodelet and the chain's last step: the `~segment` service
  * (tabletop_segmentation/Segment) and the `~find_objects` action (tabletop_segmentation/FindObjects):
  * the result of a cloud given in the request, or of the next cloud(s) that arrive on ~input.
  *
@@ -46,6 +46,10 @@ public:
   /// \brief Stops serving (waiting requests end with a timeout status).
   void stop();
 
+  /// \brief Refuses requests that hold a cloud, with the status "invalid request: <why>" (the
+  /// chain's last step without the list it ends cannot run a cloud through it). "" serves them.
+  void refuseGivenClouds(const std::string& why) { refuse_given_ = why; }
+
   /// \brief Every result the nodelet publishes (FinalOutputs::on_result).
   void onResult(const tabletop_segmentation::ObjectArrayConstPtr& result);
 
@@ -72,6 +76,7 @@ private:
   Process process_;
   HoldInput hold_;
   std::string input_topic_;
+  std::string refuse_given_;
   double default_timeout_ = 5.0;
   ros::CallbackQueue queue_;
   std::unique_ptr<ros::NodeHandle> nh_;
