@@ -7,9 +7,6 @@
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
 #include <sys/wait.h>
-#include "tools/cloud_file_check.h"
-#include "tools/cloud_io.h"
-#include "tools/eval.h"
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -25,6 +22,10 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "tools/cloud_file_check.h"
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
 
 #ifndef TABLETOP_SEGMENT_EXE
 #error "TABLETOP_SEGMENT_EXE must be defined to the tabletop_segment executable"

@@ -1,10 +1,11 @@
 // Unit tests of the segmentation accuracy metric on hand-made label sets.
 #include <gtest/gtest.h>
-#include "tools/metrics.h"
 
 #include <cstdint>
 #include <stdexcept>
 #include <vector>
+
+#include "tools/metrics.h"
 
 namespace
 {

@@ -1,12 +1,13 @@
 // Accuracy of the default pipeline on the mOSD learn set, through the same loop as tabletop_eval.
 // Skips when the data set is absent (it is not part of the repository).
 #include <gtest/gtest.h>
-#include "tools/eval.h"
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+
+#include "tools/eval.h"
 
 #ifndef TABLETOP_DEFAULT_MOSD_DIR
 #error "TABLETOP_DEFAULT_MOSD_DIR must be defined"
@@ -48,8 +49,7 @@ TEST(MosdAccuracy, DefaultConfigOnLearnSet)
   // The default list gave the fixed pipeline's labels exactly (137adf78512fba2c at 8e220ff); the
   // seed-independent plane search with its next-plane fallback then moved them to this value. A
   // change that moves labels on purpose sets the new value from tabletop_eval's "labels hash" line.
-  if (rep.scenes.size() == 45)
-    EXPECT_EQ(rep.labels_hash, 0x8d97c04aaf8416d6ull) << "the default list's labels changed";
+  if (rep.scenes.size() == 45) EXPECT_EQ(rep.labels_hash, 0x8d97c04aaf8416d6ull) << "the default list's labels changed";
 }
 
 }  // namespace

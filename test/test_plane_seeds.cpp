@@ -4,13 +4,14 @@
 // By default a short set of seeds runs (0 and the seeds that once lost a table: 12, 22, plus 5).
 // The full sweep is its own slow command: TABLETOP_PLANE_SEEDS=30 test_plane_seeds (seeds 0..30).
 #include <gtest/gtest.h>
-#include "tools/eval.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+
+#include "tools/eval.h"
 
 #ifndef TABLETOP_DEFAULT_MOSD_DIR
 #error "TABLETOP_DEFAULT_MOSD_DIR must be defined"

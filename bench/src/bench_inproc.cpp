@@ -12,12 +12,6 @@
  * count as dropped) or back to back (--rate 0). Latency = finish time - the frame's due time.
  * Per-frame records go to --frames-out (CSV); one summary line "key=value ..." to stdout.
  */
-#include "bench_common.h"
-
-#include "tools/cloud_io.h"
-#include <tabletop_segmentation/params.h>
-#include <tabletop_segmentation/pipeline.h>
-
 #include <pcl/common/io.h>
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/filters/passthrough.h>
@@ -29,6 +23,8 @@
 #include <pcl/segmentation/extract_polygonal_prism_data.h>
 #include <pcl/segmentation/sac_segmentation.h>
 #include <pcl/surface/convex_hull.h>
+#include <tabletop_segmentation/params.h>
+#include <tabletop_segmentation/pipeline.h>
 
 #include <cmath>
 #include <cstdio>
@@ -40,6 +36,9 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "bench_common.h"
+#include "tools/cloud_io.h"
 
 namespace
 {
@@ -223,26 +222,38 @@ Options parse(int argc, char** argv)
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
-    auto next = [&]() -> std::string {
+    auto next = [&]() -> std::string
+    {
       if (i + 1 >= argc) throw std::invalid_argument(a + " needs a value");
       return argv[++i];
     };
-    if (a == "--system") o.system = next();
-    else if (a == "--scenes") o.scenes = next();
-    else if (a == "--config") o.config = next();
-    else if (a == "--frames") o.frames = std::stoi(next());
-    else if (a == "--warmup") o.warmup = std::stoi(next());
-    else if (a == "--rate") o.rate = std::stod(next());
-    else if (a == "--frames-out") o.frames_out = next();
-    else if (a == "--rss-out") o.rss_out = next();
-    else if (a == "--rss-every") o.rss_every = std::stoi(next());
-    else if (a == "--max-scenes") o.max_scenes = std::stoi(next());
+    if (a == "--system")
+      o.system = next();
+    else if (a == "--scenes")
+      o.scenes = next();
+    else if (a == "--config")
+      o.config = next();
+    else if (a == "--frames")
+      o.frames = std::stoi(next());
+    else if (a == "--warmup")
+      o.warmup = std::stoi(next());
+    else if (a == "--rate")
+      o.rate = std::stod(next());
+    else if (a == "--frames-out")
+      o.frames_out = next();
+    else if (a == "--rss-out")
+      o.rss_out = next();
+    else if (a == "--rss-every")
+      o.rss_every = std::stoi(next());
+    else if (a == "--max-scenes")
+      o.max_scenes = std::stoi(next());
     else if (a == "--help" || a == "-h")
     {
       std::cout << kUsage;
       std::exit(0);
     }
-    else throw std::invalid_argument("unknown argument " + a);
+    else
+      throw std::invalid_argument("unknown argument " + a);
   }
   if (o.system != "core" && o.system != "pcl") throw std::invalid_argument("--system must be core or pcl");
   if (o.scenes.empty()) throw std::invalid_argument("--scenes is required");
@@ -267,7 +278,8 @@ int main(int argc, char** argv)
   namespace tb = tabletop::bench;
   try
   {
-    const tabletop::PipelineParams params = o.config.empty() ? tabletop::PipelineParams() : tabletop::loadParamsYaml(o.config);
+    const tabletop::PipelineParams params =
+        o.config.empty() ? tabletop::PipelineParams() : tabletop::loadParamsYaml(o.config);
     tabletop::PipelineParams core_params = params;
     core_params.normals.num_threads = 1;  // single-threaded by definition of this bench
     core_params.voxel_grid.num_threads = 1;
@@ -283,10 +295,12 @@ int main(int argc, char** argv)
       if (o.max_scenes > 0 && static_cast<int>(scenes.size()) >= o.max_scenes) break;
       const tabletop::LoadedCloud c = tabletop::loadCloud(path);
       Cloud::Ptr cloud(new Cloud);
-      tabletop::withTypedCloud(c, [&](const auto& typed) {
-        pcl::copyPointCloud(typed, *cloud);
-        return 0;
-      });
+      tabletop::withTypedCloud(c,
+                               [&](const auto& typed)
+                               {
+                                 pcl::copyPointCloud(typed, *cloud);
+                                 return 0;
+                               });
       Eigen::Vector3f axis(static_cast<float>(params.plane.axis_x), static_cast<float>(params.plane.axis_y),
                            static_cast<float>(params.plane.axis_z));
       if (o.system == "pcl")
@@ -303,7 +317,8 @@ int main(int argc, char** argv)
     StageTimes times;
     std::vector<uint32_t> labels;
     tabletop::PipelineResult<PointT> result;
-    auto run = [&](int scene) -> int {
+    auto run = [&](int scene) -> int
+    {
       if (o.system == "core")
       {
         pipeline.process(*scenes[scene], result);
@@ -369,10 +384,11 @@ int main(int argc, char** argv)
       for (const auto& s : rss) std::fprintf(f, "%d,%ld\n", s.first, s.second);
       std::fclose(f);
     }
-    std::printf("system=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld rss_end_kb=%ld "
-                "scenes=%zu",
-                o.system.c_str(), records.size(), dropped, wall, cpu, tb::processStatusKb(0, "VmHWM"), rss_start,
-                tb::processStatusKb(0, "VmRSS"), scenes.size());
+    std::printf(
+        "system=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld rss_end_kb=%ld "
+        "scenes=%zu",
+        o.system.c_str(), records.size(), dropped, wall, cpu, tb::processStatusKb(0, "VmHWM"), rss_start,
+        tb::processStatusKb(0, "VmRSS"), scenes.size());
     for (const std::string& name : times.order)
       std::printf(" stage_%s_ms=%.3f", name.c_str(), times.total_ms[name] / std::max(1, times.frames));
     std::printf("\n");

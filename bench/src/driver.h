@@ -33,26 +33,21 @@
  */
 #pragma once
 
-#include "bench_common.h"
-
-#include <tabletop_segmentation/ObjectArray.h>
-#include "tools/cloud_io.h"
-#include <tabletop_segmentation/pipeline.h>
-
+#include <malloc.h>
+#include <pcl/PCLPointCloud2.h>
 #include <pcl/common/io.h>
+#include <pcl/conversions.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <pcl_msgs/ModelCoefficients.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <std_msgs/UInt32.h>
-
-#include <pcl/PCLPointCloud2.h>
-#include <pcl/conversions.h>
+#include <tabletop_segmentation/ObjectArray.h>
+#include <tabletop_segmentation/pipeline.h>
 
 #include <algorithm>
 #include <atomic>
-#include <malloc.h>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -64,6 +59,9 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "bench_common.h"
+#include "tools/cloud_io.h"
 
 namespace tabletop
 {
@@ -116,45 +114,76 @@ Options parse(const std::vector<std::string>& args)
   for (std::size_t i = 0; i < args.size(); ++i)
   {
     const std::string& a = args[i];
-    auto next = [&]() -> std::string {
+    auto next = [&]() -> std::string
+    {
       if (i + 1 >= args.size()) throw std::invalid_argument(a + " needs a value");
       return args[++i];
     };
-    if (a == "--system") o.system = next();
-    else if (a == "--scenes") o.scenes = next();
-    else if (a == "--manager-pid") o.manager_pid = std::stoi(next());
-    else if (a == "--input") o.input = next();
-    else if (a == "--result") o.result = next();
-    else if (a == "--axis") o.axis = next();
-    else if (a == "--rate-frames") o.rate_frames = std::stoi(next());
-    else if (a == "--max-frames") o.max_frames = std::stoi(next());
-    else if (a == "--warmup") o.warmup = std::stoi(next());
-    else if (a == "--rate") o.rate = std::stod(next());
-    else if (a == "--timeout") o.timeout = std::stod(next());
-    else if (a == "--frames-out") o.frames_out = next();
-    else if (a == "--rss-out") o.rss_out = next();
-    else if (a == "--rss-every") o.rss_every = std::stoi(next());
-    else if (a == "--frame-id") o.frame_id = next();
-    else if (a == "--summary-out") o.summary_out = next();
-    else if (a == "--pair-input") o.pair_input = next();
-    else if (a == "--pair-result") o.pair_result = next();
-    else if (a == "--pair-pid") o.pair_pid = std::stoi(next());
-    else if (a == "--pair-frames") o.pair_frames = std::stoi(next());
-    else if (a == "--pair-names") o.pair_names = next();
-    else if (a == "--pair-block") o.pair_block = std::stoi(next());
-    else if (a == "--pair-run") o.pair_run = std::stoi(next());
-    else if (a == "--turn-topic") o.turn_topic = next();
-    else if (a == "--turn-id") o.turn_id = std::stoi(next());
-    else if (a == "--turn-name") o.turn_name = next();
-    else if (a == "--turn-frames") o.turn_frames = std::stoi(next());
-    else if (a == "--turn-run") o.turn_run = std::stoi(next());
-    else if (a == "--turn-block") o.turn_block = std::stoi(next());
+    if (a == "--system")
+      o.system = next();
+    else if (a == "--scenes")
+      o.scenes = next();
+    else if (a == "--manager-pid")
+      o.manager_pid = std::stoi(next());
+    else if (a == "--input")
+      o.input = next();
+    else if (a == "--result")
+      o.result = next();
+    else if (a == "--axis")
+      o.axis = next();
+    else if (a == "--rate-frames")
+      o.rate_frames = std::stoi(next());
+    else if (a == "--max-frames")
+      o.max_frames = std::stoi(next());
+    else if (a == "--warmup")
+      o.warmup = std::stoi(next());
+    else if (a == "--rate")
+      o.rate = std::stod(next());
+    else if (a == "--timeout")
+      o.timeout = std::stod(next());
+    else if (a == "--frames-out")
+      o.frames_out = next();
+    else if (a == "--rss-out")
+      o.rss_out = next();
+    else if (a == "--rss-every")
+      o.rss_every = std::stoi(next());
+    else if (a == "--frame-id")
+      o.frame_id = next();
+    else if (a == "--summary-out")
+      o.summary_out = next();
+    else if (a == "--pair-input")
+      o.pair_input = next();
+    else if (a == "--pair-result")
+      o.pair_result = next();
+    else if (a == "--pair-pid")
+      o.pair_pid = std::stoi(next());
+    else if (a == "--pair-frames")
+      o.pair_frames = std::stoi(next());
+    else if (a == "--pair-names")
+      o.pair_names = next();
+    else if (a == "--pair-block")
+      o.pair_block = std::stoi(next());
+    else if (a == "--pair-run")
+      o.pair_run = std::stoi(next());
+    else if (a == "--turn-topic")
+      o.turn_topic = next();
+    else if (a == "--turn-id")
+      o.turn_id = std::stoi(next());
+    else if (a == "--turn-name")
+      o.turn_name = next();
+    else if (a == "--turn-frames")
+      o.turn_frames = std::stoi(next());
+    else if (a == "--turn-run")
+      o.turn_run = std::stoi(next());
+    else if (a == "--turn-block")
+      o.turn_block = std::stoi(next());
     else if (a == "--help" || a == "-h")
     {
       std::cout << kUsage;
       std::exit(0);
     }
-    else throw std::invalid_argument("unknown argument " + a);
+    else
+      throw std::invalid_argument("unknown argument " + a);
   }
   if (o.system != "ours" && o.system != "pcl_ros") throw std::invalid_argument("--system must be ours or pcl_ros");
   if (o.scenes.empty() || o.manager_pid < 0) throw std::invalid_argument("--scenes and --manager-pid are required");
@@ -163,8 +192,9 @@ Options parse(const std::vector<std::string>& args)
   if (!o.pair_input.empty() &&
       (o.pair_result.empty() || o.pair_pid <= 0 || o.pair_frames < 1 || o.pair_block < 1 || o.pair_run < 1 ||
        o.pair_names.find(',') == std::string::npos || o.pair_input == o.input || o.pair_result == o.result))
-    throw std::invalid_argument("--pair-input needs --pair-result and --pair-pid of another system, "
-                                "--pair-frames, --pair-block and --pair-run >= 1, --pair-names A,B");
+    throw std::invalid_argument(
+        "--pair-input needs --pair-result and --pair-pid of another system, "
+        "--pair-frames, --pair-block and --pair-run >= 1, --pair-names A,B");
   if (!o.turn_topic.empty() &&
       ((o.turn_id != 0 && o.turn_id != 1) || o.turn_frames < 1 || o.turn_run < 1 || o.turn_block < 1))
     throw std::invalid_argument("--turn-topic needs --turn-id 0 or 1, --turn-frames, --turn-run and --turn-block >= 1");
@@ -177,7 +207,7 @@ struct Arrival
   double first = 0.0;  ///< monotonic seconds of the first result message
   double last = 0.0;   ///< ... of the last one
   int messages = 0;
-  int objects = 0;     ///< objects in the ObjectArray, or number of cluster clouds
+  int objects = 0;  ///< objects in the ObjectArray, or number of cluster clouds
 };
 
 /// \brief One line `key=v1;v2;...` (per-block figures of the interleaved phase).
@@ -207,10 +237,12 @@ public:
     {
       const tabletop::LoadedCloud c = tabletop::loadCloud(path);
       pcl::PointCloud<pcl::PointXYZRGB> cloud;
-      tabletop::withTypedCloud(c, [&](const auto& typed) {
-        pcl::copyPointCloud(typed, cloud);
-        return 0;
-      });
+      tabletop::withTypedCloud(c,
+                               [&](const auto& typed)
+                               {
+                                 pcl::copyPointCloud(typed, cloud);
+                                 return 0;
+                               });
       Eigen::Vector3f axis(0.f, -1.f, 0.f);
       if (o_.system == "pcl_ros")
       {
@@ -313,10 +345,11 @@ public:
   void summary(const std::string& system, const std::string& mode, std::size_t frames, int dropped, double wall,
                double cpu, long hwm, long rss_start, long rss_end)
   {
-    std::fprintf(out_, "system=%s mode=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld "
+    std::fprintf(out_,
+                 "system=%s mode=%s frames=%zu dropped=%d wall_s=%.4f cpu_s=%.4f vmhwm_kb=%ld rss_start_kb=%ld "
                  "rss_end_kb=%ld scenes=%zu late_messages=%d feeder_kb=%zu copies=%d\n",
-                 system.c_str(), mode.c_str(), frames, dropped, wall, cpu, hwm, rss_start, rss_end, clouds_.size(), late_,
-                 o_.manager_pid == 0 ? feeder_bytes_ / 1024 : std::size_t(0), copies_);
+                 system.c_str(), mode.c_str(), frames, dropped, wall, cpu, hwm, rss_start, rss_end, clouds_.size(),
+                 late_, o_.manager_pid == 0 ? feeder_bytes_ / 1024 : std::size_t(0), copies_);
     std::fflush(out_);
   }
   bool alive() const { return ros::ok() && !stop_; }
@@ -352,15 +385,18 @@ private:
     const std::string mine = o_.turn_topic + "/" + std::to_string(o_.turn_id);
     const std::string theirs = o_.turn_topic + "/" + std::to_string(1 - o_.turn_id);
     ros::Publisher done_pub = nh.advertise<std_msgs::UInt32>(mine, 1, true);
-    ros::Subscriber other_sub = nh.subscribe<std_msgs::UInt32>(
-        theirs, 10, boost::function<void(const std_msgs::UInt32::ConstPtr&)>([&](const std_msgs::UInt32::ConstPtr& m) {
-          {
-            std::lock_guard<std::mutex> lock(mutex_);
-            other = std::max<long>(other, m->data);
-          }
-          cv_.notify_all();
-        }));
-    auto say = [&](uint32_t turns_done) {
+    ros::Subscriber other_sub = nh.subscribe<std_msgs::UInt32>(theirs, 10,
+                                                               boost::function<void(const std_msgs::UInt32::ConstPtr&)>(
+                                                                   [&](const std_msgs::UInt32::ConstPtr& m)
+                                                                   {
+                                                                     {
+                                                                       std::lock_guard<std::mutex> lock(mutex_);
+                                                                       other = std::max<long>(other, m->data);
+                                                                     }
+                                                                     cv_.notify_all();
+                                                                   }));
+    auto say = [&](uint32_t turns_done)
+    {
       std_msgs::UInt32 m;
       m.data = turns_done;
       done_pub.publish(m);
@@ -503,7 +539,6 @@ private:
     summary(o_.system, mode, records.size(), dropped, end - t0, cpu, hwm, rss_start, rss_end);
   }
 
-
   /// Publishes frame number frame_counter_ (scene given); returns the frame number.
   int send(int scene)
   {
@@ -550,8 +585,7 @@ private:
   {
     const int frame = send(scene);
     std::unique_lock<std::mutex> lock(mutex_);
-    return cv_.wait_for(lock, std::chrono::duration<double>(o_.timeout),
-                        [&] { return arrivals_.count(frame) > 0; });
+    return cv_.wait_for(lock, std::chrono::duration<double>(o_.timeout), [&] { return arrivals_.count(frame) > 0; });
   }
 
   /// Frame number of a result stamp: the sent stamp at most 999 ms earlier with the same last
@@ -609,11 +643,11 @@ private:
   ros::Subscriber sub_;
   std::mutex mutex_;
   std::condition_variable cv_;
-  std::map<int64_t, int> pending_;                 // sent stamp (us) -> frame
-  std::vector<std::pair<int, double>> sent_;       // frame, publish time (measured frames)
-  std::map<int, Arrival> arrivals_;                // frame -> result arrival
+  std::map<int64_t, int> pending_;            // sent stamp (us) -> frame
+  std::vector<std::pair<int, double>> sent_;  // frame, publish time (measured frames)
+  std::map<int, Arrival> arrivals_;           // frame -> result arrival
   int frame_counter_ = 0;
-  int late_ = 0;                                   // result messages that matched no frame
+  int late_ = 0;  // result messages that matched no frame
 };
 
 /// \brief --pair-input: two systems of one kind, each in its own manager, closed loop, in turns of
@@ -680,7 +714,8 @@ inline int interleave(const Options& o, std::FILE* out)
     if (!frames_out.empty() && !writeFrames(frames_out, records[i]))
       throw std::runtime_error("cannot write " + frames_out);
     d[i]->summary(names[i], "interleaved", records[i].size(), dropped[i], wall, cpu,
-                  processStatusKb(d[i]->managerPid(), "VmHWM"), rss_start[i], processStatusKb(d[i]->managerPid(), "VmRSS"));
+                  processStatusKb(d[i]->managerPid(), "VmHWM"), rss_start[i],
+                  processStatusKb(d[i]->managerPid(), "VmRSS"));
   }
   printList(out, "interleaved blocks", blocks);
   return dropped[0] + dropped[1] == 2 * o.pair_frames ? 1 : 0;

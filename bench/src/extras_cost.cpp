@@ -4,8 +4,6 @@
 // next to the pipeline's own (same rule). Then the same as steps of a list: the default list and the
 // default list + primitives, track, mesh, run alternately on each scene (the machine's load changes
 // both alike), each step's own timing kept. ROS-free.
-#include "tools/cloud_io.h"
-#include "tools/eval.h"
 #include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/primitives.h>
@@ -19,6 +17,9 @@
 #include <limits>
 #include <string>
 #include <vector>
+
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
 
 namespace
 {

@@ -40,7 +40,10 @@
 
 namespace
 {
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double now()
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 double median(std::vector<double> v)
 {
@@ -54,8 +57,7 @@ void cpuTimes(unsigned long long& total, unsigned long long& steal)
   total = steal = 0;
   std::ifstream f("/proc/stat");
   std::string line;
-  if (!std::getline(f, line))
-    return;
+  if (!std::getline(f, line)) return;
   std::istringstream in(line);
   std::string cpu;
   in >> cpu;
@@ -64,8 +66,7 @@ void cpuTimes(unsigned long long& total, unsigned long long& steal)
   {
     if (k < 8)  // user nice system idle iowait irq softirq steal (guest is counted in user)
       total += v;
-    if (k == 7)
-      steal = v;
+    if (k == 7) steal = v;
   }
 }
 
@@ -74,8 +75,7 @@ bool sendAll(int fd, const char* p, std::size_t n)
   while (n > 0)
   {
     const ssize_t w = ::send(fd, p, n, 0);
-    if (w <= 0)
-      return false;
+    if (w <= 0) return false;
     p += w, n -= static_cast<std::size_t>(w);
   }
   return true;
@@ -86,8 +86,7 @@ bool recvAll(int fd, char* p, std::size_t n)
   while (n > 0)
   {
     const ssize_t r = ::recv(fd, p, n, 0);
-    if (r <= 0)
-      return false;
+    if (r <= 0) return false;
     p += r, n -= static_cast<std::size_t>(r);
   }
   return true;
@@ -100,8 +99,7 @@ std::vector<double> loopbackMs(int repeat)
   std::vector<double> out;
   constexpr std::size_t kMessage = 640 * 480 * 32;
   const int ls = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (ls < 0)
-    return out;
+  if (ls < 0) return out;
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
@@ -117,8 +115,7 @@ std::vector<double> loopbackMs(int repeat)
   if (cs < 0 || ::connect(cs, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0)
   {
     ::close(ls);
-    if (cs >= 0)
-      ::close(cs);
+    if (cs >= 0) ::close(cs);
     return out;
   }
   const int rs = ::accept(ls, nullptr, nullptr);
@@ -130,20 +127,19 @@ std::vector<double> loopbackMs(int repeat)
   }
   std::vector<char> sbuf(kMessage, 2), rbuf(kMessage);
   char go = 0;
-  std::thread sender([&] {
-    for (int r = 0; r < repeat + 1; ++r)
-    {
-      if (!recvAll(cs, &go, 1) || !sendAll(cs, sbuf.data(), kMessage))
-        return;
-    }
-  });
+  std::thread sender(
+      [&]
+      {
+        for (int r = 0; r < repeat + 1; ++r)
+        {
+          if (!recvAll(cs, &go, 1) || !sendAll(cs, sbuf.data(), kMessage)) return;
+        }
+      });
   for (int r = 0; r < repeat + 1; ++r)  // the first message warms the connection up, unmeasured
   {
     const double t = now();
-    if (!sendAll(rs, &go, 1) || !recvAll(rs, rbuf.data(), kMessage))
-      break;
-    if (r > 0)
-      out.push_back((now() - t) * 1e3);
+    if (!sendAll(rs, &go, 1) || !recvAll(rs, rbuf.data(), kMessage)) break;
+    if (r > 0) out.push_back((now() - t) * 1e3);
   }
   ::shutdown(rs, SHUT_RDWR);
   sender.join();
@@ -157,8 +153,7 @@ std::vector<double> wakeUs(int repeat)
 {
   std::vector<double> out;
   int ping[2], pong[2];
-  if (::pipe(ping) != 0)
-    return out;
+  if (::pipe(ping) != 0) return out;
   if (::pipe(pong) != 0)
   {
     ::close(ping[0]), ::close(ping[1]);
@@ -173,25 +168,25 @@ std::vector<double> wakeUs(int repeat)
     CPU_ZERO(&set);
     if (::sched_getaffinity(0, sizeof(set), &set) == 0)
       for (int c = 0; c < CPU_SETSIZE && cpus.size() < 2; ++c)
-        if (CPU_ISSET(c, &set))
-          cpus.push_back(c);
+        if (CPU_ISSET(c, &set)) cpus.push_back(c);
   }
-  auto pin = [&](int which) {
-    if (cpus.size() < 2)
-      return;
+  auto pin = [&](int which)
+  {
+    if (cpus.size() < 2) return;
     cpu_set_t one;
     CPU_ZERO(&one);
     CPU_SET(cpus[which], &one);
     ::pthread_setaffinity_np(::pthread_self(), sizeof(one), &one);
   };
   constexpr int kTrips = 2000;
-  std::thread echo([&] {
-    pin(1);
-    char c;
-    for (int k = 0; k < repeat * kTrips; ++k)
-      if (::read(ping[0], &c, 1) != 1 || ::write(pong[1], &c, 1) != 1)
-        return;
-  });
+  std::thread echo(
+      [&]
+      {
+        pin(1);
+        char c;
+        for (int k = 0; k < repeat * kTrips; ++k)
+          if (::read(ping[0], &c, 1) != 1 || ::write(pong[1], &c, 1) != 1) return;
+      });
   cpu_set_t before;
   const bool restore = ::pthread_getaffinity_np(::pthread_self(), sizeof(before), &before) == 0;
   pin(0);
@@ -202,18 +197,15 @@ std::vector<double> wakeUs(int repeat)
     for (int k = 0; k < kTrips; ++k)
     {
       const double t = now();
-      if (::write(ping[1], &c, 1) != 1 || ::read(pong[0], &c, 1) != 1)
-        break;
+      if (::write(ping[1], &c, 1) != 1 || ::read(pong[0], &c, 1) != 1) break;
       trips.push_back((now() - t) * 1e6);
     }
     out.push_back(median(trips));
   }
-  if (restore)
-    ::pthread_setaffinity_np(::pthread_self(), sizeof(before), &before);
+  if (restore) ::pthread_setaffinity_np(::pthread_self(), sizeof(before), &before);
   ::close(ping[1]);  // ends the echo thread's reads, should a trip have failed
   echo.join();
-  for (int fd : {ping[0], pong[0], pong[1]})
-    ::close(fd);
+  for (int fd : {ping[0], pong[0], pong[1]}) ::close(fd);
   return out;
 }
 }  // namespace

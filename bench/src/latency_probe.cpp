@@ -21,8 +21,14 @@
 namespace
 {
 std::atomic<bool> stop{false};
-void onSignal(int) { stop = true; }
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+void onSignal(int)
+{
+  stop = true;
+}
+double now()
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 }  // namespace
 
 int main(int argc, char** argv)
@@ -74,7 +80,7 @@ int main(int argc, char** argv)
       std::fflush(stdout);
     }
   }
-  std::printf("summary cpu=%d realtime=%d wakeups=%ld late_10ms=%ld late_50ms=%ld worst_ms=%.1f\n", cpu, realtime ? 1 : 0,
-              wakeups, late10, late50, worst);
+  std::printf("summary cpu=%d realtime=%d wakeups=%ld late_10ms=%ld late_50ms=%ld worst_ms=%.1f\n", cpu,
+              realtime ? 1 : 0, wakeups, late10, late50, worst);
   return 0;
 }

@@ -13,17 +13,16 @@
  */
 #pragma once
 
+#include <pcl/point_cloud.h>
+#include <ros/message_traits.h>
+#include <ros/serialization.h>
+#include <ros/time.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <std_msgs/Header.h>
 #include <tabletop_segmentation/point_types.h>
 
 #include <boost/make_shared.hpp>
 #include <boost/shared_ptr.hpp>
-#include <pcl/point_cloud.h>
-#include <ros/message_traits.h>
-#include <ros/serialization.h>
-#include <sensor_msgs/PointCloud2.h>
-#include <ros/time.h>
-#include <std_msgs/Header.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -47,8 +46,7 @@ inline void writeTraceLine(std::FILE* out, const char* mark, const std_msgs::Hea
 inline void traceMark(const char* mark, const std_msgs::Header& h)
 {
   static const bool on = std::getenv("TABLETOP_TRACE") != nullptr;
-  if (on)
-    writeTraceLine(stderr, mark, h);
+  if (on) writeTraceLine(stderr, mark, h);
 }
 
 template <typename PointT>
@@ -88,8 +86,7 @@ struct VoxelLineage
   VoxelLineage select(const std::vector<int>& kept) const
   {
     VoxelLineage out;
-    if (role != Role::voxels)
-      return out;
+    if (role != Role::voxels) return out;
     out = *this;
     auto m = boost::make_shared<std::vector<int>>(kept.size());
     for (std::size_t i = 0; i < kept.size(); ++i)
@@ -111,14 +108,14 @@ struct CloudMessage
 {
   CloudMessage() { track(true); }
   CloudMessage(const CloudMessage& other)
-    : header(other.header),
-      cloud(other.cloud),
-      raw(other.raw),
-      error(other.error),
-      decoded_layout(other.decoded_layout),
-      lineage(other.lineage),
-      frame(other.frame),
-      frame_layout(other.frame_layout)
+      : header(other.header),
+        cloud(other.cloud),
+        raw(other.raw),
+        error(other.error),
+        decoded_layout(other.decoded_layout),
+        lineage(other.lineage),
+        frame(other.frame),
+        frame_layout(other.frame_layout)
   {
     track(true);
   }
@@ -141,12 +138,12 @@ struct CloudMessage
   std_msgs::Header header;  ///< the exact ROS header of the frame (stamp to the nanosecond)
   AnyCloud cloud;           ///< the typed cloud, when it was produced in this process
   boost::shared_ptr<const sensor_msgs::PointCloud2> raw;  ///< set when it arrived serialized (unvalidated)
-  std::string error;        ///< set when the bytes could not even be read as a PointCloud2
+  std::string error;  ///< set when the bytes could not even be read as a PointCloud2
   /// >= 0 (a PointLayout) when the cloud arrived serialized and was decoded as it was read, straight
   /// from roscpp's buffer into `cloud` with the automatic layout (one copy of the bytes instead of
   /// two); `raw` then holds the PointCloud2's header and fields but not its bytes. -1 otherwise.
   int decoded_layout = -1;
-  VoxelLineage lineage;     ///< in process only (see VoxelLineage)
+  VoxelLineage lineage;  ///< in process only (see VoxelLineage)
   /// In process only: the step-list frame (tabletop::Frame<PointT>, steps.h) whose working cloud
   /// `cloud` is, for PointT of the PointLayout frame_layout; null when the cloud came over the wire
   /// or from a nodelet that is no step (the next step then starts a frame from the cloud).

@@ -45,12 +45,12 @@ struct ParamInfo
 /// are dropped and counted as invalid instead.
 struct VoxelGridParams
 {
-  bool enabled = true;          ///< false: every valid point passes through unchanged
-  double leaf_x = 0.01;         ///< cell edge along x, meters
-  double leaf_y = 0.01;         ///< cell edge along y, meters
-  double leaf_z = 0.01;         ///< cell edge along z, meters
-  int min_points_per_voxel = 1; ///< cells with fewer points are dropped
-  int num_threads = 0;          ///< threads of the stage (0 = all cores); the same voxels whatever the count
+  bool enabled = true;           ///< false: every valid point passes through unchanged
+  double leaf_x = 0.01;          ///< cell edge along x, meters
+  double leaf_y = 0.01;          ///< cell edge along y, meters
+  double leaf_z = 0.01;          ///< cell edge along z, meters
+  int min_points_per_voxel = 1;  ///< cells with fewer points are dropped
+  int num_threads = 0;           ///< threads of the stage (0 = all cores); the same voxels whatever the count
 
   template <class V>
   void visit(V&& v)
@@ -59,7 +59,8 @@ struct VoxelGridParams
     v(leaf_x, ParamInfo{"leaf_x", 0.001, 1.0, "m", "Voxel edge along x", nullptr});
     v(leaf_y, ParamInfo{"leaf_y", 0.001, 1.0, "m", "Voxel edge along y", nullptr});
     v(leaf_z, ParamInfo{"leaf_z", 0.001, 1.0, "m", "Voxel edge along z", nullptr});
-    v(min_points_per_voxel, ParamInfo{"min_points_per_voxel", 1, 100000, "points", "Voxels with fewer points are dropped", nullptr});
+    v(min_points_per_voxel,
+      ParamInfo{"min_points_per_voxel", 1, 100000, "points", "Voxels with fewer points are dropped", nullptr});
     v(num_threads, ParamInfo{"num_threads", 0, 64, "", "Threads of the stage (0 = all cores)", nullptr});
   }
 };
@@ -87,7 +88,8 @@ struct CropParams
     v(min_z, ParamInfo{"min_z", -1000, 1000, "m", "Box lower limit along z", nullptr});
     v(max_z, ParamInfo{"max_z", -1000, 1000, "m", "Box upper limit along z", nullptr});
     v(negative, ParamInfo{"negative", 0, 1, "", "Keep the points outside the box", nullptr});
-    v(keep_organized, ParamInfo{"keep_organized", 0, 1, "", "Removed points become NaN and the cloud keeps width x height", nullptr});
+    v(keep_organized,
+      ParamInfo{"keep_organized", 0, 1, "", "Removed points become NaN and the cloud keeps width x height", nullptr});
   }
 };
 
@@ -99,19 +101,21 @@ struct CropParams
 struct NormalParams
 {
   std::string method = "grid";
-  double radius = 0.02;            ///< meters, for "grid" and "radius"
-  int k = 16;                      ///< neighbours, for "knn"
-  int num_threads = 0;             ///< threads of the stage (0 = all cores); results do not depend on it
+  double radius = 0.02;                      ///< meters, for "grid" and "radius"
+  int k = 16;                                ///< neighbours, for "knn"
+  int num_threads = 0;                       ///< threads of the stage (0 = all cores); results do not depend on it
   bool use_full_resolution_surface = false;  ///< search neighbours in the full-resolution input
 
   template <class V>
   void visit(V&& v)
   {
-    v(method, ParamInfo{"method", 0, 0, "", "Neighbourhood: grid (spatial hash, radius), radius or knn (kd-tree)", "grid|radius|knn"});
+    v(method, ParamInfo{"method", 0, 0, "", "Neighbourhood: grid (spatial hash, radius), radius or knn (kd-tree)",
+                        "grid|radius|knn"});
     v(radius, ParamInfo{"radius", 0.002, 1.0, "m", "Neighbourhood radius for grid and radius", nullptr});
     v(k, ParamInfo{"k", 3, 1000, "points", "Neighbours for knn", nullptr});
     v(num_threads, ParamInfo{"num_threads", 0, 64, "", "Threads of the stage (0 = all cores)", nullptr});
-    v(use_full_resolution_surface, ParamInfo{"use_full_resolution_surface", 0, 1, "", "Search neighbours among the full-resolution points", nullptr});
+    v(use_full_resolution_surface, ParamInfo{"use_full_resolution_surface", 0, 1, "",
+                                             "Search neighbours among the full-resolution points", nullptr});
   }
 };
 
@@ -131,25 +135,30 @@ struct PlaneParams
   double normal_distance_weight = 0.1;               ///< 0..1, weight of the normal angle in the inlier distance
   int max_iterations = 200;
   double probability = 0.99;
-  int seed = 0;                                      ///< RANSAC random seed, for repeatable results
-  int min_inliers = 300;                             ///< fewer: no table
-  int max_surfaces = 1;  ///< horizontal surfaces at most: the table, then others with objects on them
+  int seed = 0;           ///< RANSAC random seed, for repeatable results
+  int min_inliers = 300;  ///< fewer: no table
+  int max_surfaces = 1;   ///< horizontal surfaces at most: the table, then others with objects on them
 
   template <class V>
   void visit(V&& v)
   {
-    v(axis_mode, ParamInfo{"axis_mode", 0, 0, "", "auto: estimate the up axis from the normals; fixed: use axis_x/y/z", "auto|fixed"});
+    v(axis_mode, ParamInfo{"axis_mode", 0, 0, "", "auto: estimate the up axis from the normals; fixed: use axis_x/y/z",
+                           "auto|fixed"});
     v(axis_x, ParamInfo{"axis_x", -1, 1, "", "Prior up axis, x component (cloud frame)", nullptr});
     v(axis_y, ParamInfo{"axis_y", -1, 1, "", "Prior up axis, y component (cloud frame)", nullptr});
     v(axis_z, ParamInfo{"axis_z", -1, 1, "", "Prior up axis, z component (cloud frame)", nullptr});
-    v(auto_axis_max_angle_deg, ParamInfo{"auto_axis_max_angle_deg", 0, 90, "deg", "auto: largest angle between the prior and the estimated axis", nullptr});
-    v(angle_tolerance_deg, ParamInfo{"angle_tolerance_deg", 0.1, 90, "deg", "Largest angle between the plane normal and the axis", nullptr});
+    v(auto_axis_max_angle_deg, ParamInfo{"auto_axis_max_angle_deg", 0, 90, "deg",
+                                         "auto: largest angle between the prior and the estimated axis", nullptr});
+    v(angle_tolerance_deg,
+      ParamInfo{"angle_tolerance_deg", 0.1, 90, "deg", "Largest angle between the plane normal and the axis", nullptr});
     v(distance_threshold, ParamInfo{"distance_threshold", 0.0005, 0.5, "m", "Inlier distance to the plane", nullptr});
-    v(normal_distance_weight, ParamInfo{"normal_distance_weight", 0, 1, "", "Weight of the normal angle in the inlier distance", nullptr});
+    v(normal_distance_weight,
+      ParamInfo{"normal_distance_weight", 0, 1, "", "Weight of the normal angle in the inlier distance", nullptr});
     v(max_iterations, ParamInfo{"max_iterations", 1, 100000, "", "RANSAC iterations at most", nullptr});
     v(probability, ParamInfo{"probability", 0.5, 0.99999, "", "RANSAC stops early at this confidence", nullptr});
     v(seed, ParamInfo{"seed", 0, 2147483647, "", "RANSAC random seed", nullptr});
-    v(min_inliers, ParamInfo{"min_inliers", 3, 10000000, "points", "A table needs at least this many inliers", nullptr});
+    v(min_inliers,
+      ParamInfo{"min_inliers", 3, 10000000, "points", "A table needs at least this many inliers", nullptr});
     v(max_surfaces,
       ParamInfo{"max_surfaces", 1, 8, "",
                 "Horizontal surfaces at most (the table first), each with its hull, prism and objects", nullptr});
@@ -200,13 +209,19 @@ struct ClusterParams
   void visit(V&& v)
   {
     v(tolerance, ParamInfo{"tolerance", 0.0005, 1.0, "m", "Largest gap between points of one object", nullptr});
-    v(min_cluster_size, ParamInfo{"min_cluster_size", 1, 100000000, "points", "Smallest object (downsampled points)", nullptr});
-    v(max_cluster_size, ParamInfo{"max_cluster_size", 1, 100000000, "points", "Largest object (downsampled points)", nullptr});
+    v(min_cluster_size,
+      ParamInfo{"min_cluster_size", 1, 100000000, "points", "Smallest object (downsampled points)", nullptr});
+    v(max_cluster_size,
+      ParamInfo{"max_cluster_size", 1, 100000000, "points", "Largest object (downsampled points)", nullptr});
     v(refine, ParamInfo{"refine", 0, 1, "", "Split touching and stacked objects at concave creases", nullptr});
-    v(concave_angle_deg, ParamInfo{"concave_angle_deg", 0, 180, "deg", "Refine: concave creases sharper than this separate objects", nullptr});
-    v(fold_angle_deg, ParamInfo{"fold_angle_deg", 0, 180, "deg", "Refine: folds sharper than this (cup rims) separate surfaces", nullptr});
-    v(boundary_radius, ParamInfo{"boundary_radius", 0.001, 0.2, "m", "Refine: neighbourhood searched for creases", nullptr});
-    v(min_segment_size, ParamInfo{"min_segment_size", 1, 100000000, "points", "Refine: smaller pieces merge into a neighbour", nullptr});
+    v(concave_angle_deg, ParamInfo{"concave_angle_deg", 0, 180, "deg",
+                                   "Refine: concave creases sharper than this separate objects", nullptr});
+    v(fold_angle_deg, ParamInfo{"fold_angle_deg", 0, 180, "deg",
+                                "Refine: folds sharper than this (cup rims) separate surfaces", nullptr});
+    v(boundary_radius,
+      ParamInfo{"boundary_radius", 0.001, 0.2, "m", "Refine: neighbourhood searched for creases", nullptr});
+    v(min_segment_size,
+      ParamInfo{"min_segment_size", 1, 100000000, "points", "Refine: smaller pieces merge into a neighbour", nullptr});
   }
 };
 
@@ -218,20 +233,23 @@ struct ClusterParams
 struct OutlierRemovalParams
 {
   std::string method = "statistical";
-  int mean_k = 16;             ///< statistical: neighbours per point
-  double stddev = 1.0;         ///< statistical: multiplier of the standard deviation
-  double radius = 0.02;        ///< radius: neighbourhood radius, meters
-  int min_neighbors = 2;       ///< radius: fewer neighbours: outlier
-  bool negative = false;       ///< keep the outliers instead
+  int mean_k = 16;        ///< statistical: neighbours per point
+  double stddev = 1.0;    ///< statistical: multiplier of the standard deviation
+  double radius = 0.02;   ///< radius: neighbourhood radius, meters
+  int min_neighbors = 2;  ///< radius: fewer neighbours: outlier
+  bool negative = false;  ///< keep the outliers instead
 
   template <class V>
   void visit(V&& v)
   {
-    v(method, ParamInfo{"method", 0, 0, "", "statistical (mean distance to k neighbours) or radius (neighbour count)", "statistical|radius"});
+    v(method, ParamInfo{"method", 0, 0, "", "statistical (mean distance to k neighbours) or radius (neighbour count)",
+                        "statistical|radius"});
     v(mean_k, ParamInfo{"mean_k", 1, 1000, "points", "Statistical: neighbours per point", nullptr});
-    v(stddev, ParamInfo{"stddev", 0, 100, "", "Statistical: points farther than mean + stddev * sigma are outliers", nullptr});
+    v(stddev,
+      ParamInfo{"stddev", 0, 100, "", "Statistical: points farther than mean + stddev * sigma are outliers", nullptr});
     v(radius, ParamInfo{"radius", 0.001, 1.0, "m", "Radius: neighbourhood radius", nullptr});
-    v(min_neighbors, ParamInfo{"min_neighbors", 0, 1000, "points", "Radius: fewer neighbours within radius: outlier", nullptr});
+    v(min_neighbors,
+      ParamInfo{"min_neighbors", 0, 1000, "points", "Radius: fewer neighbours within radius: outlier", nullptr});
     v(negative, ParamInfo{"negative", 0, 1, "", "Keep the outliers instead of the inliers", nullptr});
   }
 };
@@ -252,7 +270,8 @@ struct PassthroughParams
   template <class V>
   void visit(V&& v)
   {
-    v(field, ParamInfo{"field", 0, 0, "", "Field to filter on", "x|y|z|r|g|b|intensity|normal_x|normal_y|normal_z|curvature"});
+    v(field,
+      ParamInfo{"field", 0, 0, "", "Field to filter on", "x|y|z|r|g|b|intensity|normal_x|normal_y|normal_z|curvature"});
     v(min, ParamInfo{"min", -100000, 100000, "", "Lowest kept value (meters for x y z)", nullptr});
     v(max, ParamInfo{"max", -100000, 100000, "", "Highest kept value (meters for x y z)", nullptr});
     v(negative, ParamInfo{"negative", 0, 1, "", "Keep the points outside [min, max]", nullptr});

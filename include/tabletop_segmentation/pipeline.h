@@ -10,7 +10,6 @@
 #include <tabletop_segmentation/steps.h>
 
 #include <memory>
-
 #include <string>
 #include <vector>
 
@@ -24,25 +23,27 @@ struct PipelineResult
 {
   using PointNT = typename WithNormal<PointT>::type;
 
-  std::shared_ptr<const VoxelGridResult<PointT>> voxels;   ///< the last voxel grid's output + point-to-voxel map
-  std::shared_ptr<const pcl::PointCloud<PointT>> cropped;  ///< the working cloud as the normals step got it (or at the end, without one)
-  std::shared_ptr<const pcl::PointCloud<PointNT>> normals; ///< the working cloud with normals; plane, above and clusters index it (cropped, without a normals step)
-  TablePlane plane;                        ///< inliers index into normals
+  std::shared_ptr<const VoxelGridResult<PointT>> voxels;  ///< the last voxel grid's output + point-to-voxel map
+  std::shared_ptr<const pcl::PointCloud<PointT>>
+      cropped;  ///< the working cloud as the normals step got it (or at the end, without one)
+  std::shared_ptr<const pcl::PointCloud<PointNT>> normals;  ///< the working cloud with normals; plane, above and
+                                                            ///< clusters index it (cropped, without a normals step)
+  TablePlane plane;                                         ///< inliers index into normals
   TableHull hull;
-  std::vector<int> above;                  ///< prism: indices into normals
-  std::vector<TablePlane> more_planes;     ///< surfaces after the table (max_surfaces > 1): entry k is surface k + 1
-  std::vector<TableHull> more_hulls;       ///< their hulls (as more_planes, once a hull step ran)
+  std::vector<int> above;                    ///< prism: indices into normals
+  std::vector<TablePlane> more_planes;       ///< surfaces after the table (max_surfaces > 1): entry k is surface k + 1
+  std::vector<TableHull> more_hulls;         ///< their hulls (as more_planes, once a hull step ran)
   std::vector<std::vector<int>> more_above;  ///< their prisms: indices into normals (the table's is `above`)
-  std::vector<std::vector<int>> clusters;  ///< indices into normals, largest first
-  std::vector<uint32_t> labels;            ///< per input point: 0 or object label 1..N (full resolution)
-  std::vector<ObjectInfo> objects;         ///< label i+1 is objects[i]
-  std::vector<Primitive> primitives;       ///< a primitives step's, one per object (empty without one)
-  Primitive table_primitive;               ///< a primitives step's table box (type None without one)
-  std::vector<TrackedId> ids;              ///< a track step's, one per object (empty without one)
-  std::vector<TriangleMesh> meshes;        ///< a mesh step's, one per object (empty without one)
-  std::vector<StageTiming> timings;        ///< in list order (clusters add "labels" and "objects")
+  std::vector<std::vector<int>> clusters;    ///< indices into normals, largest first
+  std::vector<uint32_t> labels;              ///< per input point: 0 or object label 1..N (full resolution)
+  std::vector<ObjectInfo> objects;           ///< label i+1 is objects[i]
+  std::vector<Primitive> primitives;         ///< a primitives step's, one per object (empty without one)
+  Primitive table_primitive;                 ///< a primitives step's table box (type None without one)
+  std::vector<TrackedId> ids;                ///< a track step's, one per object (empty without one)
+  std::vector<TriangleMesh> meshes;          ///< a mesh step's, one per object (empty without one)
+  std::vector<StageTiming> timings;          ///< in list order (clusters add "labels" and "objects")
   double total_ms = 0.0;
-  std::string status;                      ///< "ok", "ok (no objects)" or why the result is empty ("empty input", "no table: ...")
+  std::string status;  ///< "ok", "ok (no objects)" or why the result is empty ("empty input", "no table: ...")
 };
 
 /// \brief Per-input-point labels from per-voxel labels: label of the point's voxel, but 0 for

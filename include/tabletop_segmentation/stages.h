@@ -9,13 +9,12 @@
  */
 #pragma once
 
+#include <pcl/point_cloud.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/point_types.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
-#include <pcl/point_cloud.h>
-
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -27,9 +26,9 @@ namespace tabletop
 template <typename PointT>
 struct VoxelGridResult
 {
-  pcl::PointCloud<PointT> cloud;     ///< one point per kept voxel: centroid, mean color / intensity
-  std::vector<int> point_to_voxel;   ///< per input point: index into cloud, or -1 (invalid / dropped)
-  std::size_t invalid_points = 0;    ///< NaN / inf / out-of-grid-range input points
+  pcl::PointCloud<PointT> cloud;    ///< one point per kept voxel: centroid, mean color / intensity
+  std::vector<int> point_to_voxel;  ///< per input point: index into cloud, or -1 (invalid / dropped)
+  std::size_t invalid_points = 0;   ///< NaN / inf / out-of-grid-range input points
 };
 
 /// \brief Averages the points of each voxel. Output is unorganized (height 1) and keeps the
@@ -71,12 +70,13 @@ void estimateNormals(const pcl::PointCloud<PointT>& input, const NormalParams& p
 struct TablePlane
 {
   bool found = false;
-  Eigen::Vector4f coefficients = Eigen::Vector4f::Zero();  ///< a b c d, unit normal pointing up (towards the sensor side)
-  Eigen::Vector3f axis_used = Eigen::Vector3f::Zero();     ///< the axis the plane normal was checked against
-  std::string axis_source;                                 ///< "estimated", "fixed", or "prior (no estimate)"
-  std::vector<int> inliers;                                ///< indices into the cloud given
+  Eigen::Vector4f coefficients =
+      Eigen::Vector4f::Zero();                          ///< a b c d, unit normal pointing up (towards the sensor side)
+  Eigen::Vector3f axis_used = Eigen::Vector3f::Zero();  ///< the axis the plane normal was checked against
+  std::string axis_source;                              ///< "estimated", "fixed", or "prior (no estimate)"
+  std::vector<int> inliers;                             ///< indices into the cloud given
   int iterations = 0;
-  std::string reason;                                      ///< why no table, when !found
+  std::string reason;  ///< why no table, when !found
 
   /// signed height of p above the plane, meters
   float height(const Eigen::Vector3f& p) const { return coefficients.head<3>().dot(p) + coefficients[3]; }
@@ -106,9 +106,10 @@ bool estimateUpAxis(const pcl::PointCloud<PointNT>& cloud, const PlaneParams& pa
 /// \brief Convex hull of the table in its plane, and the table's own frame.
 struct TableHull
 {
-  std::vector<Eigen::Vector3f> vertices;  ///< on the plane, counter-clockwise seen from above
-  Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();  ///< table frame in the cloud frame: origin hull centroid, z = plane normal, x = table's long side
-  Eigen::Vector2f size = Eigen::Vector2f::Zero();           ///< extent along the table's x and y, meters
+  std::vector<Eigen::Vector3f> vertices;                   ///< on the plane, counter-clockwise seen from above
+  Eigen::Isometry3f pose = Eigen::Isometry3f::Identity();  ///< table frame in the cloud frame: origin hull centroid, z
+                                                           ///< = plane normal, x = table's long side
+  Eigen::Vector2f size = Eigen::Vector2f::Zero();          ///< extent along the table's x and y, meters
   bool valid() const { return vertices.size() >= 3; }
 };
 
@@ -137,19 +138,20 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
 /// \brief One object on the table.
 struct ObjectInfo
 {
-  uint32_t label = 0;                    ///< 1..N, also its value in the label image
-  std::vector<int> indices;              ///< into the full-resolution input
-  std::size_t point_count = 0;           ///< == indices.size()
+  uint32_t label = 0;                                  ///< 1..N, also its value in the label image
+  std::vector<int> indices;                            ///< into the full-resolution input
+  std::size_t point_count = 0;                         ///< == indices.size()
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  ///< mean of the points, cloud frame
   Eigen::Vector3f aabb_min = Eigen::Vector3f::Zero();  ///< axis-aligned box in the table frame (z up)
   Eigen::Vector3f aabb_max = Eigen::Vector3f::Zero();
-  Eigen::Isometry3f box_pose = Eigen::Isometry3f::Identity();  ///< oriented box center/orientation, cloud frame; box z = table normal
-  Eigen::Vector3f box_dimensions = Eigen::Vector3f::Zero();    ///< oriented box size along its x, y, z
+  Eigen::Isometry3f box_pose =
+      Eigen::Isometry3f::Identity();  ///< oriented box center/orientation, cloud frame; box z = table normal
+  Eigen::Vector3f box_dimensions = Eigen::Vector3f::Zero();  ///< oriented box size along its x, y, z
   bool has_color = false;
-  uint8_t r = 0, g = 0, b = 0;           ///< mean color
+  uint8_t r = 0, g = 0, b = 0;  ///< mean color
   bool has_intensity = false;
-  float intensity = 0.f;                 ///< mean intensity
-  uint32_t surface = 0;                  ///< the surface it stands on: 0 the table, k > 0 the k-th other (max_surfaces)
+  float intensity = 0.f;  ///< mean intensity
+  uint32_t surface = 0;   ///< the surface it stands on: 0 the table, k > 0 the k-th other (max_surfaces)
 };
 
 /// \brief Properties of each labelled object, computed from the full-resolution points.

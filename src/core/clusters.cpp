@@ -1,13 +1,13 @@
 #include <tabletop_segmentation/stages.h>
 #include <tabletop_segmentation/work_budget.h>
 
+#include <algorithm>
+#include <numeric>
+
 #include "grid.h"
 #include "part_merge.h"
 #include "point_access.h"
 #include "refine.h"
-
-#include <algorithm>
-#include <numeric>
 
 namespace tabletop
 {
@@ -28,10 +28,8 @@ void UnionFind::unite(int a, int b)
 {
   a = find(a);
   b = find(b);
-  if (a == b)
-    return;
-  if (a < b)
-    std::swap(a, b);
+  if (a == b) return;
+  if (a < b) std::swap(a, b);
   parent[a] = b;  // the smaller index is the root: deterministic
 }
 
@@ -54,13 +52,13 @@ std::vector<std::vector<int>> groupsOf(UnionFind& uf, const std::vector<int>& me
 
 void sortLargestFirst(std::vector<std::vector<int>>& clusters)
 {
-  for (auto& c : clusters)
-    std::sort(c.begin(), c.end());
-  std::stable_sort(clusters.begin(), clusters.end(), [](const std::vector<int>& a, const std::vector<int>& b) {
-    if (a.size() != b.size())
-      return a.size() > b.size();
-    return a.front() < b.front();
-  });
+  for (auto& c : clusters) std::sort(c.begin(), c.end());
+  std::stable_sort(clusters.begin(), clusters.end(),
+                   [](const std::vector<int>& a, const std::vector<int>& b)
+                   {
+                     if (a.size() != b.size()) return a.size() > b.size();
+                     return a.front() < b.front();
+                   });
 }
 
 }  // namespace detail
@@ -78,22 +76,22 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
   }
   else
     members = indices;
-  members.erase(std::remove_if(members.begin(), members.end(),
-                               [&](int i) {
-                                 return i < 0 || static_cast<std::size_t>(i) >= cloud.size() ||
-                                        !detail::finiteXYZ(cloud[i]);
-                               }),
-                members.end());
+  members.erase(
+      std::remove_if(members.begin(), members.end(),
+                     [&](int i)
+                     { return i < 0 || static_cast<std::size_t>(i) >= cloud.size() || !detail::finiteXYZ(cloud[i]); }),
+      members.end());
   std::vector<std::vector<int>> out;
-  if (members.empty())
-    return out;
+  if (members.empty()) return out;
 
   struct BucketsTag;
   detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
-  buckets.build(members.size(), params.tolerance, [&](std::size_t m) {
-    const PointNT& p = cloud[members[m]];
-    return Eigen::Vector3f(p.x, p.y, p.z);
-  });
+  buckets.build(members.size(), params.tolerance,
+                [&](std::size_t m)
+                {
+                  const PointNT& p = cloud[members[m]];
+                  return Eigen::Vector3f(p.x, p.y, p.z);
+                });
   buckets.linkNeighbours();
   // Work that grows with points x neighbours is counted before it is done (see work_budget.h).
   WorkBudget budget("clusters", kClusterPairsPerPoint * std::max<uint64_t>(members.size(), kBudgetMinPoints));
@@ -103,14 +101,14 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
   for (std::size_t m = 0; m < members.size(); ++m)
   {
     const PointNT& p = cloud[members[m]];
-    buckets.forNeighboursOf(m, [&](int j) {
-      if (static_cast<std::size_t>(j) <= m)
-        return;
-      const PointNT& q = cloud[members[j]];
-      const float dx = q.x - p.x, dy = q.y - p.y, dz = q.z - p.z;
-      if (dx * dx + dy * dy + dz * dz <= tol2)
-        uf.unite(static_cast<int>(m), j);
-    });
+    buckets.forNeighboursOf(m,
+                            [&](int j)
+                            {
+                              if (static_cast<std::size_t>(j) <= m) return;
+                              const PointNT& q = cloud[members[j]];
+                              const float dx = q.x - p.x, dy = q.y - p.y, dz = q.z - p.z;
+                              if (dx * dx + dy * dy + dz * dz <= tol2) uf.unite(static_cast<int>(m), j);
+                            });
   }
   std::vector<std::vector<int>> groups = detail::groupsOf(uf, members);
   for (auto& g : groups)
@@ -133,7 +131,7 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
   return out;
 }
 
-#define TABLETOP_INSTANTIATE(T)                                                                           \
+#define TABLETOP_INSTANTIATE(T)                                                                                \
   template std::vector<std::vector<int>> clusterObjects<T>(const pcl::PointCloud<T>&, const std::vector<int>&, \
                                                            const ClusterParams&, const TablePlane*);
 TABLETOP_FOR_NORMAL_TYPES(TABLETOP_INSTANTIATE)

@@ -16,7 +16,6 @@
 #include <pcl/common/eigen.h>
 
 #include <Eigen/Core>
-
 #include <cmath>
 
 namespace tabletop
@@ -44,8 +43,7 @@ inline void smallestEigen(const Eigen::Matrix3f& m, float& value, Eigen::Vector3
   {
     const double p = ((l - c2) * l + c1) * l - c0;
     const double dp = (3.0 * l - 2.0 * c2) * l + c1;
-    if (!(dp > 1e-12))
-      break;
+    if (!(dp > 1e-12)) break;
     const double step = p / dp;
     l -= step;
     if (std::abs(step) <= 1e-12 * c2)

@@ -9,7 +9,6 @@
 #pragma once
 
 #include <Eigen/Core>
-
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -69,8 +68,7 @@ public:
   void reset(std::size_t expected)
   {
     std::size_t cap = 64;
-    while (cap < expected * 2)
-      cap <<= 1;
+    while (cap < expected * 2) cap <<= 1;
     slots_.assign(cap, Slot{});
     mask_ = cap - 1;
     size_ = 0;
@@ -85,10 +83,8 @@ public:
     while (true)
     {
       const Slot& s = slots_[i];
-      if (s.value < 0)
-        return -1;
-      if (s.cell == c)
-        return s.value;
+      if (s.value < 0) return -1;
+      if (s.cell == c) return s.value;
       i = (i + 1) & mask_;
     }
   }
@@ -96,8 +92,7 @@ public:
   /// Value stored for c; if absent, stores `value` and returns it. `inserted` tells which.
   int32_t findOrInsert(const Cell& c, int32_t value, bool& inserted)
   {
-    if ((size_ + 1) * 2 > slots_.size())
-      grow();
+    if ((size_ + 1) * 2 > slots_.size()) grow();
     std::size_t i = hash(c) & mask_;
     while (true)
     {
@@ -144,8 +139,7 @@ private:
     size_ = 0;
     bool ins;
     for (const Slot& s : old)
-      if (s.value >= 0)
-        findOrInsert(s.cell, s.value, ins);
+      if (s.value >= 0) findOrInsert(s.cell, s.value, ins);
   }
 
   std::vector<Slot> slots_;
@@ -173,25 +167,20 @@ public:
     {
       const Eigen::Vector3f p = position(i);
       Cell c;
-      if (!cellOf(p.x(), p.y(), p.z(), inv_, c))
-        continue;
+      if (!cellOf(p.x(), p.y(), p.z(), inv_, c)) continue;
       bool inserted;
       const int32_t k = map_.findOrInsert(c, static_cast<int32_t>(counts_.size()), inserted);
-      if (inserted)
-        counts_.push_back(0);
-      if (inserted)
-        cells_.push_back(c);
+      if (inserted) counts_.push_back(0);
+      if (inserted) cells_.push_back(c);
       ++counts_[k];
       cell_of_point_[i] = k;
     }
     start_.assign(counts_.size() + 1, 0);
-    for (std::size_t k = 0; k < counts_.size(); ++k)
-      start_[k + 1] = start_[k] + counts_[k];
+    for (std::size_t k = 0; k < counts_.size(); ++k) start_[k + 1] = start_[k] + counts_[k];
     order_.assign(start_.back(), 0);
     std::vector<int32_t> fill(start_.begin(), start_.end() - 1);
     for (std::size_t i = 0; i < n; ++i)
-      if (cell_of_point_[i] >= 0)
-        order_[fill[cell_of_point_[i]]++] = static_cast<int32_t>(i);
+      if (cell_of_point_[i] >= 0) order_[fill[cell_of_point_[i]]++] = static_cast<int32_t>(i);
   }
 
   /// Calls f(j) for every bucketed point j in the 3x3x3 cells around p.
@@ -199,12 +188,12 @@ public:
   void forNeighbourCells(const Eigen::Vector3f& p, F&& f) const
   {
     Cell c;
-    if (!cellOf(p.x(), p.y(), p.z(), inv_, c))
-      return;
-    forCellsAround(c, [&](int32_t k) {
-      for (int32_t m = start_[k]; m < start_[k + 1]; ++m)
-        f(order_[m]);
-    });
+    if (!cellOf(p.x(), p.y(), p.z(), inv_, c)) return;
+    forCellsAround(c,
+                   [&](int32_t k)
+                   {
+                     for (int32_t m = start_[k]; m < start_[k + 1]; ++m) f(order_[m]);
+                   });
   }
 
   /// Links every cell to its non-empty neighbours (the 3x3x3 cells around it, in the order
@@ -229,16 +218,13 @@ public:
   template <class F>
   void forNeighboursOf(std::size_t i, F&& f) const
   {
-    if (!linked_)
-      throw std::logic_error("CellBuckets::forNeighboursOf without linkNeighbours() after build()");
+    if (!linked_) throw std::logic_error("CellBuckets::forNeighboursOf without linkNeighbours() after build()");
     const int32_t k = cell_of_point_[i];
-    if (k < 0)
-      return;
+    if (k < 0) return;
     for (int32_t a = neighbour_start_[k]; a < neighbour_start_[k + 1]; ++a)
     {
       const int32_t m = neighbours_[a];
-      for (int32_t q = start_[m]; q < start_[m + 1]; ++q)
-        f(order_[q]);
+      for (int32_t q = start_[m]; q < start_[m + 1]; ++q) f(order_[q]);
     }
   }
 
@@ -281,16 +267,14 @@ public:
   void forCellsAroundPoint(const Eigen::Vector3f& p, F&& f) const
   {
     Cell c;
-    if (cellOf(p.x(), p.y(), p.z(), inv_, c))
-      forCellsAround(c, f);
+    if (cellOf(p.x(), p.y(), p.z(), inv_, c)) forCellsAround(c, f);
   }
 
   /// Appends to out the points of the 3x3x3 cells around cell k (k's own included).
   void gatherAround(std::size_t k, std::vector<int32_t>& out) const
   {
-    forCellsAround(cells_[k], [&](int32_t m) {
-      out.insert(out.end(), order_.begin() + start_[m], order_.begin() + start_[m + 1]);
-    });
+    forCellsAround(cells_[k], [&](int32_t m)
+                   { out.insert(out.end(), order_.begin() + start_[m], order_.begin() + start_[m + 1]); });
   }
 
 private:
@@ -303,8 +287,7 @@ private:
         for (int dz = -1; dz <= 1; ++dz)
         {
           const int32_t m = map_.find(Cell{c.x + dx, c.y + dy, c.z + dz});
-          if (m >= 0)
-            f(m);
+          if (m >= 0) f(m);
         }
   }
 

@@ -1,15 +1,14 @@
+#include <pcl/common/eigen.h>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/search/kdtree.h>
 #include <tabletop_segmentation/stages.h>
+
+#include <limits>
 
 #include "eigen3.h"
 #include "grid.h"
 #include "parallel.h"
 #include "point_access.h"
-
-#include <pcl/common/eigen.h>
-#include <pcl/features/normal_3d_omp.h>
-#include <pcl/search/kdtree.h>
-
-#include <limits>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -48,8 +47,7 @@ void normalFromMoments(const Eigen::Vector3d& sum, const Eigen::Matrix3d& outer,
     setNaNNormal(q);
     return;
   }
-  if (n.dot(view - ref) < 0.f)
-    n = -n;
+  if (n.dot(view - ref) < 0.f) n = -n;
   q.normal_x = n[0];
   q.normal_y = n[1];
   q.normal_z = n[2];
@@ -74,8 +72,7 @@ inline Moments momentsSse(const float* cx, const float* cy, const float* cz, std
   const __m128 qx = _mm_set1_ps(q.x()), qy = _mm_set1_ps(q.y()), qz = _mm_set1_ps(q.z());
   const __m128 radius2 = _mm_set1_ps(r2), one = _mm_set1_ps(1.f);
   __m128 acc[10];
-  for (__m128& a : acc)
-    a = _mm_setzero_ps();
+  for (__m128& a : acc) a = _mm_setzero_ps();
   for (std::size_t j = 0; j < np; j += 4)
   {
     __m128 ex = _mm_sub_ps(_mm_loadu_ps(cx + j), qx);
@@ -137,7 +134,8 @@ void normalsOfCells(const pcl::PointCloud<PointT>& input, const detail::CellBuck
     // The 3x3x3 cells around cell k (same order as before: the sums come out bit for bit the same).
     int runs = 0;
     std::size_t nc = 0;
-    auto addCell = [&](int32_t m) {
+    auto addCell = [&](int32_t m)
+    {
       run_begin[runs] = buckets.start(m);
       run_end[runs] = buckets.start(m + 1);
       nc += static_cast<std::size_t>(run_end[runs] - run_begin[runs]);
@@ -152,19 +150,16 @@ void normalsOfCells(const pcl::PointCloud<PointT>& input, const detail::CellBuck
     }
     // Padded to whole vectors with far-away points (outside any radius, so weight 0).
     const std::size_t np = (nc + lanes - 1) / lanes * lanes;
-    if (cx.size() < np)
-      cx.resize(np), cy.resize(np), cz.resize(np);
+    if (cx.size() < np) cx.resize(np), cy.resize(np), cz.resize(np);
     std::size_t o = 0;
     for (int r = 0; r < runs; ++r)
-      for (int32_t q = run_begin[r]; q < run_end[r]; ++q, ++o)
-        cx[o] = soa.x[q], cy[o] = soa.y[q], cz[o] = soa.z[q];
-    for (; o < np; ++o)
-      cx[o] = cy[o] = cz[o] = 1e30f;
+      for (int32_t q = run_begin[r]; q < run_end[r]; ++q, ++o) cx[o] = soa.x[q], cy[o] = soa.y[q], cz[o] = soa.z[q];
+    for (; o < np; ++o) cx[o] = cy[o] = cz[o] = 1e30f;
     for (int32_t m = qb->start(k); m < qb->start(k + 1); ++m)
     {
       const int32_t i = qb->order()[m];
-      const Eigen::Vector3f p = same ? Eigen::Vector3f(soa.x[m], soa.y[m], soa.z[m])
-                                     : Eigen::Vector3f(input[i].x, input[i].y, input[i].z);
+      const Eigen::Vector3f p =
+          same ? Eigen::Vector3f(soa.x[m], soa.y[m], soa.z[m]) : Eigen::Vector3f(input[i].x, input[i].y, input[i].z);
       // Moments relative to the query point (small numbers: float is exact enough).
 #if defined(__SSE2__)
       const Moments mo = momentsSse(cx.data(), cy.data(), cz.data(), np, p, r2);
@@ -173,11 +168,11 @@ void normalsOfCells(const pcl::PointCloud<PointT>& input, const detail::CellBuck
       {
         const Eigen::Index n = static_cast<Eigen::Index>(np);
         const Eigen::Map<const Eigen::ArrayXf> ax(cx.data(), n), ay(cy.data(), n), az(cz.data(), n);
-        const Eigen::ArrayXf w = (((ax - p.x()).square() + (ay - p.y()).square() + (az - p.z()).square()) <= r2)
-                                     .template cast<float>();
+        const Eigen::ArrayXf w =
+            (((ax - p.x()).square() + (ay - p.y()).square() + (az - p.z()).square()) <= r2).template cast<float>();
         const Eigen::ArrayXf dx = (ax - p.x()) * w, dy = (ay - p.y()) * w, dz = (az - p.z()) * w;  // 0 outside
-        const float v[10] = {dx.sum(),         (dy).sum(),       dz.sum(),         dx.square().sum(), (dx * dy).sum(),
-                             (dx * dz).sum(),  dy.square().sum(), (dy * dz).sum(), dz.square().sum(), w.sum()};
+        const float v[10] = {dx.sum(),        (dy).sum(),        dz.sum(),        dx.square().sum(), (dx * dy).sum(),
+                             (dx * dz).sum(), dy.square().sum(), (dy * dz).sum(), dz.square().sum(), w.sum()};
         std::copy(v, v + 10, mo.s);
       }
 #endif
@@ -194,8 +189,8 @@ void normalsOfCells(const pcl::PointCloud<PointT>& input, const detail::CellBuck
 }
 
 template <typename PointT, typename PointNT>
-void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface, const NormalParams& params,
-                 pcl::PointCloud<PointNT>& out)
+void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<PointT>& surface,
+                 const NormalParams& params, pcl::PointCloud<PointNT>& out)
 {
   struct BucketsTag;
   detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
@@ -212,8 +207,7 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   }
   const float r2 = static_cast<float>(params.radius * params.radius);
   const Eigen::Vector3f view = input.sensor_origin_.template head<3>();
-  for (std::size_t i = 0; i < input.size(); ++i)
-    setNaNNormal(out[i]);
+  for (std::size_t i = 0; i < input.size(); ++i) setNaNNormal(out[i]);
   // Queries grouped by cell: the 27-cell neighbourhood is gathered once per cell into a
   // contiguous array, then every query of that cell scans it.
   const bool same = &input == &surface;
@@ -237,13 +231,12 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   const std::size_t queries = cells ? static_cast<std::size_t>(qb->start(cells)) : 0;
   for (std::size_t t = 1, k = 0; t < static_cast<std::size_t>(tasks); ++t)
   {
-    while (k < cells && static_cast<std::size_t>(qb->start(k)) < queries * t / tasks)
-      ++k;
+    while (k < cells && static_cast<std::size_t>(qb->start(k)) < queries * t / tasks) ++k;
     bounds[t] = k;
   }
-  detail::parallelFor(threads, tasks, [&](int t) {
-    normalsOfCells(input, buckets, soa, qb, same, r2, view, bounds[t], bounds[t + 1], out);
-  });
+  detail::parallelFor(threads, tasks,
+                      [&](int t)
+                      { normalsOfCells(input, buckets, soa, qb, same, r2, view, bounds[t], bounds[t + 1], out); });
 }
 
 template <typename PointT, typename PointNT>
@@ -253,8 +246,7 @@ void pclNormals(const typename pcl::PointCloud<PointT>::ConstPtr& input,
 {
   pcl::NormalEstimationOMP<PointT, PointNT> ne(params.num_threads);
   ne.setInputCloud(input);
-  if (surface != input)
-    ne.setSearchSurface(surface);
+  if (surface != input) ne.setSearchSurface(surface);
   typename pcl::search::KdTree<PointT>::Ptr tree(new pcl::search::KdTree<PointT>(false));
   ne.setSearchMethod(tree);
   if (params.method == "knn")
@@ -290,10 +282,8 @@ void estimateNormals(const pcl::PointCloud<PointT>& input, const NormalParams& p
   out.width = input.width;
   out.height = input.height;
   out.is_dense = false;
-  for (std::size_t i = 0; i < input.size(); ++i)
-    detail::copyPayload(input[i], out[i]);
-  if (input.empty())
-    return;
+  for (std::size_t i = 0; i < input.size(); ++i) detail::copyPayload(input[i], out[i]);
+  if (input.empty()) return;
   const pcl::PointCloud<PointT>& surf = (surface && params.use_full_resolution_surface) ? *surface : input;
   if (params.method == "grid")
   {
@@ -303,13 +293,12 @@ void estimateNormals(const pcl::PointCloud<PointT>& input, const NormalParams& p
   // kd-tree methods: PCL wants shared pointers; wrap without copying or owning.
   typename pcl::PointCloud<PointT>::ConstPtr in_ptr(&input, [](const pcl::PointCloud<PointT>*) {});
   typename pcl::PointCloud<PointT>::ConstPtr surf_ptr(&surf, [](const pcl::PointCloud<PointT>*) {});
-  if (&surf == &input)
-    surf_ptr = in_ptr;
+  if (&surf == &input) surf_ptr = in_ptr;
   pclNormals<PointT, PointNT>(in_ptr, surf_ptr, params, out);
 }
 
-#define TABLETOP_INSTANTIATE(T)                                                                  \
-  template void estimateNormals<T>(const pcl::PointCloud<T>&, const NormalParams&,             \
+#define TABLETOP_INSTANTIATE(T)                                                    \
+  template void estimateNormals<T>(const pcl::PointCloud<T>&, const NormalParams&, \
                                    pcl::PointCloud<typename WithNormal<T>::type>&, const pcl::PointCloud<T>*);
 TABLETOP_FOR_INPUT_TYPES(TABLETOP_INSTANTIATE)
 #undef TABLETOP_INSTANTIATE

@@ -1,12 +1,12 @@
 #include <tabletop_segmentation/stages.h>
 
-#include "geometry2d.h"
-#include "point_access.h"
-
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+
+#include "geometry2d.h"
+#include "point_access.h"
 
 namespace tabletop
 {
@@ -16,10 +16,8 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
                                        uint32_t num_labels, const TablePlane& plane, const TableHull& hull)
 {
   std::vector<ObjectInfo> objects(num_labels);
-  if (num_labels == 0 || labels.size() != input.size())
-    return {};
-  for (uint32_t k = 0; k < num_labels; ++k)
-    objects[k].label = k + 1;
+  if (num_labels == 0 || labels.size() != input.size()) return {};
+  for (uint32_t k = 0; k < num_labels; ++k) objects[k].label = k + 1;
 
   // Table frame: from the hull if there is one, else from the plane alone.
   Eigen::Isometry3f table = hull.pose;
@@ -56,18 +54,14 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
       {
         uint64_t w[4];
         std::memcpy(w, labels.data() + i, sizeof w);
-        if ((w[0] | w[1] | w[2] | w[3]) != 0)
-          break;
+        if ((w[0] | w[1] | w[2] | w[3]) != 0) break;
         i += 8;
       }
-    if (i >= n_points)
-      break;
+    if (i >= n_points) break;
     const uint32_t l = labels[i];
-    if (l == 0 || l > num_labels)
-      continue;
+    if (l == 0 || l > num_labels) continue;
     const PointT& p = input[i];
-    if (!detail::finiteXYZ(p))
-      continue;
+    if (!detail::finiteXYZ(p)) continue;
     objects[l - 1].indices.push_back(static_cast<int>(i));
     Sums& a = sums[l - 1];
     const Eigen::Vector3f q(p.x, p.y, p.z);
@@ -81,16 +75,14 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
       a.g += p.g;
       a.b += p.b;
     }
-    if constexpr (detail::hasIntensity<PointT>())
-      a.inten += p.intensity;
+    if constexpr (detail::hasIntensity<PointT>()) a.inten += p.intensity;
   }
 
   for (uint32_t k = 0; k < num_labels; ++k)
   {
     ObjectInfo& o = objects[k];
     o.point_count = o.indices.size();
-    if (o.indices.empty())
-      continue;
+    if (o.indices.empty()) continue;
     const Eigen::Vector3d& sum = sums[k].sum;
     const double r = sums[k].r, g = sums[k].g, b = sums[k].b, inten = sums[k].inten;
     const Eigen::Vector3f& lo = sums[k].lo;
@@ -136,7 +128,7 @@ std::vector<ObjectInfo> computeObjects(const pcl::PointCloud<PointT>& input, con
   return objects;
 }
 
-#define TABLETOP_INSTANTIATE(T)                                                                                 \
+#define TABLETOP_INSTANTIATE(T)                                                                               \
   template std::vector<ObjectInfo> computeObjects<T>(const pcl::PointCloud<T>&, const std::vector<uint32_t>&, \
                                                      uint32_t, const TablePlane&, const TableHull&);
 TABLETOP_FOR_ALL_TYPES(TABLETOP_INSTANTIATE)

@@ -78,15 +78,12 @@ private:
   {
 #if defined(__linux__)
     const int cpu = sched_getcpu();
-    if (cpu < 0 || cpu == steered_from_ || helpers_.empty())
-      return;
+    if (cpu < 0 || cpu == steered_from_ || helpers_.empty()) return;
     cpu_set_t allowed;
     CPU_ZERO(&allowed);
-    if (sched_getaffinity(getpid(), sizeof allowed, &allowed) != 0 || CPU_COUNT(&allowed) < 2)
-      return;
+    if (sched_getaffinity(getpid(), sizeof allowed, &allowed) != 0 || CPU_COUNT(&allowed) < 2) return;
     CPU_CLR(cpu, &allowed);
-    for (std::thread& t : helpers_)
-      pthread_setaffinity_np(t.native_handle(), sizeof allowed, &allowed);
+    for (std::thread& t : helpers_) pthread_setaffinity_np(t.native_handle(), sizeof allowed, &allowed);
     steered_from_ = cpu;
 #endif
   }

@@ -1,6 +1,5 @@
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/result_steps.h>
-
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -33,26 +32,24 @@ struct RangeChecker
   void operator()(const int& v, const ParamInfo& i) const { check(static_cast<double>(v), i); }
   void operator()(const double& v, const ParamInfo& i) const
   {
-    if (!std::isfinite(v))
-      fail(stage, i.name, formatNumber(v), "is not a finite number");
+    if (!std::isfinite(v)) fail(stage, i.name, formatNumber(v), "is not a finite number");
     check(v, i);
   }
   void operator()(const std::string& v, const ParamInfo& i) const
   {
-    if (!i.choices)
-      return;
+    if (!i.choices) return;
     std::string all = i.choices;
     std::stringstream ss(all);
     std::string c;
     while (std::getline(ss, c, '|'))
-      if (c == v)
-        return;
+      if (c == v) return;
     fail(stage, i.name, "\"" + v + "\"", "is not one of " + all);
   }
   void check(double v, const ParamInfo& i) const
   {
     if (v < i.min || v > i.max)
-      fail(stage, i.name, formatNumber(v), "is out of range [" + formatNumber(i.min) + ", " + formatNumber(i.max) + "]");
+      fail(stage, i.name, formatNumber(v),
+           "is out of range [" + formatNumber(i.min) + ", " + formatNumber(i.max) + "]");
   }
 };
 
@@ -85,10 +82,8 @@ struct StageTable
 
 bool parseBool(const std::string& s, bool& out)
 {
-  if (s == "true" || s == "True" || s == "1" || s == "yes")
-    return out = true, true;
-  if (s == "false" || s == "False" || s == "0" || s == "no")
-    return out = false, true;
+  if (s == "true" || s == "True" || s == "1" || s == "yes") return out = true, true;
+  if (s == "false" || s == "False" || s == "0" || s == "no") return out = false, true;
   return false;
 }
 
@@ -101,23 +96,19 @@ struct Setter
 
   void operator()(bool& v, const ParamInfo& i)
   {
-    if (name != i.name)
-      return;
+    if (name != i.name) return;
     found = true;
-    if (!parseBool(value, v))
-      fail(stage, i.name, "\"" + value + "\"", "is not a bool (true/false)");
+    if (!parseBool(value, v)) fail(stage, i.name, "\"" + value + "\"", "is not a bool (true/false)");
   }
   void operator()(int& v, const ParamInfo& i)
   {
-    if (name != i.name)
-      return;
+    if (name != i.name) return;
     found = true;
     try
     {
       std::size_t pos = 0;
       long long x = std::stoll(value, &pos);
-      if (pos != value.size() || x < INT32_MIN || x > INT32_MAX)
-        throw std::invalid_argument("");
+      if (pos != value.size() || x < INT32_MIN || x > INT32_MAX) throw std::invalid_argument("");
       v = static_cast<int>(x);
     }
     catch (const std::exception&)
@@ -127,15 +118,13 @@ struct Setter
   }
   void operator()(double& v, const ParamInfo& i)
   {
-    if (name != i.name)
-      return;
+    if (name != i.name) return;
     found = true;
     try
     {
       std::size_t pos = 0;
       v = std::stod(value, &pos);
-      if (pos != value.size())
-        throw std::invalid_argument("");
+      if (pos != value.size()) throw std::invalid_argument("");
     }
     catch (const std::exception&)
     {
@@ -144,8 +133,7 @@ struct Setter
   }
   void operator()(std::string& v, const ParamInfo& i)
   {
-    if (name != i.name)
-      return;
+    if (name != i.name) return;
     found = true;
     v = value;
   }
@@ -161,8 +149,7 @@ struct StageSetter
   template <class P>
   void stage(const char* n, P& p)
   {
-    if (want_stage != n)
-      return;
+    if (want_stage != n) return;
     stage_found = true;
     Setter s{want_stage, name, value};
     p.visit(s);
@@ -172,7 +159,10 @@ struct StageSetter
 
 }  // namespace
 
-void validate(const VoxelGridParams& p) { checkRanges("voxel_grid", p); }
+void validate(const VoxelGridParams& p)
+{
+  checkRanges("voxel_grid", p);
+}
 
 void validate(const CropParams& p)
 {
@@ -185,18 +175,25 @@ void validate(const CropParams& p)
     fail("crop", "min_z", formatNumber(p.min_z), "is greater than crop.max_z " + formatNumber(p.max_z));
 }
 
-void validate(const NormalParams& p) { checkRanges("normals", p); }
+void validate(const NormalParams& p)
+{
+  checkRanges("normals", p);
+}
 
 void validate(const PlaneParams& p)
 {
   checkRanges("plane", p);
   double n = std::sqrt(p.axis_x * p.axis_x + p.axis_y * p.axis_y + p.axis_z * p.axis_z);
   if (n < 1e-6)
-    fail("plane", "axis_x", "(" + formatNumber(p.axis_x) + ", " + formatNumber(p.axis_y) + ", " + formatNumber(p.axis_z) + ")",
+    fail("plane", "axis_x",
+         "(" + formatNumber(p.axis_x) + ", " + formatNumber(p.axis_y) + ", " + formatNumber(p.axis_z) + ")",
          "(the axis) must not be the zero vector");
 }
 
-void validate(const HullParams& p) { checkRanges("hull", p); }
+void validate(const HullParams& p)
+{
+  checkRanges("hull", p);
+}
 
 void validate(const PrismParams& p)
 {
@@ -214,7 +211,10 @@ void validate(const ClusterParams& p)
          "is greater than clusters.max_cluster_size " + std::to_string(p.max_cluster_size));
 }
 
-void validate(const OutlierRemovalParams& p) { checkRanges("outlier_removal", p); }
+void validate(const OutlierRemovalParams& p)
+{
+  checkRanges("outlier_removal", p);
+}
 
 void validate(const PassthroughParams& p)
 {
@@ -287,13 +287,13 @@ void setParameter(PipelineParams& p, const std::string& stage, const std::string
   StageSetter s{stage, name, value};
   p.visitStages(s);
   if (!s.stage_found)
-    throw InvalidParameter(stage + ": unknown stage (expected voxel_grid, crop, normals, plane, hull, prism, clusters)");
+    throw InvalidParameter(stage +
+                           ": unknown stage (expected voxel_grid, crop, normals, plane, hull, prism, clusters)");
   if (!s.found)
   {
     std::string known;
     for (const auto& r : parameterTable())
-      if (r.stage == stage)
-        known += (known.empty() ? "" : ", ") + std::string(r.info.name);
+      if (r.stage == stage) known += (known.empty() ? "" : ", ") + std::string(r.info.name);
     throw InvalidParameter(stage + "." + name + ": unknown parameter (the parameters of " + stage + ": " + known + ")");
   }
 }
@@ -306,8 +306,7 @@ void setStageParameter(P& p, const std::string& where, const std::string& name, 
   if (!s.found)
   {
     std::string known;
-    for (const auto& n : parameterNames<P>())
-      known += (known.empty() ? "" : ", ") + n;
+    for (const auto& n : parameterNames<P>()) known += (known.empty() ? "" : ", ") + n;
     throw InvalidParameter(where + "." + name + ": unknown parameter (known: " + known + ")");
   }
 }
@@ -321,8 +320,8 @@ std::vector<std::string> parameterNames()
   return names;
 }
 
-#define TABLETOP_INSTANTIATE_PARAMS(P)                                                                           \
-  template void setStageParameter<P>(P&, const std::string&, const std::string&, const std::string&);          \
+#define TABLETOP_INSTANTIATE_PARAMS(P)                                                                \
+  template void setStageParameter<P>(P&, const std::string&, const std::string&, const std::string&); \
   template std::vector<std::string> parameterNames<P>();
 TABLETOP_INSTANTIATE_PARAMS(VoxelGridParams)
 TABLETOP_INSTANTIATE_PARAMS(CropParams)
@@ -354,19 +353,15 @@ PipelineParams loadParamsYaml(const std::string& path)
     throw std::runtime_error(path + ": malformed YAML: " + e.what());
   }
   PipelineParams p;
-  if (!root || root.IsNull())
-    return p;
-  if (!root.IsMap())
-    throw std::runtime_error(path + ": expected a map of stages");
-  if (root["tabletop"] && root["tabletop"].IsMap())
-    root = root["tabletop"];
+  if (!root || root.IsNull()) return p;
+  if (!root.IsMap()) throw std::runtime_error(path + ": expected a map of stages");
+  if (root["tabletop"] && root["tabletop"].IsMap()) root = root["tabletop"];
   for (const auto& stage : root)
   {
     const std::string stage_name = stage.first.as<std::string>();
     static const char* const kStages[] = {"voxel_grid", "crop", "normals", "plane", "hull", "prism", "clusters"};
     bool known = false;
-    for (const char* k : kStages)
-      known = known || stage_name == k;
+    for (const char* k : kStages) known = known || stage_name == k;
     if (!known && stage.second.IsMap())
     {
       // A section that is not a stage is a misspelt stage name ("cluster:"): its values would be

@@ -17,8 +17,7 @@ namespace detail
 /// normal, d = |distance| to the plane, w = normal distance weight.
 inline bool normalPlaneInlierExact(float c, float d, float w, float thr)
 {
-  if ((1.f - w) * d >= thr)
-    return false;
+  if ((1.f - w) * d >= thr) return false;
   c = std::min(1.f, c);
   const float ang = std::acos(c);
   return w * ang + (1.f - w) * d < thr;
@@ -30,8 +29,7 @@ inline bool normalPlaneInlierExact(float c, float d, float w, float thr)
 /// (float rounding is far below that margin for w >= 0.01; smaller weights take the exact path).
 inline bool normalPlaneInlier(float c, float d, float w, float thr)
 {
-  if ((1.f - w) * d >= thr)
-    return false;
+  if ((1.f - w) * d >= thr) return false;
   if (w >= 0.01f)
   {
     const float a = (thr - (1.f - w) * d) / w;
@@ -41,10 +39,8 @@ inline bool normalPlaneInlier(float c, float d, float w, float thr)
       const float lo = 1.f - 0.5f * a2;
       const float hi = lo + a2 * a2 * (1.f / 24.f);
       constexpr float kBand = 1e-5f;
-      if (c > hi + kBand)
-        return true;
-      if (c < lo - kBand)
-        return false;
+      if (c > hi + kBand) return true;
+      if (c < lo - kBand) return false;
     }
   }
   return normalPlaneInlierExact(c, d, w, thr);

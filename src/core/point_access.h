@@ -5,8 +5,8 @@
  */
 #pragma once
 
-#include <pcl/type_traits.h>
 #include <pcl/point_types.h>
+#include <pcl/type_traits.h>
 
 #include <cmath>
 #include <type_traits>
@@ -41,10 +41,8 @@ inline void copyPayload(const A& a, B& b)
   b.x = a.x;
   b.y = a.y;
   b.z = a.z;
-  if constexpr (hasColor<A>() && hasColor<B>())
-    b.rgba = a.rgba;
-  if constexpr (hasIntensity<A>() && hasIntensity<B>())
-    b.intensity = a.intensity;
+  if constexpr (hasColor<A>() && hasColor<B>()) b.rgba = a.rgba;
+  if constexpr (hasIntensity<A>() && hasIntensity<B>()) b.intensity = a.intensity;
 }
 
 }  // namespace detail

@@ -30,11 +30,9 @@ bool layoutFromFields(const std::string& comma_separated_fields, PointLayout& ou
     // trim blanks
     const auto b = name.find_first_not_of(" \t");
     const auto e = name.find_last_not_of(" \t");
-    if (b != std::string::npos)
-      f.insert(name.substr(b, e - b + 1));
+    if (b != std::string::npos) f.insert(name.substr(b, e - b + 1));
   }
-  if (!f.count("x") || !f.count("y") || !f.count("z"))
-    return false;
+  if (!f.count("x") || !f.count("y") || !f.count("z")) return false;
   if (f.count("rgb") || f.count("rgba"))
     out = PointLayout::XYZRGB;
   else if (f.count("intensity"))

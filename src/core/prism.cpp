@@ -12,14 +12,12 @@ std::vector<int> extractPrism(const pcl::PointCloud<PointT>& cloud, const TableP
 {
   validate(params);
   std::vector<int> out;
-  if (!hull.valid())
-    return out;
+  if (!hull.valid()) return out;
   // Work in the table frame: z is the height, the hull is a convex CCW polygon in x/y.
   const Eigen::Isometry3f to_table = hull.pose.inverse();
   std::vector<Eigen::Vector2f> poly;
   poly.reserve(hull.vertices.size());
-  for (const auto& v : hull.vertices)
-    poly.push_back((to_table * v).head<2>());
+  for (const auto& v : hull.vertices) poly.push_back((to_table * v).head<2>());
   // Edge half-planes: a*x + b*y + c >= 0 inside.
   struct Edge
   {
@@ -38,12 +36,10 @@ std::vector<int> extractPrism(const pcl::PointCloud<PointT>& cloud, const TableP
   for (std::size_t i = 0; i < cloud.size(); ++i)
   {
     const PointT& pt = cloud[i];
-    if (!detail::finiteXYZ(pt))
-      continue;
+    if (!detail::finiteXYZ(pt)) continue;
     const Eigen::Vector3f p(pt.x, pt.y, pt.z);
     const float h = n.dot(p) + d;
-    if (h < hmin || h > hmax)
-      continue;
+    if (h < hmin || h > hmax) continue;
     const Eigen::Vector3f t = to_table * p;
     bool inside = true;
     for (const Edge& e : edges)
@@ -52,13 +48,12 @@ std::vector<int> extractPrism(const pcl::PointCloud<PointT>& cloud, const TableP
         inside = false;
         break;
       }
-    if (inside)
-      out.push_back(static_cast<int>(i));
+    if (inside) out.push_back(static_cast<int>(i));
   }
   return out;
 }
 
-#define TABLETOP_INSTANTIATE(T)                                                                           \
+#define TABLETOP_INSTANTIATE(T)                                                                             \
   template std::vector<int> extractPrism<T>(const pcl::PointCloud<T>&, const TablePlane&, const TableHull&, \
                                             const PrismParams&);
 TABLETOP_FOR_ALL_TYPES(TABLETOP_INSTANTIATE)

@@ -1,9 +1,9 @@
 #include "refine.h"
 
+#include <algorithm>
+
 #include "grid.h"
 #include "point_access.h"
-
-#include <algorithm>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -45,8 +45,7 @@ struct CreaseScratch
             const std::vector<uint8_t>& has_normal)
   {
     const std::size_t m = c.size(), padded = (m + 3) & ~std::size_t(3);
-    for (auto* v : {&x, &y, &z, &nx, &ny, &nz})
-      v->resize(padded);
+    for (auto* v : {&x, &y, &z, &nx, &ny, &nz}) v->resize(padded);
     index.resize(padded);
     valid.resize(padded);
     for (std::size_t a = 0; a < m; ++a)
@@ -85,11 +84,11 @@ struct CreaseScratch
       const __m128 dy = _mm_sub_ps(py, _mm_loadu_ps(&y[a]));
       const __m128 dz = _mm_sub_ps(pz, _mm_loadu_ps(&z[a]));
       const __m128 d2 = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, dx), _mm_mul_ps(dy, dy)), _mm_mul_ps(dz, dz));
-      const __m128i ok = _mm_andnot_si128(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(&index[a])), self),
-                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(&valid[a])));
+      const __m128i ok =
+          _mm_andnot_si128(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(&index[a])), self),
+                           _mm_loadu_si128(reinterpret_cast<const __m128i*>(&valid[a])));
       const __m128 in = _mm_and_ps(_mm_castsi128_ps(ok), _mm_cmple_ps(d2, r2));
-      if (_mm_movemask_ps(in) == 0)
-        continue;
+      if (_mm_movemask_ps(in) == 0) continue;
       const __m128 mx = _mm_loadu_ps(&nx[a]), my = _mm_loadu_ps(&ny[a]), mz = _mm_loadu_ps(&nz[a]);
       // c = N[i].dot(N[j])
       const __m128 c = _mm_add_ps(_mm_add_ps(_mm_mul_ps(qx, mx), _mm_mul_ps(qy, my)), _mm_mul_ps(qz, mz));
@@ -98,22 +97,19 @@ struct CreaseScratch
                                    _mm_mul_ps(_mm_sub_ps(qz, mz), dz));
       // -d.dot(N[i]) > sin_concave * d.norm()
       const __m128 dn = _mm_add_ps(_mm_add_ps(_mm_mul_ps(dx, qx), _mm_mul_ps(dy, qy)), _mm_mul_ps(dz, qz));
-      const __m128 rises = _mm_and_ps(_mm_cmpge_ps(d2, qr2),
-                                      _mm_cmpgt_ps(_mm_sub_ps(zero, dn), _mm_mul_ps(sinc, _mm_sqrt_ps(d2))));
-      const __m128 hit = _mm_or_ps(_mm_or_ps(_mm_cmplt_ps(c, fold), _mm_and_ps(_mm_cmplt_ps(c, concave), _mm_cmplt_ps(ed, zero))),
-                                   rises);
-      if (_mm_movemask_ps(_mm_and_ps(in, hit)) != 0)
-        return true;
+      const __m128 rises =
+          _mm_and_ps(_mm_cmpge_ps(d2, qr2), _mm_cmpgt_ps(_mm_sub_ps(zero, dn), _mm_mul_ps(sinc, _mm_sqrt_ps(d2))));
+      const __m128 hit = _mm_or_ps(
+          _mm_or_ps(_mm_cmplt_ps(c, fold), _mm_and_ps(_mm_cmplt_ps(c, concave), _mm_cmplt_ps(ed, zero))), rises);
+      if (_mm_movemask_ps(_mm_and_ps(in, hit)) != 0) return true;
     }
     return false;
 #else
     for (std::size_t a = 0; a < count; ++a)
     {
-      if (!valid[a] || index[a] == i)
-        continue;
+      if (!valid[a] || index[a] == i) continue;
       const Eigen::Vector3f d = pi - Eigen::Vector3f(x[a], y[a], z[a]);
-      if (d.squaredNorm() > R2)
-        continue;
+      if (d.squaredNorm() > R2) continue;
       const Eigen::Vector3f nj(nx[a], ny[a], nz[a]);
       const float c = ni.dot(nj);
       if (c < cos_fold || (c < cos_concave && (ni - nj).dot(d) < 0.f) ||
@@ -133,8 +129,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
 {
   (void)plane;
   const std::size_t n = cluster.size();
-  if (n < 2 * static_cast<std::size_t>(params.min_segment_size) || n < 8)
-    return {cluster};
+  if (n < 2 * static_cast<std::size_t>(params.min_segment_size) || n < 8) return {cluster};
 
   std::vector<Eigen::Vector3f> P(n), N(n);
   std::vector<uint8_t> has_normal(n, 0);
@@ -186,14 +181,13 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   UnionFind uf(n);
   for (std::size_t i = 0; i < n; ++i)
   {
-    if (crease[i])
-      continue;
-    adjacent.forNeighboursOf(i, [&](int j) {
-      if (static_cast<std::size_t>(j) <= i || crease[j])
-        return;
-      if ((P[i] - P[j]).squaredNorm() <= adj2)
-        uf.unite(static_cast<int>(i), j);
-    });
+    if (crease[i]) continue;
+    adjacent.forNeighboursOf(i,
+                             [&](int j)
+                             {
+                               if (static_cast<std::size_t>(j) <= i || crease[j]) return;
+                               if ((P[i] - P[j]).squaredNorm() <= adj2) uf.unite(static_cast<int>(i), j);
+                             });
   }
   std::vector<int> seg(n, -1);
   int num_seg = 0;
@@ -201,16 +195,13 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
     std::vector<int> root_seg(n, -1);
     for (std::size_t i = 0; i < n; ++i)
     {
-      if (crease[i])
-        continue;
+      if (crease[i]) continue;
       const int r = uf.find(static_cast<int>(i));
-      if (root_seg[r] < 0)
-        root_seg[r] = num_seg++;
+      if (root_seg[r] < 0) root_seg[r] = num_seg++;
       seg[i] = root_seg[r];
     }
   }
-  if (num_seg <= 1)
-    return {cluster};
+  if (num_seg <= 1) return {cluster};
 
   // 3. crease points join the nearest piece (breadth-first over the cluster's own adjacency)
   const float tol2 = static_cast<float>(params.tolerance * params.tolerance);
@@ -221,49 +212,46 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   if (budget) budget->charge(2 * linked.pairWork(), "pairs between pieces");  // steps 3 and 4
   std::deque<int> queue;
   for (std::size_t i = 0; i < n; ++i)
-    if (seg[i] >= 0)
-      queue.push_back(static_cast<int>(i));
+    if (seg[i] >= 0) queue.push_back(static_cast<int>(i));
   while (!queue.empty())
   {
     const int i = queue.front();
     queue.pop_front();
-    linked.forNeighboursOf(static_cast<std::size_t>(i), [&](int j) {
-      if (seg[j] >= 0 || (P[i] - P[j]).squaredNorm() > adj2)
-        return;
-      seg[j] = seg[i];
-      queue.push_back(j);
-    });
+    linked.forNeighboursOf(static_cast<std::size_t>(i),
+                           [&](int j)
+                           {
+                             if (seg[j] >= 0 || (P[i] - P[j]).squaredNorm() > adj2) return;
+                             seg[j] = seg[i];
+                             queue.push_back(j);
+                           });
   }
   for (std::size_t i = 0; i < n; ++i)  // crease points out of reach: their own piece
-    if (seg[i] < 0)
-      seg[i] = num_seg++;
+    if (seg[i] < 0) seg[i] = num_seg++;
 
   // 4. small pieces merge into the neighbour they touch most
   std::vector<int> size(num_seg, 0);
-  for (int s : seg)
-    ++size[s];
+  for (int s : seg) ++size[s];
   std::map<std::pair<int, int>, int> contacts;
   const uint64_t max_contacts = kClusterContactsPerPoint * std::max<uint64_t>(n, kBudgetMinPoints);
   for (std::size_t i = 0; i < n; ++i)
-    linked.forNeighboursOf(i, [&](int j) {
-      if (seg[j] == seg[i] || (P[i] - P[j]).squaredNorm() > tol2)
-        return;
-      ++contacts[{seg[i], seg[j]}];
-      if (budget && contacts.size() > max_contacts)
-        throw OverBudget("over budget: clusters: contacts between pieces (more than " + std::to_string(max_contacts) +
-                         ")");
-    });
+    linked.forNeighboursOf(i,
+                           [&](int j)
+                           {
+                             if (seg[j] == seg[i] || (P[i] - P[j]).squaredNorm() > tol2) return;
+                             ++contacts[{seg[i], seg[j]}];
+                             if (budget && contacts.size() > max_contacts)
+                               throw OverBudget("over budget: clusters: contacts between pieces (more than " +
+                                                std::to_string(max_contacts) + ")");
+                           });
   UnionFind merged(num_seg);
   std::vector<int> order(num_seg);
-  for (int s = 0; s < num_seg; ++s)
-    order[s] = s;
+  for (int s = 0; s < num_seg; ++s) order[s] = s;
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return size[a] < size[b]; });
   std::vector<int> merged_size = size;
   for (int s : order)
   {
     const int rs = merged.find(s);
-    if (merged_size[rs] >= params.min_segment_size)
-      continue;
+    if (merged_size[rs] >= params.min_segment_size) continue;
     int best = -1, best_contacts = 0;
     // s's contacts only (the map is sorted by s first): the full scan's order, without its n^2
     for (auto it = contacts.lower_bound({s, std::numeric_limits<int>::min()});
@@ -271,13 +259,10 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
     {
       const auto& kv = *it;
       const int other = merged.find(kv.first.second);
-      if (other == rs)
-        continue;
-      if (kv.second > best_contacts)
-        best_contacts = kv.second, best = other;
+      if (other == rs) continue;
+      if (kv.second > best_contacts) best_contacts = kv.second, best = other;
     }
-    if (best < 0)
-      continue;
+    if (best < 0) continue;
     const int total = merged_size[rs] + merged_size[best];
     merged.unite(rs, best);
     merged_size[merged.find(rs)] = total;

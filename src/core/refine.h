@@ -19,8 +19,7 @@ struct UnionFind
 {
   explicit UnionFind(std::size_t n) : parent(n)
   {
-    for (std::size_t i = 0; i < n; ++i)
-      parent[i] = static_cast<int>(i);
+    for (std::size_t i = 0; i < n; ++i) parent[i] = static_cast<int>(i);
   }
   int find(int a);
   void unite(int a, int b);

@@ -1,10 +1,10 @@
 #include <tabletop_segmentation/stages.h>
 
+#include <algorithm>
+
 #include "grid.h"
 #include "parallel.h"
 #include "point_access.h"
-
-#include <algorithm>
 
 namespace tabletop
 {
@@ -79,15 +79,14 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
   uint32_t run_r = 0, run_g = 0, run_b = 0, run_a = 0;
   float run_intensity = 0;
   int run_count = 0;
-  auto endRun = [&] {
+  auto endRun = [&]
+  {
     if (last_voxel >= 0)
     {
       Acc& a = acc[last_voxel];
       a.x = run_x, a.y = run_y, a.z = run_z;
-      if constexpr (detail::hasColor<PointT>())
-        a.r = run_r, a.g = run_g, a.b = run_b, a.a = run_a;
-      if constexpr (detail::hasIntensity<PointT>())
-        a.intensity = run_intensity;
+      if constexpr (detail::hasColor<PointT>()) a.r = run_r, a.g = run_g, a.b = run_b, a.a = run_a;
+      if constexpr (detail::hasIntensity<PointT>()) a.intensity = run_intensity;
       a.count = run_count;
     }
     last_voxel = -1;
@@ -98,14 +97,12 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
     const PointT& p = input[i];
     // 1 KB ahead: the hardware prefetcher alone leaves this loop waiting on memory at the first load
     // of each point.
-    if (i + kPrefetchBytes / sizeof(PointT) < band.end)
-      __builtin_prefetch(&input[i + kPrefetchBytes / sizeof(PointT)]);
+    if (i + kPrefetchBytes / sizeof(PointT) < band.end) __builtin_prefetch(&input[i + kPrefetchBytes / sizeof(PointT)]);
     detail::Cell c;
     if (!detail::cellOf(p.x, p.y, p.z, inv, c))
     {
       ++band.invalid;
-      if (width)
-        row_voxel[col] = -1;
+      if (width) row_voxel[col] = -1;
       endRun();
       point_to_voxel[i] = -1;
       continue;
@@ -130,10 +127,8 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
       last_voxel = v;
       const Acc& a = acc[v];
       run_x = a.x, run_y = a.y, run_z = a.z;
-      if constexpr (detail::hasColor<PointT>())
-        run_r = a.r, run_g = a.g, run_b = a.b, run_a = a.a;
-      if constexpr (detail::hasIntensity<PointT>())
-        run_intensity = a.intensity;
+      if constexpr (detail::hasColor<PointT>()) run_r = a.r, run_g = a.g, run_b = a.b, run_a = a.a;
+      if constexpr (detail::hasIntensity<PointT>()) run_intensity = a.intensity;
       run_count = a.count;
     }
     if (width)
@@ -151,8 +146,7 @@ void scanBand(const pcl::PointCloud<PointT>& input, std::size_t width, const Eig
       run_b += p.b;
       run_a += p.a;
     }
-    if constexpr (detail::hasIntensity<PointT>())
-      run_intensity += p.intensity;
+    if constexpr (detail::hasIntensity<PointT>()) run_intensity += p.intensity;
     ++run_count;
     point_to_voxel[i] = last_voxel;
   }
@@ -199,13 +193,13 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
   const int threads = detail::resolveThreads(params.num_threads);
   const std::size_t width = (input.height > 1 && input.width > 0) ? input.width : 0;
   const std::size_t rows = width ? input.height : n;  // an unorganized cloud: "rows" of one point
-  const std::size_t bands = (threads > 1 && n >= 2 * kMinPointsPerBand)
-                                ? std::min<std::size_t>({static_cast<std::size_t>(threads), n / kMinPointsPerBand, rows})
-                                : 1;
+  const std::size_t bands =
+      (threads > 1 && n >= 2 * kMinPointsPerBand)
+          ? std::min<std::size_t>({static_cast<std::size_t>(threads), n / kMinPointsPerBand, rows})
+          : 1;
   struct BandsTag;
   std::vector<Band>& band = detail::threadScratch<std::vector<Band>, BandsTag>();
-  if (band.size() < bands)
-    band.resize(bands);
+  if (band.size() < bands) band.resize(bands);
   const std::size_t row_points = width ? width : 1;
   for (std::size_t b = 0; b < bands; ++b)
   {
@@ -248,8 +242,7 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
   for (std::size_t v = 0; v < acc.size(); ++v)
   {
     const Acc& a = acc[v];
-    if (a.count < params.min_points_per_voxel)
-      continue;
+    if (a.count < params.min_points_per_voxel) continue;
     remap[v] = static_cast<int32_t>(out.cloud.size());
     PointT q;
     const double inv_n = 1.0 / a.count;
@@ -263,21 +256,20 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
       q.b = static_cast<uint8_t>(a.b / a.count);
       q.a = static_cast<uint8_t>(a.a / a.count);
     }
-    if constexpr (detail::hasIntensity<PointT>())
-      q.intensity = static_cast<float>(a.intensity * inv_n);
+    if constexpr (detail::hasIntensity<PointT>()) q.intensity = static_cast<float>(a.intensity * inv_n);
     out.cloud.push_back(q);
   }
   // Band 0's numbers are final when no voxel was dropped: its pass is skipped (one band: no pass).
   const bool dropped = out.cloud.size() < acc.size();
-  detail::parallelFor(threads, static_cast<int>(bands), [&](int b) {
-    if (b == 0 && !dropped)
-      return;
-    const Band& bb = band[b];
-    int* v = out.point_to_voxel.data();
-    for (std::size_t i = bb.begin; i < bb.end; ++i)
-      if (v[i] >= 0)
-        v[i] = remap[b == 0 ? v[i] : bb.to_merged[v[i]]];
-  });
+  detail::parallelFor(threads, static_cast<int>(bands),
+                      [&](int b)
+                      {
+                        if (b == 0 && !dropped) return;
+                        const Band& bb = band[b];
+                        int* v = out.point_to_voxel.data();
+                        for (std::size_t i = bb.begin; i < bb.end; ++i)
+                          if (v[i] >= 0) v[i] = remap[b == 0 ? v[i] : bb.to_merged[v[i]]];
+                      });
   out.cloud.width = static_cast<uint32_t>(out.cloud.size());
   out.cloud.height = 1;
   out.cloud.is_dense = true;

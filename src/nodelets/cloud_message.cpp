@@ -1,13 +1,12 @@
 // CloudMessage: the registry of live messages (zero-copy hand-over) and the conversion to the wire.
-#include <tabletop_segmentation/cloud_message.h>
-
-#include "nodelets/pointcloud2_decoder.h"
-
 #include <pcl_conversions/pcl_conversions.h>
+#include <tabletop_segmentation/cloud_message.h>
 
 #include <mutex>
 #include <type_traits>
 #include <unordered_set>
+
+#include "nodelets/pointcloud2_decoder.h"
 
 namespace tabletop
 {
@@ -49,12 +48,12 @@ const sensor_msgs::PointCloud2& CloudMessage::wire() const
   {
     wire_ = boost::make_shared<sensor_msgs::PointCloud2>();
     std::visit(
-        [&](const auto& c) {
+        [&](const auto& c)
+        {
           using C = std::decay_t<decltype(c)>;
           if constexpr (!std::is_same_v<C, std::monostate>)
           {
-            if (c)
-              pcl::toROSMsg(*c, *wire_);
+            if (c) pcl::toROSMsg(*c, *wire_);
           }
           else if (raw)
           {
@@ -70,7 +69,8 @@ const sensor_msgs::PointCloud2& CloudMessage::wire() const
 uint64_t CloudMessage::cloudAddress() const
 {
   return std::visit(
-      [](const auto& c) -> uint64_t {
+      [](const auto& c) -> uint64_t
+      {
         using C = std::decay_t<decltype(c)>;
         if constexpr (std::is_same_v<C, std::monostate>)
           return 0;
@@ -82,10 +82,8 @@ uint64_t CloudMessage::cloudAddress() const
 
 std::size_t CloudMessage::size() const
 {
-  if (!std::holds_alternative<std::monostate>(cloud))
-    return cloudSize(cloud);
-  if (raw)
-    return static_cast<std::size_t>(raw->width) * raw->height;
+  if (!std::holds_alternative<std::monostate>(cloud)) return cloudSize(cloud);
+  if (raw) return static_cast<std::size_t>(raw->width) * raw->height;
   return 0;
 }
 

@@ -1,10 +1,11 @@
 // subscribeCloud(): a cloud input that takes our CloudMessage and others' PointCloud2 without a copy.
+#include "nodelets/cloud_subscriber.h"
+
 #include <ros/console.h>
 #include <ros/serialization.h>
 #include <ros/subscribe_options.h>
 #include <ros/subscription_callback_helper.h>
 #include <ros/this_node.h>
-#include "nodelets/cloud_subscriber.h"
 
 #include <atomic>
 #include <mutex>

@@ -18,13 +18,13 @@
 #include <ros/node_handle.h>
 #include <ros/subscriber.h>
 #include <ros/transport_hints.h>
-#include "nodelets/pointcloud2_decoder.h"
-
 #include <tabletop_segmentation/cloud_message.h>
 
 #include <boost/function.hpp>
 #include <stdexcept>
 #include <string>
+
+#include "nodelets/pointcloud2_decoder.h"
 
 namespace tabletop
 {

@@ -16,8 +16,7 @@ std::size_t largestObject(const std::vector<ObjectInfo>& objects)
 {
   std::size_t best = 0;
   for (std::size_t i = 1; i < objects.size(); ++i)
-    if (objects[i].point_count > objects[best].point_count)
-      best = i;
+    if (objects[i].point_count > objects[best].point_count) best = i;
   return best;
 }
 }  // namespace
@@ -30,20 +29,16 @@ void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vect
   auto array = boost::make_shared<tabletop_segmentation::ObjectArray>();
   array->header = header;
   array->table = toTableMessage(header, plane, hull, inlier_count);
-  if (plane.found)
-    array->surfaces.push_back(array->table);
+  if (plane.found) array->surfaces.push_back(array->table);
   if (plane.found && more.planes)
     for (std::size_t k = 0; k < more.planes->size(); ++k)
-      array->surfaces.push_back(toTableMessage(
-          header, (*more.planes)[k], more.hulls && k < more.hulls->size() ? (*more.hulls)[k] : TableHull()));
+      array->surfaces.push_back(toTableMessage(header, (*more.planes)[k],
+                                               more.hulls && k < more.hulls->size() ? (*more.hulls)[k] : TableHull()));
   array->status = status;
-  for (const auto& o : objects)
-    array->objects.push_back(toObjectMessage(header, o));
-  if (decorate)
-    decorate(*array);
+  for (const auto& o : objects) array->objects.push_back(toObjectMessage(header, o));
+  if (decorate) decorate(*array);
   this->objects.publish(array);
-  if (on_result)
-    on_result(array);
+  if (on_result) on_result(array);
 
   auto poses = boost::make_shared<geometry_msgs::PoseArray>();
   poses->header = header;
@@ -69,14 +64,13 @@ void FinalOutputs::publishCommon(const std_msgs::Header& header, const std::vect
 template <typename PointT>
 void FinalOutputs::publish(const std_msgs::Header& header, const CloudConstPtr<PointT>& points,
                            const std::vector<uint32_t>& labels, const std::vector<ObjectInfo>& objects,
-                           const TablePlane& plane, const TableHull& hull, const std::string& status,
-                           long inlier_count, const MoreSurfaces& more, const StepResults& given) const
+                           const TablePlane& plane, const TableHull& hull, const std::string& status, long inlier_count,
+                           const MoreSurfaces& more, const StepResults& given) const
 {
   auto biggest_cloud = boost::make_shared<pcl::PointCloud<PointT>>();
   if (points && !objects.empty() && biggest.getNumSubscribers() > 0)
     pcl::copyPointCloud(*points, objects[largestObject(objects)].indices, *biggest_cloud);
-  if (points)
-    biggest_cloud->header = points->header;
+  if (points) biggest_cloud->header = points->header;
   biggest.publish(makeCloudMessage<PointT>(header, biggest_cloud));
 
   if (this->labels.getNumSubscribers() > 0)
@@ -102,10 +96,9 @@ void FinalOutputs::publishEmpty(const std_msgs::Header& header, const std::strin
 }
 
 #define TABLETOP_INSTANTIATE_FINAL(T)                                                                                 \
-  template void FinalOutputs::publish<T>(const std_msgs::Header&, const CloudConstPtr<T>&,                        \
-                                         const std::vector<uint32_t>&, const std::vector<ObjectInfo>&,             \
-                                         const TablePlane&, const TableHull&, const std::string&, long,            \
-                                         const MoreSurfaces&, const StepResults&) const;
+  template void FinalOutputs::publish<T>(                                                                             \
+      const std_msgs::Header&, const CloudConstPtr<T>&, const std::vector<uint32_t>&, const std::vector<ObjectInfo>&, \
+      const TablePlane&, const TableHull&, const std::string&, long, const MoreSurfaces&, const StepResults&) const;
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZ)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZRGB)
 TABLETOP_INSTANTIATE_FINAL(pcl::PointXYZI)

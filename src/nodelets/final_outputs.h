@@ -5,20 +5,19 @@
  */
 #pragma once
 
-#include "nodelets/planning_outputs.h"
-#include "nodelets/ros_conversions.h"
-
+#include <ros/ros.h>
+#include <std_msgs/Header.h>
 #include <tabletop_segmentation/ObjectArray.h>
 #include <tabletop_segmentation/cloud_message.h>
 #include <tabletop_segmentation/stages.h>
-
-#include <ros/ros.h>
-#include <std_msgs/Header.h>
 
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include "nodelets/planning_outputs.h"
+#include "nodelets/ros_conversions.h"
 
 namespace tabletop
 {

@@ -5,19 +5,19 @@
  */
 #pragma once
 
-#include "nodelets/strict_reconfigure_server.h"
+#include <dynamic_reconfigure/Config.h>
+#include <ros/ros.h>
 #include <tabletop_segmentation/params.h>
 
 #include <boost/thread/recursive_mutex.hpp>
-#include <dynamic_reconfigure/Config.h>
-#include <ros/ros.h>
-
 #include <memory>
 #include <set>
 #include <sstream>
 #include <string>
 #include <type_traits>
 #include <vector>
+
+#include "nodelets/strict_reconfigure_server.h"
 
 namespace tabletop
 {
@@ -27,31 +27,33 @@ namespace tabletop
 template <class P>
 void checkRanges(P p, const std::string& prefix)
 {
-  p.visit([&](auto& field, const ParamInfo& info) {
-    using T = std::decay_t<decltype(field)>;
-    std::ostringstream why;
-    if constexpr (std::is_same_v<T, std::string>)
-    {
-      if (info.choices)
+  p.visit(
+      [&](auto& field, const ParamInfo& info)
       {
-        const std::string choices = std::string("|") + info.choices + "|";
-        if (choices.find("|" + field + "|") == std::string::npos)
+        using T = std::decay_t<decltype(field)>;
+        std::ostringstream why;
+        if constexpr (std::is_same_v<T, std::string>)
         {
-          why << prefix << info.name << " = '" << field << "' is not one of " << info.choices;
-          throw InvalidParameter(why.str());
+          if (info.choices)
+          {
+            const std::string choices = std::string("|") + info.choices + "|";
+            if (choices.find("|" + field + "|") == std::string::npos)
+            {
+              why << prefix << info.name << " = '" << field << "' is not one of " << info.choices;
+              throw InvalidParameter(why.str());
+            }
+          }
         }
-      }
-    }
-    else if constexpr (!std::is_same_v<T, bool>)
-    {
-      if (!(static_cast<double>(field) >= info.min && static_cast<double>(field) <= info.max))
-      {
-        why << prefix << info.name << " = " << field << " is outside [" << info.min << ", " << info.max << "]"
-            << (info.unit && *info.unit ? std::string(" ") + info.unit : std::string());
-        throw InvalidParameter(why.str());
-      }
-    }
-  });
+        else if constexpr (!std::is_same_v<T, bool>)
+        {
+          if (!(static_cast<double>(field) >= info.min && static_cast<double>(field) <= info.max))
+          {
+            why << prefix << info.name << " = " << field << " is outside [" << info.min << ", " << info.max << "]"
+                << (info.unit && *info.unit ? std::string(" ") + info.unit : std::string());
+            throw InvalidParameter(why.str());
+          }
+        }
+      });
 }
 
 /// \brief Reads every field of p that is set in nh's namespace (others keep their value).
@@ -59,19 +61,22 @@ void checkRanges(P p, const std::string& prefix)
 template <class P>
 void readParams(const ros::NodeHandle& nh, P& p)
 {
-  p.visit([&](auto& field, const ParamInfo& info) {
-    using T = std::decay_t<decltype(field)>;
-    if (!nh.hasParam(info.name))
-      return;
-    T value{};
-    if (!nh.getParam(info.name, value))
-    {
-      const char* kind = std::is_same_v<T, bool> ? "bool" : std::is_same_v<T, int> ? "int"
-                                                    : std::is_same_v<T, double> ? "double" : "string";
-      throw InvalidParameter(nh.resolveName(info.name) + " has the wrong type, expected " + kind);
-    }
-    field = value;
-  });
+  p.visit(
+      [&](auto& field, const ParamInfo& info)
+      {
+        using T = std::decay_t<decltype(field)>;
+        if (!nh.hasParam(info.name)) return;
+        T value{};
+        if (!nh.getParam(info.name, value))
+        {
+          const char* kind = std::is_same_v<T, bool>     ? "bool"
+                             : std::is_same_v<T, int>    ? "int"
+                             : std::is_same_v<T, double> ? "double"
+                                                         : "string";
+          throw InvalidParameter(nh.resolveName(info.name) + " has the wrong type, expected " + kind);
+        }
+        field = value;
+      });
 }
 
 /// \brief The plain ROS parameters (not the core's) that our stage nodelets read from their own
@@ -79,10 +84,24 @@ void readParams(const ros::NodeHandle& nh, P& p)
 /// Step nodelet's (its type, whether it is the list's last, the list it ends, its ~segment wait).
 inline const std::vector<std::string>& nodeletParameterNames()
 {
-  static const std::vector<std::string> names = {
-      "lazy",         "point_type", "approximate_sync", "queue_size",      "debug_addresses",     "keep_buffers_mapped",
-      "target_frame", "tf_timeout", "tf_cache_time",    "viewpoint_frame", "use_full_resolution", "voxel_grid_ns",
-      "prism_ns",     "step_type",  "final",            "chain",           "chain_input",         "segment_timeout"};
+  static const std::vector<std::string> names = {"lazy",
+                                                 "point_type",
+                                                 "approximate_sync",
+                                                 "queue_size",
+                                                 "debug_addresses",
+                                                 "keep_buffers_mapped",
+                                                 "target_frame",
+                                                 "tf_timeout",
+                                                 "tf_cache_time",
+                                                 "viewpoint_frame",
+                                                 "use_full_resolution",
+                                                 "voxel_grid_ns",
+                                                 "prism_ns",
+                                                 "step_type",
+                                                 "final",
+                                                 "chain",
+                                                 "chain_input",
+                                                 "segment_timeout"};
   return names;
 }
 
@@ -97,21 +116,20 @@ void checkKnownKeys(const ros::NodeHandle& nh, P p, const std::vector<std::strin
     return;  // no master answer: nothing to compare with (the reads that follow fail clearly)
   std::set<std::string> known(others.begin(), others.end());
   std::string fields;
-  p.visit([&](auto&, const ParamInfo& info) {
-    known.insert(info.name);
-    fields += (fields.empty() ? "" : ", ") + std::string(info.name);
-  });
+  p.visit(
+      [&](auto&, const ParamInfo& info)
+      {
+        known.insert(info.name);
+        fields += (fields.empty() ? "" : ", ") + std::string(info.name);
+      });
   const std::string ns = nh.getNamespace() == "/" ? "/" : nh.getNamespace() + "/";
   for (const auto& full : names)
   {
-    if (full.compare(0, ns.size(), ns) != 0)
-      continue;
+    if (full.compare(0, ns.size(), ns) != 0) continue;
     const std::string key = full.substr(ns.size(), full.find('/', ns.size()) - ns.size());
-    if (known.count(key))
-      continue;
+    if (known.count(key)) continue;
     std::string rest;
-    for (const auto& o : others)
-      rest += (rest.empty() ? "" : ", ") + o;
+    for (const auto& o : others) rest += (rest.empty() ? "" : ", ") + o;
     throw InvalidParameter(ns + key + " is not a parameter (the parameters here: " + fields +
                            (rest.empty() ? std::string() : "; and the nodelet's own: " + rest) + ")");
   }
@@ -121,70 +139,70 @@ void checkKnownKeys(const ros::NodeHandle& nh, P p, const std::vector<std::strin
 template <class P>
 void fromConfigMessage(const dynamic_reconfigure::Config& msg, P& p)
 {
-  p.visit([&](auto& field, const ParamInfo& info) {
-    using T = std::decay_t<decltype(field)>;
-    if constexpr (std::is_same_v<T, bool>)
-    {
-      for (const auto& b : msg.bools)
-        if (b.name == info.name)
-          field = b.value;
-    }
-    else if constexpr (std::is_same_v<T, int>)
-    {
-      for (const auto& i : msg.ints)
-        if (i.name == info.name)
-          field = i.value;
-    }
-    else if constexpr (std::is_same_v<T, double>)
-    {
-      for (const auto& d : msg.doubles)
-        if (d.name == info.name)
-          field = d.value;
-    }
-    else
-    {
-      for (const auto& s : msg.strs)
-        if (s.name == info.name)
-          field = s.value;
-    }
-  });
+  p.visit(
+      [&](auto& field, const ParamInfo& info)
+      {
+        using T = std::decay_t<decltype(field)>;
+        if constexpr (std::is_same_v<T, bool>)
+        {
+          for (const auto& b : msg.bools)
+            if (b.name == info.name) field = b.value;
+        }
+        else if constexpr (std::is_same_v<T, int>)
+        {
+          for (const auto& i : msg.ints)
+            if (i.name == info.name) field = i.value;
+        }
+        else if constexpr (std::is_same_v<T, double>)
+        {
+          for (const auto& d : msg.doubles)
+            if (d.name == info.name) field = d.value;
+        }
+        else
+        {
+          for (const auto& s : msg.strs)
+            if (s.name == info.name) field = s.value;
+        }
+      });
 }
 
 /// \brief Writes every field of p into a dynamic_reconfigure::Config.
 template <class P>
 void toConfigMessage(P p, dynamic_reconfigure::Config& msg)
 {
-  p.visit([&](auto& field, const ParamInfo& info) {
-    using T = std::decay_t<decltype(field)>;
-    if constexpr (std::is_same_v<T, bool>)
-    {
-      dynamic_reconfigure::BoolParameter b;
-      b.name = info.name;
-      b.value = field;
-      msg.bools.push_back(b);
-    }
-    else if constexpr (std::is_same_v<T, int>)
-    {
-      dynamic_reconfigure::IntParameter i;
-      i.name = info.name;
-      i.value = field;
-      msg.ints.push_back(i);
-    }
-    else if constexpr (std::is_same_v<T, double>)
-    {
-      dynamic_reconfigure::DoubleParameter d;
-      d.name = info.name;
-      d.value = field;
-      msg.doubles.push_back(d);
-    }
-    else
-    {
-      dynamic_reconfigure::StrParameter s;
-      s.name = info.name;
-      s.value = field;
-      msg.strs.push_back(s);
-    }
-  });
+  p.visit(
+      [&](auto& field, const ParamInfo& info)
+      {
+        using T = std::decay_t<decltype(field)>;
+        if constexpr (std::is_same_v<T, bool>)
+        {
+          dynamic_reconfigure::BoolParameter b;
+          b.name = info.name;
+          b.value = field;
+          msg.bools.push_back(b);
+        }
+        else if constexpr (std::is_same_v<T, int>)
+        {
+          dynamic_reconfigure::IntParameter i;
+          i.name = info.name;
+          i.value = field;
+          msg.ints.push_back(i);
+        }
+        else if constexpr (std::is_same_v<T, double>)
+        {
+          dynamic_reconfigure::DoubleParameter d;
+          d.name = info.name;
+          d.value = field;
+          msg.doubles.push_back(d);
+        }
+        else
+        {
+          dynamic_reconfigure::StrParameter s;
+          s.name = info.name;
+          s.value = field;
+          msg.strs.push_back(s);
+        }
+      });
 }
 
 /// \brief One stage's parameters in a nodelet: read from a namespace at start-up (invalid: throws,

@@ -1,5 +1,6 @@
-#include <shape_msgs/SolidPrimitive.h>
 #include "nodelets/planning_outputs.h"
+
+#include <shape_msgs/SolidPrimitive.h>
 #include <tabletop_segmentation/params.h>
 
 #include <algorithm>

@@ -1,11 +1,11 @@
 // Validation of a sensor_msgs/PointCloud2's layout (fields, steps, sizes) before any byte is read,
 // and the choice of the typed layout it decodes to.
-#include "nodelets/pointcloud2_decoder.h"
-
 #include <pcl/point_types.h>
 
 #include <sstream>
 #include <string>
+
+#include "nodelets/pointcloud2_decoder.h"
 
 namespace tabletop
 {
@@ -75,8 +75,7 @@ std::string typeName(Tag<pcl::PointXYZINormal>)
 const sensor_msgs::PointField* findField(const sensor_msgs::PointCloud2& msg, const std::string& name)
 {
   for (const auto& f : msg.fields)
-    if (f.name == name)
-      return &f;
+    if (f.name == name) return &f;
   return nullptr;
 }
 
@@ -102,7 +101,8 @@ bool parseLayoutRequest(const std::string& text, LayoutRequest& out)
 std::size_t cloudSize(const AnyCloud& cloud)
 {
   return std::visit(
-      [](const auto& c) -> std::size_t {
+      [](const auto& c) -> std::size_t
+      {
         using C = std::decay_t<decltype(c)>;
         if constexpr (std::is_same_v<C, std::monostate>)
           return 0;
@@ -115,7 +115,8 @@ std::size_t cloudSize(const AnyCloud& cloud)
 std::string describe(const AnyCloud& cloud)
 {
   return std::visit(
-      [](const auto& c) -> std::string {
+      [](const auto& c) -> std::string
+      {
         using C = std::decay_t<decltype(c)>;
         if constexpr (std::is_same_v<C, std::monostate>)
           return "none";
@@ -129,8 +130,7 @@ std::string describe(const AnyCloud& cloud)
 std::string checkPointCloud2Layout(const sensor_msgs::PointCloud2& msg, uint64_t data_size)
 {
   std::ostringstream why;
-  if (msg.is_bigendian)
-    return "big-endian PointCloud2 is not supported";
+  if (msg.is_bigendian) return "big-endian PointCloud2 is not supported";
   uint64_t extent = 0;
   for (const auto& f : msg.fields)
   {
@@ -148,8 +148,7 @@ std::string checkPointCloud2Layout(const sensor_msgs::PointCloud2& msg, uint64_t
     if (!f)
     {
       why << "no '" << name << "' field (fields:";
-      for (const auto& g : msg.fields)
-        why << " " << g.name;
+      for (const auto& g : msg.fields) why << " " << g.name;
       why << ")";
       return why.str();
     }
@@ -160,8 +159,7 @@ std::string checkPointCloud2Layout(const sensor_msgs::PointCloud2& msg, uint64_t
     }
   }
   const uint64_t points = uint64_t(msg.width) * msg.height;
-  if (points == 0)
-    return "";
+  if (points == 0) return "";
   if (msg.point_step < extent)
   {
     why << "point_step " << msg.point_step << " is smaller than the fields (" << extent << " bytes)";
@@ -183,8 +181,7 @@ std::string checkPointCloud2Layout(const sensor_msgs::PointCloud2& msg, uint64_t
 std::string fieldNames(const sensor_msgs::PointCloud2& raw)
 {
   std::string names;
-  for (const auto& f : raw.fields)
-    names += (names.empty() ? "" : ",") + f.name;
+  for (const auto& f : raw.fields) names += (names.empty() ? "" : ",") + f.name;
   return names;
 }
 
@@ -195,8 +192,7 @@ std::string chooseLayout(const sensor_msgs::PointCloud2& raw, const LayoutReques
 {
   const std::string names = fieldNames(raw);
   found = PointLayout::XYZ;
-  if (!layoutFromFields(names, found))
-    return "no x/y/z fields (" + names + ")";
+  if (!layoutFromFields(names, found)) return "no x/y/z fields (" + names + ")";
   normals = findField(raw, "normal_x") && findField(raw, "normal_y") && findField(raw, "normal_z");
   layout = found;
   if (!request.automatic)
@@ -210,6 +206,9 @@ std::string chooseLayout(const sensor_msgs::PointCloud2& raw, const LayoutReques
   return "";
 }
 
-std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg) { return checkPointCloud2Layout(msg, msg.data.size()); }
+std::string checkPointCloud2(const sensor_msgs::PointCloud2& msg)
+{
+  return checkPointCloud2Layout(msg, msg.data.size());
+}
 
 }  // namespace tabletop

@@ -2,8 +2,6 @@
 // The one translation unit that instantiates pcl's PointCloud2 -> typed cloud conversions.
 #include "nodelets/pointcloud2_decoder.h"
 
-#include "core/parallel.h"
-
 #include <pcl/common/io.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
@@ -14,6 +12,8 @@
 #include <mutex>
 #include <sstream>
 #include <unordered_set>
+
+#include "core/parallel.h"
 
 namespace tabletop
 {
@@ -30,8 +30,7 @@ struct Tag
 template <std::size_t Size>
 void copyFixed(const uint8_t* src, uint32_t src_step, uint8_t* dst, std::size_t dst_step, uint32_t n)
 {
-  for (uint32_t i = 0; i < n; ++i, src += src_step, dst += dst_step)
-    std::memcpy(dst, src, Size);
+  for (uint32_t i = 0; i < n; ++i, src += src_step, dst += dst_step) std::memcpy(dst, src, Size);
 }
 
 void copyField(const pcl::detail::FieldMapping& m, const uint8_t* src, uint32_t src_step, uint8_t* dst,
@@ -41,15 +40,20 @@ void copyField(const pcl::detail::FieldMapping& m, const uint8_t* src, uint32_t 
   dst += m.struct_offset;
   switch (m.size)
   {
-    case 4: return copyFixed<4>(src, src_step, dst, dst_step, n);
-    case 8: return copyFixed<8>(src, src_step, dst, dst_step, n);
-    case 12: return copyFixed<12>(src, src_step, dst, dst_step, n);
-    case 16: return copyFixed<16>(src, src_step, dst, dst_step, n);
-    case 20: return copyFixed<20>(src, src_step, dst, dst_step, n);
-    case 32: return copyFixed<32>(src, src_step, dst, dst_step, n);
+    case 4:
+      return copyFixed<4>(src, src_step, dst, dst_step, n);
+    case 8:
+      return copyFixed<8>(src, src_step, dst, dst_step, n);
+    case 12:
+      return copyFixed<12>(src, src_step, dst, dst_step, n);
+    case 16:
+      return copyFixed<16>(src, src_step, dst, dst_step, n);
+    case 20:
+      return copyFixed<20>(src, src_step, dst, dst_step, n);
+    case 32:
+      return copyFixed<32>(src, src_step, dst, dst_step, n);
     default:
-      for (uint32_t i = 0; i < n; ++i, src += src_step, dst += dst_step)
-        std::memcpy(dst, src, m.size);
+      for (uint32_t i = 0; i < n; ++i, src += src_step, dst += dst_step) std::memcpy(dst, src, m.size);
   }
 }
 
@@ -108,8 +112,7 @@ private:
   {
     std::unique_ptr<pcl::PointCloud<PointT>> owned(cloud);
     std::lock_guard<std::mutex> lock(mutex_);
-    if (kept_.size() == kKept)
-      kept_.erase(kept_.begin());  // the oldest goes
+    if (kept_.size() == kKept) kept_.erase(kept_.begin());  // the oldest goes
     kept_.push_back(Kept{std::move(owned), mapping});
   }
 
@@ -197,22 +200,26 @@ std::string convert(const sensor_msgs::PointCloud2& raw, const uint8_t* data, An
   cloud->is_dense = raw.is_dense != 0;
   cloud->sensor_origin_.setZero();
   cloud->sensor_orientation_.setIdentity();
-  const auto copyRows = [&](uint32_t first, uint32_t last) {
+  const auto copyRows = [&](uint32_t first, uint32_t last)
+  {
     for (uint32_t row = first; row < last; ++row)
     {
       auto* dst = reinterpret_cast<uint8_t*>(cloud->points.data() + std::size_t(row) * raw.width);
       const uint8_t* src = data + std::size_t(row) * raw.row_step;
-      for (const auto& m : map)
-        copyField(m, src, raw.point_step, dst, sizeof(PointT), raw.width);
+      for (const auto& m : map) copyField(m, src, raw.point_step, dst, sizeof(PointT), raw.width);
     }
   };
-  const int tasks = static_cast<int>(std::min<std::size_t>({std::size_t(raw.height), points / kMinPointsPerDecodeTask + 1, 8}));
+  const int tasks =
+      static_cast<int>(std::min<std::size_t>({std::size_t(raw.height), points / kMinPointsPerDecodeTask + 1, 8}));
   if (tasks <= 1)
     copyRows(0, raw.height);
   else
-    detail::parallelFor(detail::resolveThreads(0), tasks, [&](int t) {
-      copyRows(static_cast<uint32_t>(uint64_t(raw.height) * t / tasks), static_cast<uint32_t>(uint64_t(raw.height) * (t + 1) / tasks));
-    });
+    detail::parallelFor(detail::resolveThreads(0), tasks,
+                        [&](int t)
+                        {
+                          copyRows(static_cast<uint32_t>(uint64_t(raw.height) * t / tasks),
+                                   static_cast<uint32_t>(uint64_t(raw.height) * (t + 1) / tasks));
+                        });
   out = CloudConstPtr<PointT>(cloud);
   return "";
 }
@@ -241,7 +248,8 @@ std::string convertTo(PointLayout layout, bool normals, const sensor_msgs::Point
 AnyCloud xyzOf(const AnyCloud& cloud, bool normals)
 {
   return std::visit(
-      [&](const auto& c) -> AnyCloud {
+      [&](const auto& c) -> AnyCloud
+      {
         using C = std::decay_t<decltype(c)>;
         if constexpr (std::is_same_v<C, std::monostate>)
           return std::monostate();
@@ -266,19 +274,15 @@ AnyCloud xyzOf(const AnyCloud& cloud, bool normals)
 bool decodeOnArrival(const boost::shared_ptr<sensor_msgs::PointCloud2>& meta, const uint8_t* data, uint64_t length,
                      CloudMessage& m)
 {
-  if (!checkPointCloud2Layout(*meta, length).empty())
-    return false;
+  if (!checkPointCloud2Layout(*meta, length).empty()) return false;
   // A cloud with both colour and intensity keeps its bytes: point_type xyzi would need the intensity
   // the automatic (xyzrgb) decoding drops.
-  if ((findField(*meta, "rgb") || findField(*meta, "rgba")) && findField(*meta, "intensity"))
-    return false;
+  if ((findField(*meta, "rgb") || findField(*meta, "rgba")) && findField(*meta, "intensity")) return false;
   PointLayout found, layout;
   bool normals = false;
-  if (!chooseLayout(*meta, LayoutRequest(), found, layout, normals).empty())
-    return false;
+  if (!chooseLayout(*meta, LayoutRequest(), found, layout, normals).empty()) return false;
   AnyCloud cloud;
-  if (!convertTo(layout, normals, *meta, data, cloud).empty())
-    return false;
+  if (!convertTo(layout, normals, *meta, data, cloud).empty()) return false;
   m.cloud = cloud;
   m.raw = meta;  // its fields, without the bytes
   m.decoded_layout = static_cast<int>(found);
@@ -288,20 +292,17 @@ bool decodeOnArrival(const boost::shared_ptr<sensor_msgs::PointCloud2>& meta, co
 std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, AnyCloud& out)
 {
   out = std::monostate();
-  if (!msg.error.empty())
-    return msg.error;
+  if (!msg.error.empty()) return msg.error;
   if (!std::holds_alternative<std::monostate>(msg.cloud))
   {
-    if (msg.cloudAddress() == 0)
-      return "null cloud";
+    if (msg.cloudAddress() == 0) return "null cloud";
     if (msg.decoded_layout >= 0 && !request.automatic && msg.raw)
     {
       // Decoded on arrival with the automatic layout: the request is met as if from the bytes.
       PointLayout found, layout;
       bool normals = false;
       const std::string why = chooseLayout(*msg.raw, request, found, layout, normals);
-      if (!why.empty())
-        return why;
+      if (!why.empty()) return why;
       if (layout != static_cast<PointLayout>(msg.decoded_layout))
       {
         if (layout != PointLayout::XYZ)  // decodeOnArrival keeps the bytes of clouds where this could happen
@@ -313,17 +314,14 @@ std::string resolveCloud(const CloudMessage& msg, const LayoutRequest& request, 
     out = msg.cloud;
     return "";
   }
-  if (!msg.raw)
-    return "no cloud in the message";
+  if (!msg.raw) return "no cloud in the message";
   const sensor_msgs::PointCloud2& raw = *msg.raw;
   const std::string invalid = checkPointCloud2(raw);
-  if (!invalid.empty())
-    return invalid;
+  if (!invalid.empty()) return invalid;
   PointLayout found, layout;
   bool normals = false;
   const std::string why = chooseLayout(raw, request, found, layout, normals);
-  if (!why.empty())
-    return why;
+  if (!why.empty()) return why;
   return convertTo(layout, normals, raw, raw.data.data(), out);
 }
 

@@ -4,10 +4,9 @@
  */
 #pragma once
 
+#include <sensor_msgs/PointCloud2.h>
 #include <tabletop_segmentation/cloud_message.h>
 #include <tabletop_segmentation/point_types.h>
-
-#include <sensor_msgs/PointCloud2.h>
 
 #include <cstddef>
 #include <cstdint>

@@ -30,8 +30,7 @@ static Eigen::Isometry3f fromPose(const geometry_msgs::Pose& p)
 {
   Eigen::Isometry3f t = Eigen::Isometry3f::Identity();
   Eigen::Quaternionf q(float(p.orientation.w), float(p.orientation.x), float(p.orientation.y), float(p.orientation.z));
-  if (q.norm() < 1e-6f)
-    q = Eigen::Quaternionf::Identity();
+  if (q.norm() < 1e-6f) q = Eigen::Quaternionf::Identity();
   t.linear() = q.normalized().toRotationMatrix();
   t.translation() = Eigen::Vector3f(float(p.position.x), float(p.position.y), float(p.position.z));
   return t;
@@ -46,9 +45,8 @@ geometry_msgs::Point toPoint(const Eigen::Vector3f& v)
   return p;
 }
 
-
-tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, const TablePlane& plane, const TableHull& hull,
-                                            long inlier_count)
+tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, const TablePlane& plane,
+                                            const TableHull& hull, long inlier_count)
 {
   tabletop_segmentation::Table t;
   t.header = header;
@@ -60,8 +58,7 @@ tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, cons
     t.axis_source = plane.axis_source;
     return t;
   }
-  for (int i = 0; i < 4; ++i)
-    t.coefficients[i] = plane.coefficients[i];
+  for (int i = 0; i < 4; ++i) t.coefficients[i] = plane.coefficients[i];
   if (hull.valid())
   {
     t.pose = toPose(hull.pose);
@@ -95,10 +92,8 @@ tabletop_segmentation::Table toTableMessage(const std_msgs::Header& header, cons
 
 std::string noTableStatus(const std::string& plane_reason, bool input_empty)
 {
-  if (input_empty)
-    return "empty input";
-  if (plane_reason == "no valid points")
-    return plane_reason;
+  if (input_empty) return "empty input";
+  if (plane_reason == "no valid points") return plane_reason;
   return "no table: " + plane_reason;
 }
 
@@ -107,14 +102,11 @@ void fromTableMessage(const tabletop_segmentation::Table& msg, TablePlane& plane
   plane = TablePlane();
   hull = TableHull();
   plane.found = msg.found;
-  for (int i = 0; i < 4; ++i)
-    plane.coefficients[i] = float(msg.coefficients[i]);
+  for (int i = 0; i < 4; ++i) plane.coefficients[i] = float(msg.coefficients[i]);
   plane.axis_used = Eigen::Vector3f(float(msg.axis_used.x), float(msg.axis_used.y), float(msg.axis_used.z));
   plane.axis_source = msg.axis_source;
-  if (!msg.found)
-    plane.reason = msg.reason.empty() ? std::string("no table") : msg.reason;
-  for (const auto& p : msg.convex_hull.points)
-    hull.vertices.emplace_back(p.x, p.y, p.z);
+  if (!msg.found) plane.reason = msg.reason.empty() ? std::string("no table") : msg.reason;
+  for (const auto& p : msg.convex_hull.points) hull.vertices.emplace_back(p.x, p.y, p.z);
   hull.pose = fromPose(msg.pose);
   hull.size = Eigen::Vector2f(float(msg.size_x), float(msg.size_y));
 }
@@ -239,8 +231,7 @@ visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, cons
   // The table in green, the other surfaces in yellow, one namespace each (shown or hidden apart in RViz).
   auto addOutline = [&](const TableHull& h, const std::string& ns, float red)
   {
-    if (!h.valid())
-      return;
+    if (!h.valid()) return;
     visualization_msgs::Marker outline;
     outline.header = header;
     outline.ns = ns;
@@ -252,8 +243,7 @@ visualization_msgs::MarkerArray makeMarkers(const std_msgs::Header& header, cons
     outline.color.r = red;
     outline.color.g = 1.f;
     outline.color.a = 1.f;
-    for (const auto& v : h.vertices)
-      outline.points.push_back(toPoint(v));
+    for (const auto& v : h.vertices) outline.points.push_back(toPoint(v));
     outline.points.push_back(toPoint(h.vertices.front()));
     array.markers.push_back(outline);
   };

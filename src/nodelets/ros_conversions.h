@@ -4,20 +4,18 @@
  */
 #pragma once
 
-#include <tabletop_segmentation/ObjectArray.h>
-#include <tabletop_segmentation/Table.h>
-#include <tabletop_segmentation/cloud_message.h>
-#include <tabletop_segmentation/stages.h>
-
 #include <geometry_msgs/Point.h>
 #include <geometry_msgs/PolygonStamped.h>
 #include <geometry_msgs/Pose.h>
 #include <ros/ros.h>
 #include <std_msgs/Header.h>
+#include <tabletop_segmentation/ObjectArray.h>
+#include <tabletop_segmentation/Table.h>
+#include <tabletop_segmentation/cloud_message.h>
+#include <tabletop_segmentation/stages.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include <Eigen/Geometry>
-
 #include <string>
 #include <vector>
 

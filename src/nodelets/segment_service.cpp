@@ -1,4 +1,5 @@
 #include "nodelets/segment_service.h"
+
 #include <tabletop_segmentation/params.h>
 
 #include <chrono>

@@ -16,13 +16,14 @@
 #include <tabletop_segmentation/FindObjectsAction.h>
 #include <tabletop_segmentation/ObjectArray.h>
 #include <tabletop_segmentation/Segment.h>
-#include "nodelets/pointcloud2_decoder.h"
 
 #include <condition_variable>
 #include <functional>
 #include <memory>
 #include <mutex>
 #include <thread>
+
+#include "nodelets/pointcloud2_decoder.h"
 
 namespace tabletop
 {

@@ -1,9 +1,10 @@
 #include "nodelets/stage_nodelet.h"
 
 #include <tabletop_segmentation/CloudAddress.h>
-#include "common/malloc_tuning.h"
 
 #include <map>
+
+#include "common/malloc_tuning.h"
 
 namespace tabletop
 {
@@ -18,8 +19,7 @@ void FrameStats::processed(double ms, bool bad)
 {
   std::lock_guard<std::mutex> lock(mutex_);
   ++processed_;
-  if (bad)
-    ++bad_;
+  if (bad) ++bad_;
   last_ms_ = ms;
   total_ms_ += ms;
   max_ms_ = std::max(max_ms_, ms);
@@ -91,8 +91,7 @@ void StageNodelet::onInit()
     refuse(pnh_->resolveName("point_type") + " = '" + point_type + "' is not one of auto, xyz, xyzrgb, xyzi");
   pnh_->param("approximate_sync", approximate_sync_, false);
   pnh_->param("queue_size", queue_size_, 5);
-  if (queue_size_ < 1)
-    refuse(pnh_->resolveName("queue_size") + " = " + std::to_string(queue_size_) + " must be >= 1");
+  if (queue_size_ < 1) refuse(pnh_->resolveName("queue_size") + " = " + std::to_string(queue_size_) + " must be >= 1");
   pnh_->param("debug_addresses", debug_addresses_, false);
   bool keep_mapped = true;  // the namespace's keep_buffers_mapped (one switch for the chain), then ~keep_buffers_mapped
   nh_->param("keep_buffers_mapped", keep_mapped, true);
@@ -101,11 +100,14 @@ void StageNodelet::onInit()
   {
     // Once per process (the manager), whoever of our nodelets loads first: see malloc_tuning.h.
     static std::once_flag once;
-    std::call_once(once, [this] {
-      keepLargeBuffersMapped();
-      NODELET_INFO("keeping large buffers mapped in this manager (glibc mmap/trim thresholds raised; "
-                   "~keep_buffers_mapped:=false to keep glibc's defaults)");
-    });
+    std::call_once(once,
+                   [this]
+                   {
+                     keepLargeBuffersMapped();
+                     NODELET_INFO(
+                         "keeping large buffers mapped in this manager (glibc mmap/trim thresholds raised; "
+                         "~keep_buffers_mapped:=false to keep glibc's defaults)");
+                   });
   }
   try
   {
@@ -116,11 +118,9 @@ void StageNodelet::onInit()
     refuse(e.what());
   }
 
-  for (auto& start : starters_)
-    start();
+  for (auto& start : starters_) start();
   starters_.clear();
-  if (debug_addresses_)
-    address_pub_ = pnh_->advertise<tabletop_segmentation::CloudAddress>("debug/addresses", 100);
+  if (debug_addresses_) address_pub_ = pnh_->advertise<tabletop_segmentation::CloudAddress>("debug/addresses", 100);
   advertiseOutputs();
 
   updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
@@ -146,15 +146,13 @@ void StageNodelet::refuse(const std::string& why)
 
 void StageNodelet::updateDiagnostics(const ros::WallTimerEvent&)
 {
-  if (updater_)
-    updater_->force_update();
+  if (updater_) updater_->force_update();
 }
 
 bool StageNodelet::resolveInput(const CloudMessage& msg, AnyCloud& out, const char* input_name)
 {
   const std::string why = resolveCloud(msg, layout_request_, out);
-  if (why.empty())
-    return true;
+  if (why.empty()) return true;
   warnFrame(std::string("bad ") + input_name + ": " + why);
   return false;
 }
@@ -171,8 +169,7 @@ void StageNodelet::warnFrame(const std::string& why)
   {
     std::lock_guard<std::mutex> lock(mutex);
     auto& t = last[{this, kind}];
-    if (!t.isZero() && (now - t).toSec() < period)
-      return;
+    if (!t.isZero() && (now - t).toSec() < period) return;
     t = now;
   }
   NODELET_WARN("%s (publishing an empty result)", why.c_str());
@@ -180,8 +177,7 @@ void StageNodelet::warnFrame(const std::string& why)
 
 void StageNodelet::publishAddress(const CloudMessage& msg, bool input)
 {
-  if (!debug_addresses_)
-    return;
+  if (!debug_addresses_) return;
   tabletop_segmentation::CloudAddress a;
   a.header = msg.header;
   a.direction = input ? "input" : "output";

@@ -11,24 +11,15 @@
  */
 #pragma once
 
-#include "nodelets/cloud_subscriber.h"
-#include "nodelets/final_outputs.h"
-#include "nodelets/params_ros.h"
-#include "nodelets/pointcloud2_decoder.h"
-#include "nodelets/synced_inputs.h"
-#include "nodelets/transform_gate.h"
-#include "nodelets/viewpoint_source.h"
-
+#include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PoseArray.h>
-#include <sensor_msgs/PointCloud2.h>
-
-#include <diagnostic_updater/diagnostic_updater.h>
 #include <message_filters/sync_policies/approximate_time.h>
 #include <message_filters/sync_policies/exact_time.h>
 #include <message_filters/synchronizer.h>
 #include <nodelet_topic_tools/nodelet_lazy.h>
 #include <ros/ros.h>
+#include <sensor_msgs/PointCloud2.h>
 
 #include <algorithm>
 #include <array>
@@ -42,6 +33,14 @@
 #include <tuple>
 #include <utility>
 #include <vector>
+
+#include "nodelets/cloud_subscriber.h"
+#include "nodelets/final_outputs.h"
+#include "nodelets/params_ros.h"
+#include "nodelets/pointcloud2_decoder.h"
+#include "nodelets/synced_inputs.h"
+#include "nodelets/transform_gate.h"
+#include "nodelets/viewpoint_source.h"
 
 namespace tabletop
 {
@@ -116,11 +115,13 @@ protected:
   class FrameTimer
   {
   public:
-    explicit FrameTimer(FrameStats& stats) : stats_(stats), start_(std::chrono::steady_clock::now()) { stats_.received(); }
+    explicit FrameTimer(FrameStats& stats) : stats_(stats), start_(std::chrono::steady_clock::now())
+    {
+      stats_.received();
+    }
     void done(bool bad)
     {
-      const double ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
       stats_.processed(ms, bad);
     }
 
@@ -174,9 +175,11 @@ template <class F>
 bool visitInputTypes(const AnyCloud& cloud, F&& f)
 {
   return std::visit(
-      [&](const auto& c) -> bool {
+      [&](const auto& c) -> bool
+      {
         using C = std::decay_t<decltype(c)>;
-        if constexpr (std::is_same_v<C, CloudConstPtr<pcl::PointXYZ>> || std::is_same_v<C, CloudConstPtr<pcl::PointXYZRGB>> ||
+        if constexpr (std::is_same_v<C, CloudConstPtr<pcl::PointXYZ>> ||
+                      std::is_same_v<C, CloudConstPtr<pcl::PointXYZRGB>> ||
                       std::is_same_v<C, CloudConstPtr<pcl::PointXYZI>>)
         {
           f(c);
@@ -193,7 +196,8 @@ template <class F>
 bool visitNormalTypes(const AnyCloud& cloud, F&& f)
 {
   return std::visit(
-      [&](const auto& c) -> bool {
+      [&](const auto& c) -> bool
+      {
         using C = std::decay_t<decltype(c)>;
         if constexpr (std::is_same_v<C, CloudConstPtr<pcl::PointNormal>> ||
                       std::is_same_v<C, CloudConstPtr<pcl::PointXYZRGBNormal>> ||

@@ -8,13 +8,14 @@
 #pragma once
 
 #include <ros/ros.h>
-#include "nodelets/params_ros.h"
 #include <tabletop_segmentation/steps.h>
 
 #include <boost/thread/recursive_mutex.hpp>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include "nodelets/params_ros.h"
 
 namespace tabletop
 {

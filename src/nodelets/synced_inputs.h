@@ -4,8 +4,6 @@
  */
 #pragma once
 
-#include "nodelets/time_jumps.h"
-
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <message_filters/sync_policies/approximate_time.h>
 #include <message_filters/sync_policies/exact_time.h>
@@ -22,6 +20,8 @@
 #include <tuple>
 #include <utility>
 #include <vector>
+
+#include "nodelets/time_jumps.h"
 
 namespace tabletop
 {
@@ -41,8 +41,8 @@ namespace tabletop
 /// again: they belong to the new time line but may arrive before this process sees the new clock
 /// (the same rule as TransformGate's for transforms). The old synchronizer is kept for the messages
 /// of the old time line (OldTimeLine, shared with TransformGate: for 2 s, stamped later than the
-/// clock by more than half the jump): a frame still in flight through the chain at the jump (the last frame of a bag loop) completes there instead of being lost, and
-/// only sets wholly of the old time line are delivered from it.
+/// clock by more than half the jump): a frame still in flight through the chain at the jump (the last frame of a bag
+/// loop) completes there instead of being lost, and only sets wholly of the old time line are delivered from it.
 ///
 /// The synchronizer's callback runs inside add<i>() under the class's mutex, as it runs under the
 /// policy's own mutex anyway: one frame at a time per stage.
@@ -81,8 +81,8 @@ public:
       updater_ = std::make_unique<diagnostic_updater::Updater>(nh, nh, name_);
       updater_->setHardwareID("none");
       updater_->add("sync", this, &SyncedInputs::report);
-      diagnostics_timer_ = nh.createWallTimer(ros::WallDuration(1.0),
-                                              [this](const ros::WallTimerEvent&) { updater_->force_update(); });
+      diagnostics_timer_ =
+          nh.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->force_update(); });
     }
   }
 
@@ -124,11 +124,12 @@ private:
   template <std::size_t... I>
   void subscribeAll(ros::NodeHandle& nh, const std::array<std::string, N>& topics, std::index_sequence<I...>)
   {
-    (void)std::initializer_list<int>{(subs_[I] = nh.subscribe<MessageI<I>>(
-                                          topics[I], static_cast<uint32_t>(queue_size_),
-                                          boost::function<void(const ros::MessageEvent<const MessageI<I>>&)>(
-                                              [this](const ros::MessageEvent<const MessageI<I>>& e) { onMessage<I>(e); })),
-                                      0)...};
+    (void)std::initializer_list<int>{
+        (subs_[I] =
+             nh.subscribe<MessageI<I>>(topics[I], static_cast<uint32_t>(queue_size_),
+                                       boost::function<void(const ros::MessageEvent<const MessageI<I>>&)>(
+                                           [this](const ros::MessageEvent<const MessageI<I>>& e) { onMessage<I>(e); })),
+         0)...};
   }
 
   template <std::size_t I>
@@ -164,8 +165,8 @@ private:
     }
     auto& recent = std::get<I>(recent_);
     recent.emplace_back(wall, event);
-    while (!recent.empty() && (recent.size() > static_cast<std::size_t>(queue_size_) ||
-                               (wall - recent.front().first).toSec() > 2.0))
+    while (!recent.empty() &&
+           (recent.size() > static_cast<std::size_t>(queue_size_) || (wall - recent.front().first).toSec() > 2.0))
       recent.pop_front();
     addLocked<I>(event);
   }
@@ -210,9 +211,9 @@ private:
     replayed_ += kept;
     std::string inputs;
     for (const auto& t : topics_) inputs += (inputs.empty() ? "" : ", ") + t;
-    ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << to << " ("
-                          << (from - to).toSec() << " s): synchronizer of " << inputs
-                          << " reset (queues emptied), " << kept << " message(s) of the new time line kept");
+    ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << to << " (" << (from - to).toSec()
+                          << " s): synchronizer of " << inputs << " reset (queues emptied), " << kept
+                          << " message(s) of the new time line kept");
   }
 
   template <std::size_t... I>
@@ -307,8 +308,8 @@ class SyncedInputs2 : public SyncedInputs<M1, M2>
 {
 public:
   /// \brief Subscribes to topic1 and topic2 (relative to `nh`).
-  void start(ros::NodeHandle& nh, const std::string& topic1, const std::string& topic2, int queue_size, bool approximate,
-             typename SyncedInputs<M1, M2>::Callback cb)
+  void start(ros::NodeHandle& nh, const std::string& topic1, const std::string& topic2, int queue_size,
+             bool approximate, typename SyncedInputs<M1, M2>::Callback cb)
   {
     SyncedInputs<M1, M2>::start(nh, {topic1, topic2}, queue_size, approximate, std::move(cb));
   }

@@ -1,7 +1,8 @@
 // TransformGate: tf2 frame handling shared by the nodelets that need frames (see frames.h).
+#include "nodelets/transform_gate.h"
+
 #include <pcl/common/transforms.h>
 #include <pcl/type_traits.h>
-#include "nodelets/transform_gate.h"
 #include <tf2/exceptions.h>
 #include <tf2_eigen/tf2_eigen.h>
 
@@ -129,8 +130,7 @@ bool TransformGate::checkClock()
     // Read under the lock: a thread that waited on it would otherwise carry a time older than
     // the one recorded meanwhile, i.e. a false jump back.
     now = ros::Time::now();
-    if (!clock_.jumped(now, from))
-      return false;
+    if (!clock_.jumped(now, from)) return false;
     ++resets_;
     callbacks = reset_callbacks_;
   }
@@ -154,8 +154,7 @@ void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
     // The jump is noticed when this process sees the new clock, which may come after the first
     // transforms of the new time line: keep the recent ones stamped nearer the new time than the old.
     // The others are the old time line's: clouds of it may still be on their way.
-    for (const auto& entry : recent_)
-      (entry.second.header.stamp <= middle ? kept : old_line).push_back(entry.second);
+    for (const auto& entry : recent_) (entry.second.header.stamp <= middle ? kept : old_line).push_back(entry.second);
     recent_.clear();
   }
   auto previous = std::make_shared<tf2::BufferCore>(ros::Duration(cache_time_s_));

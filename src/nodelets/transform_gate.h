@@ -34,9 +34,6 @@
  */
 #pragma once
 
-#include "nodelets/pointcloud2_decoder.h"
-#include "nodelets/time_jumps.h"
-
 #include <diagnostic_updater/DiagnosticStatusWrapper.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <ros/callback_queue.h>
@@ -54,6 +51,9 @@
 #include <mutex>
 #include <string>
 #include <vector>
+
+#include "nodelets/pointcloud2_decoder.h"
+#include "nodelets/time_jumps.h"
 
 namespace tabletop
 {

@@ -59,7 +59,8 @@ CloudMessageConstPtr ViewpointSource::apply(const CloudMessageConstPtr& msg, con
         else
         {
           using PointT = typename std::remove_const_t<typename C::element_type>::PointType;
-          auto copy = c ? boost::make_shared<pcl::PointCloud<PointT>>(*c) : boost::make_shared<pcl::PointCloud<PointT>>();
+          auto copy =
+              c ? boost::make_shared<pcl::PointCloud<PointT>>(*c) : boost::make_shared<pcl::PointCloud<PointT>>();
           copy->sensor_origin_ = origin;
           copy->sensor_orientation_ = orientation;
           return CloudConstPtr<PointT>(copy);

@@ -4,8 +4,6 @@
  */
 #pragma once
 
-#include "nodelets/transform_gate.h"
-
 #include <diagnostic_updater/DiagnosticStatusWrapper.h>
 #include <ros/ros.h>
 #include <tabletop_segmentation/cloud_message.h>
@@ -13,6 +11,8 @@
 #include <cstdint>
 #include <mutex>
 #include <string>
+
+#include "nodelets/transform_gate.h"
 
 namespace tabletop
 {

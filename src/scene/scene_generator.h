@@ -113,10 +113,10 @@ struct RenderSpec
 {
   bool noise = true;                            ///< depth noise of noise_model, and color noise
   NoiseModel noise_model = NoiseModel::kinect;  ///< which depth noise, when noise
-  bool nan_holes = true;   ///< a few random elliptic blobs of invalid pixels
-  uint32_t seed = 0;       ///< seed of the noise and the holes
-  float min_range = 0.3f;  ///< meters, depths below are invalid (Kinect near limit)
-  float max_range = 5.0f;  ///< meters, depths beyond are invalid
+  bool nan_holes = true;                        ///< a few random elliptic blobs of invalid pixels
+  uint32_t seed = 0;                            ///< seed of the noise and the holes
+  float min_range = 0.3f;                       ///< meters, depths below are invalid (Kinect near limit)
+  float max_range = 5.0f;                       ///< meters, depths beyond are invalid
 };
 
 /// \brief A rendered view with its ground truth.

@@ -11,10 +11,10 @@
  */
 #pragma once
 
-#include "scene/scene_generator.h"
-
 #include <string>
 #include <vector>
+
+#include "scene/scene_generator.h"
 
 namespace tabletop
 {

@@ -1,5 +1,6 @@
-#include <sys/stat.h>
 #include "tools/cloud_file_check.h"
+
+#include <sys/stat.h>
 
 #include <cerrno>
 #include <cmath>

@@ -8,11 +8,11 @@
  */
 #pragma once
 
-#include "tools/cloud_io.h"
-
 #include <cstdint>
 #include <string>
 #include <vector>
+
+#include "tools/cloud_io.h"
 
 namespace tabletop
 {

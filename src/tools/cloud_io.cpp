@@ -1,11 +1,11 @@
+#include "tools/cloud_io.h"
+
 #include <pcl/common/io.h>
 #include <pcl/console/print.h>
 #include <pcl/conversions.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <sys/stat.h>
-#include "tools/cloud_file_check.h"
-#include "tools/cloud_io.h"
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,6 +18,8 @@
 #include <limits>
 #include <new>
 #include <sstream>
+
+#include "tools/cloud_file_check.h"
 
 namespace tabletop
 {

@@ -13,7 +13,6 @@
 #include <pcl/PCLPointCloud2.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#include "common/malloc_tuning.h"
 #include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/point_types.h>
 
@@ -22,6 +21,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "common/malloc_tuning.h"
 
 namespace tabletop
 {

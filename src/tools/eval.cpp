@@ -1,4 +1,3 @@
-#include "tools/cloud_io.h"
 #include "tools/eval.h"
 
 #include <algorithm>
@@ -7,6 +6,8 @@
 #include <filesystem>
 #include <map>
 #include <system_error>
+
+#include "tools/cloud_io.h"
 
 namespace tabletop
 {
@@ -190,8 +191,8 @@ EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const 
         stage_times[t.name].push_back(t.ms);
       }
       totals.push_back(r.total_ms);
-      report.labels_hash = labelsHash({static_cast<uint32_t>(r.labels_hash), static_cast<uint32_t>(r.labels_hash >> 32)},
-                                      report.labels_hash);
+      report.labels_hash = labelsHash(
+          {static_cast<uint32_t>(r.labels_hash), static_cast<uint32_t>(r.labels_hash >> 32)}, report.labels_hash);
     }
     else
     {

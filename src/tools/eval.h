@@ -5,7 +5,6 @@
  */
 #pragma once
 
-#include "tools/metrics.h"
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
 
@@ -13,6 +12,8 @@
 #include <functional>
 #include <string>
 #include <vector>
+
+#include "tools/metrics.h"
 
 namespace tabletop
 {
@@ -28,7 +29,7 @@ struct SceneResult
   SceneScore score;
   std::vector<StageTiming> timings;  ///< per stage, milliseconds
   double total_ms = 0.0;
-  uint64_t labels_hash = 0;          ///< labelsHash() of the predicted labels
+  uint64_t labels_hash = 0;  ///< labelsHash() of the predicted labels
 };
 
 /// \brief Median and 95th percentile (nearest rank) of one stage's time over the scenes, milliseconds.

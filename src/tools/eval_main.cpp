@@ -1,15 +1,15 @@
 // tabletop_eval: runs the pipeline on every labelled PCD of a directory and prints accuracy and timing.
-#include "tools/cloud_io.h"
-#include "tools/eval.h"
 #include <tabletop_segmentation/params.h>
-
-#include "tools/pipeline_options.h"
 
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <sstream>
 #include <string>
+
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
+#include "tools/pipeline_options.h"
 
 namespace
 {
@@ -150,8 +150,7 @@ int main(int argc, char** argv)
         std::cerr << kTool << ": " << e.what() << std::endl;
         return 2;
       }
-      if (taken)
-        continue;
+      if (taken) continue;
       std::cerr << kTool << ": unknown option " << a << " (see --help)" << std::endl;
       return 2;
     }

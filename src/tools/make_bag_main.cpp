@@ -17,7 +17,6 @@
 #include <ros/time.h>
 #include <rosbag/bag.h>
 #include <sensor_msgs/PointCloud2.h>
-#include "scene/scene_generator.h"
 #include <tf2_msgs/TFMessage.h>
 
 #include <Eigen/Geometry>
@@ -32,6 +31,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "scene/scene_generator.h"
 
 namespace
 {

@@ -1,14 +1,10 @@
 // tabletop_segment: runs the tabletop pipeline on .pcd / .ply files and writes per-point labels.
 #include <sys/stat.h>
-#include "tools/cloud_io.h"
-#include "tools/eval.h"
 #include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/primitives.h>
 #include <tabletop_segmentation/tracker.h>
-
-#include "tools/pipeline_options.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -22,6 +18,10 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include "tools/cloud_io.h"
+#include "tools/eval.h"
+#include "tools/pipeline_options.h"
 
 namespace
 {
@@ -222,75 +222,73 @@ int processOne(const tabletop::TabletopPipeline& pipeline, tabletop::ObjectTrack
       throw tabletop::CloudIoError("--output would overwrite the input");
     const tabletop::LoadedCloud cloud = tabletop::loadCloud(input);
     int n = 0;
-    tabletop::withTypedCloud(cloud,
-                             [&](const auto& typed)
-                             {
-                               using PointT = typename std::decay_t<decltype(typed)>::PointType;
-                               tabletop::PipelineResult<PointT> r;
-                               pipeline.process(typed, r);
-                               // The list's primitives, track and mesh steps give theirs (timed with the
-                               // steps); without such a step, primitives and ids are computed when printed
-                               // or written, meshes only for --meshes.
-                               const unsigned provided = pipeline.steps().provides();
-                               ExtraTimings extra;
-                               std::vector<tabletop::Primitive> prims = std::move(r.primitives);
-                               std::vector<tabletop::TrackedId> ids = std::move(r.ids);
-                               if ((verbose || !objects_out.empty()) && !(provided & tabletop::kPrimitives))
-                               {
-                                 const auto t0 = std::chrono::steady_clock::now();
-                                 prims = tabletop::fitPrimitives(typed, r.objects);
-                                 extra.primitives = msSince(t0);
-                               }
-                               if ((verbose || !objects_out.empty()) && !(provided & tabletop::kIds))
-                               {
-                                 const auto t0 = std::chrono::steady_clock::now();
-                                 ids = tracker.update(r.objects);
-                                 extra.ids = msSince(t0);
-                               }
-                               std::vector<tabletop::TriangleMesh> meshes;
-                               if (!meshes_dir.empty())
-                               {
-                                 if (provided & tabletop::kMeshes)
-                                   meshes = std::move(r.meshes);
-                                 else
-                                 {
-                                   const auto t0 = std::chrono::steady_clock::now();
-                                   meshes = tabletop::objectMeshes(typed, r.objects);
-                                   extra.meshes = msSince(t0);
-                                 }
-                               }
-                               if (verbose) printResult(fs::path(input).filename().string(), cloud, r, prims, extra);
-                               if (r.labels.size() != cloud.size())
-                                 throw tabletop::CloudIoError("internal: pipeline returned " +
-                                                              std::to_string(r.labels.size()) + " labels for " +
-                                                              std::to_string(cloud.size()) + " points");
-                               if (!labels_out.empty())
-                               {
-                                 tabletop::writeLabelCloudAtomic(labels_out, tabletop::makeLabelCloud(typed, r.labels));
-                                 if (verbose) std::printf("wrote %s\n", labels_out.c_str());
-                               }
-                               if (!objects_out.empty())
-                               {
-                                 std::vector<Eigen::Vector4f> surfaces{r.plane.coefficients};
-                                 for (const auto& p : r.more_planes) surfaces.push_back(p.coefficients);
-                                 tabletop::writeTextAtomic(objects_out, objectsJson(r.objects, prims, ids, surfaces));
-                                 if (verbose) std::printf("wrote %s\n", objects_out.c_str());
-                               }
-                               const std::string stem = fs::path(input).stem().string();
-                               for (std::size_t k = 0; k < meshes.size(); ++k)
-                               {
-                                 const std::string path =
-                                     (fs::path(meshes_dir) /
-                                      (stem + "_object_" + std::to_string(r.objects[k].label) + ".ply"))
-                                         .string();
-                                 tabletop::writeMeshPlyAtomic(path, meshes[k]);
-                                 if (verbose)
-                                   std::printf("wrote %s (%zu vertices, %zu triangles)\n", path.c_str(),
-                                               meshes[k].vertices.size(), meshes[k].triangles.size());
-                               }
-                               n = static_cast<int>(r.objects.size());
-                               if (total_ms) *total_ms = r.total_ms;
-                             });
+    tabletop::withTypedCloud(
+        cloud,
+        [&](const auto& typed)
+        {
+          using PointT = typename std::decay_t<decltype(typed)>::PointType;
+          tabletop::PipelineResult<PointT> r;
+          pipeline.process(typed, r);
+          // The list's primitives, track and mesh steps give theirs (timed with the
+          // steps); without such a step, primitives and ids are computed when printed
+          // or written, meshes only for --meshes.
+          const unsigned provided = pipeline.steps().provides();
+          ExtraTimings extra;
+          std::vector<tabletop::Primitive> prims = std::move(r.primitives);
+          std::vector<tabletop::TrackedId> ids = std::move(r.ids);
+          if ((verbose || !objects_out.empty()) && !(provided & tabletop::kPrimitives))
+          {
+            const auto t0 = std::chrono::steady_clock::now();
+            prims = tabletop::fitPrimitives(typed, r.objects);
+            extra.primitives = msSince(t0);
+          }
+          if ((verbose || !objects_out.empty()) && !(provided & tabletop::kIds))
+          {
+            const auto t0 = std::chrono::steady_clock::now();
+            ids = tracker.update(r.objects);
+            extra.ids = msSince(t0);
+          }
+          std::vector<tabletop::TriangleMesh> meshes;
+          if (!meshes_dir.empty())
+          {
+            if (provided & tabletop::kMeshes)
+              meshes = std::move(r.meshes);
+            else
+            {
+              const auto t0 = std::chrono::steady_clock::now();
+              meshes = tabletop::objectMeshes(typed, r.objects);
+              extra.meshes = msSince(t0);
+            }
+          }
+          if (verbose) printResult(fs::path(input).filename().string(), cloud, r, prims, extra);
+          if (r.labels.size() != cloud.size())
+            throw tabletop::CloudIoError("internal: pipeline returned " + std::to_string(r.labels.size()) +
+                                         " labels for " + std::to_string(cloud.size()) + " points");
+          if (!labels_out.empty())
+          {
+            tabletop::writeLabelCloudAtomic(labels_out, tabletop::makeLabelCloud(typed, r.labels));
+            if (verbose) std::printf("wrote %s\n", labels_out.c_str());
+          }
+          if (!objects_out.empty())
+          {
+            std::vector<Eigen::Vector4f> surfaces{r.plane.coefficients};
+            for (const auto& p : r.more_planes) surfaces.push_back(p.coefficients);
+            tabletop::writeTextAtomic(objects_out, objectsJson(r.objects, prims, ids, surfaces));
+            if (verbose) std::printf("wrote %s\n", objects_out.c_str());
+          }
+          const std::string stem = fs::path(input).stem().string();
+          for (std::size_t k = 0; k < meshes.size(); ++k)
+          {
+            const std::string path =
+                (fs::path(meshes_dir) / (stem + "_object_" + std::to_string(r.objects[k].label) + ".ply")).string();
+            tabletop::writeMeshPlyAtomic(path, meshes[k]);
+            if (verbose)
+              std::printf("wrote %s (%zu vertices, %zu triangles)\n", path.c_str(), meshes[k].vertices.size(),
+                          meshes[k].triangles.size());
+          }
+          n = static_cast<int>(r.objects.size());
+          if (total_ms) *total_ms = r.total_ms;
+        });
     return n;
   }
   catch (const std::exception& e)
@@ -368,8 +366,7 @@ int main(int argc, char** argv)
         std::cerr << kTool << ": " << e.what() << std::endl;
         return 2;
       }
-      if (taken)
-        continue;
+      if (taken) continue;
       std::cerr << kTool << ": unknown option " << a << " (see --help)" << std::endl;
       return 2;
     }
@@ -395,8 +392,7 @@ int main(int argc, char** argv)
   if (!opt.quiet)
   {
     std::printf("pipeline: %s\n", pipeline->steps().describe().c_str());
-    for (const auto& note : pipeline->steps().notes())
-      std::printf("  note: %s\n", note.c_str());
+    for (const auto& note : pipeline->steps().notes()) std::printf("  note: %s\n", note.c_str());
   }
 
   if (!opt.meshes.empty() && !ensureDirectory(opt.meshes, "--meshes")) return 2;

@@ -5,11 +5,12 @@
  */
 #pragma once
 
-#include "scene/scene_generator.h"
 #include <tabletop_segmentation/stages.h>
 
 #include <map>
 #include <vector>
+
+#include "scene/scene_generator.h"
 
 namespace tabletop_test
 {

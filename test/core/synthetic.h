@@ -7,10 +7,10 @@
  */
 #pragma once
 
-#include <Eigen/Geometry>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -53,8 +53,8 @@ inline Eigen::Isometry3f tableFrame(float tilt_deg, float distance = 1.0f)
 }
 
 /// Ray cast of the table (a size_x x size_y rectangle) and the boxes; noise sigma in meters.
-inline Scene render(const Eigen::Isometry3f& table, const std::vector<Box>& boxes, float noise = 0.f,
-                    int width = 640, int height = 480, float table_x = 1.2f, float table_y = 0.8f, uint32_t seed = 1)
+inline Scene render(const Eigen::Isometry3f& table, const std::vector<Box>& boxes, float noise = 0.f, int width = 640,
+                    int height = 480, float table_x = 1.2f, float table_y = 0.8f, uint32_t seed = 1)
 {
   Scene s;
   s.table = table;
@@ -102,8 +102,7 @@ inline Scene render(const Eigen::Isometry3f& table, const std::vector<Box>& boxe
             continue;
           }
           float ta = (-half[a] - ob[a]) / db[a], tb = (half[a] - ob[a]) / db[a];
-          if (ta > tb)
-            std::swap(ta, tb);
+          if (ta > tb) std::swap(ta, tb);
           t0 = std::max(t0, ta);
           t1 = std::min(t1, tb);
           hit = t0 <= t1;
@@ -118,8 +117,7 @@ inline Scene render(const Eigen::Isometry3f& table, const std::vector<Box>& boxe
         continue;
       }
       Eigen::Vector3f p = dir_cam * best;  // camera frame (dir_cam has z = 1, so best is the depth)
-      if (noise > 0.f)
-        p *= 1.f + noise * gauss(rng) / p.z();
+      if (noise > 0.f) p *= 1.f + noise * gauss(rng) / p.z();
       q.x = p.x(), q.y = p.y(), q.z = p.z();
       q.r = static_cast<uint8_t>(color[0]), q.g = static_cast<uint8_t>(color[1]), q.b = static_cast<uint8_t>(color[2]);
       s.truth[static_cast<std::size_t>(v) * width + u] = label;

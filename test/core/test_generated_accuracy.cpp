@@ -1,15 +1,14 @@
 // Accuracy of the default pipeline on generated scenes (always runs: no external data).
 // The scenes come from the project's own generator (random tables, tilts, boxes and cylinders,
 // some touching, some stacked, some cut by the image border, Kinect-like noise, NaN holes).
-#include "tools/metrics.h"
-#include <tabletop_segmentation/pipeline.h>
-#include "scene/scene_generator.h"
-
-#include "generated_scene.h"
-
 #include <gtest/gtest.h>
+#include <tabletop_segmentation/pipeline.h>
 
 #include <cmath>
+
+#include "generated_scene.h"
+#include "scene/scene_generator.h"
+#include "tools/metrics.h"
 
 namespace
 {

@@ -4,11 +4,11 @@
 #include <pcl/kdtree/kdtree_flann.h>
 #include <tabletop_segmentation/mesh.h>
 #include <tabletop_segmentation/pipeline.h>
-#include "scene/scene_generator.h"
 
 #include <cmath>
 
 #include "generated_scene.h"
+#include "scene/scene_generator.h"
 
 namespace
 {

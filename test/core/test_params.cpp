@@ -1,6 +1,5 @@
-#include <tabletop_segmentation/params.h>
-
 #include <gtest/gtest.h>
+#include <tabletop_segmentation/params.h>
 
 #include <cstdio>
 #include <fstream>
@@ -125,7 +124,8 @@ TEST(Params, TableListsEveryStageWithDefaults)
 
 TEST(Params, YamlOverridesDefaultsAndValidates)
 {
-  const std::string f = writeTemp("tabletop:\n  lazy: false\n  clusters:\n    tolerance: 0.03\n  prism:\n    height_max: 0.4\n");
+  const std::string f =
+      writeTemp("tabletop:\n  lazy: false\n  clusters:\n    tolerance: 0.03\n  prism:\n    height_max: 0.4\n");
   const tabletop::PipelineParams p = tabletop::loadParamsYaml(f);
   EXPECT_DOUBLE_EQ(p.clusters.tolerance, 0.03);
   EXPECT_DOUBLE_EQ(p.prism.height_max, 0.4);

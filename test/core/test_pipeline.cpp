@@ -1,15 +1,13 @@
-#include <tabletop_segmentation/pipeline.h>
-
-#include "synthetic.h"
-
-#include <pcl/common/io.h>
-
 #include <gtest/gtest.h>
+#include <pcl/common/io.h>
+#include <tabletop_segmentation/pipeline.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
+
+#include "synthetic.h"
 
 namespace
 {
@@ -17,7 +15,8 @@ namespace
 using tabletop_test::Box;
 
 /// For each true box label, the predicted label holding most of its pixels, and that share.
-std::map<uint32_t, std::pair<uint32_t, double>> bestMatch(const tabletop_test::Scene& s, const std::vector<uint32_t>& labels)
+std::map<uint32_t, std::pair<uint32_t, double>> bestMatch(const tabletop_test::Scene& s,
+                                                          const std::vector<uint32_t>& labels)
 {
   std::map<uint32_t, std::map<uint32_t, int>> count;
   std::map<uint32_t, int> total;
@@ -33,8 +32,7 @@ std::map<uint32_t, std::pair<uint32_t, double>> bestMatch(const tabletop_test::S
     uint32_t best = 0;
     int n = 0;
     for (auto& c : kv.second)
-      if (c.first != 0 && c.second > n)
-        best = c.first, n = c.second;
+      if (c.first != 0 && c.second > n) best = c.first, n = c.second;
     out[kv.first] = {best, static_cast<double>(n) / total[kv.first]};
   }
   return out;
@@ -43,8 +41,7 @@ std::map<uint32_t, std::pair<uint32_t, double>> bestMatch(const tabletop_test::S
 const tabletop::ObjectInfo* objectWithLabel(const std::vector<tabletop::ObjectInfo>& objs, uint32_t l)
 {
   for (const auto& o : objs)
-    if (o.label == l)
-      return &o;
+    if (o.label == l) return &o;
   return nullptr;
 }
 
@@ -84,14 +81,12 @@ TEST(Pipeline, FindsSeparateBoxesWithSizesColorsAndFullResolutionLabels)
     EXPECT_NEAR(o->g, boxes[k].g, 3);
     EXPECT_NEAR(o->b, boxes[k].b, 3);
     EXPECT_EQ(o->point_count, o->indices.size());
-    for (int i : o->indices)
-      ASSERT_EQ(r.labels[i], o->label);
+    for (int i : o->indices) ASSERT_EQ(r.labels[i], o->label);
   }
   // Table points are not objects.
   std::size_t table = 0, table_as_object = 0;
   for (std::size_t i = 0; i < r.labels.size(); ++i)
-    if (scene.truth[i] == 1)
-      ++table, table_as_object += r.labels[i] != 0;
+    if (scene.truth[i] == 1) ++table, table_as_object += r.labels[i] != 0;
   EXPECT_LT(static_cast<double>(table_as_object) / table, 0.005);
   // Timings cover every stage.
   EXPECT_GE(r.timings.size(), 9u);
@@ -171,8 +166,7 @@ TEST(Pipeline, BadInputsGiveEmptyResultsNotCrashes)
   EXPECT_EQ(r.status, "empty input");
 
   pcl::PointCloud<pcl::PointXYZRGB> nan(64, 48);
-  for (auto& p : nan)
-    p.x = p.y = p.z = std::numeric_limits<float>::quiet_NaN();
+  for (auto& p : nan) p.x = p.y = p.z = std::numeric_limits<float>::quiet_NaN();
   pipe.process(nan, r);
   EXPECT_TRUE(r.objects.empty());
   EXPECT_EQ(r.labels.size(), nan.size());

@@ -4,12 +4,12 @@
 #include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/primitives.h>
-#include "scene/scene_generator.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "generated_scene.h"
+#include "scene/scene_generator.h"
 
 namespace
 {

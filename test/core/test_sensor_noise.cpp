@@ -2,14 +2,14 @@
 // the scene generator (the refinement must not cut an object at its own noise), and the PCL
 // tutorial's stereo mug scene gives one object, the mug (skips when ../shared is absent).
 #include <gtest/gtest.h>
-#include "tools/cloud_io.h"
-#include "tools/metrics.h"
 #include <tabletop_segmentation/pipeline.h>
-#include "scene/scene_generator.h"
-
-#include "generated_scene.h"
 
 #include <filesystem>
+
+#include "generated_scene.h"
+#include "scene/scene_generator.h"
+#include "tools/cloud_io.h"
+#include "tools/metrics.h"
 
 namespace
 {

@@ -2,12 +2,12 @@
 // at different heights, objects on each (always runs: the project's own generator).
 #include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
-#include "scene/shelves.h"
 
 #include <cmath>
 #include <cstdio>
 
 #include "generated_scene.h"
+#include "scene/shelves.h"
 
 namespace
 {

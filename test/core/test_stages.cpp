@@ -1,31 +1,29 @@
+#include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
 #include <tabletop_segmentation/stages.h>
 
-#include "synthetic.h"
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <thread>
+
 #include "core/eigen3.h"
 #include "core/geometry2d.h"
 #include "core/grid.h"
 #include "core/parallel.h"
 #include "core/plane_distance.h"
-
-#include <gtest/gtest.h>
-
-#include <Eigen/Eigenvalues>
-
-#include <algorithm>
-#include <thread>
-#include <chrono>
+#include "synthetic.h"
 #if defined(__linux__)
 #include <pthread.h>
 #include <sched.h>
 #include <unistd.h>
 #endif
-#include <stdexcept>
-#include <cstring>
 #include <atomic>
 #include <cmath>
-#include <random>
+#include <cstring>
 #include <limits>
+#include <random>
+#include <stdexcept>
 
 namespace
 {
@@ -59,7 +57,8 @@ Cloud planeGrid(float spacing, int n, float z = 1.f)
 TEST(VoxelGrid, AveragesPointsAndColorsPerVoxel)
 {
   Cloud c;
-  auto add = [&](float x, float y, float z, uint8_t r) {
+  auto add = [&](float x, float y, float z, uint8_t r)
+  {
     pcl::PointXYZRGB p;
     p.x = x, p.y = y, p.z = z, p.r = r, p.g = 0, p.b = 0;
     c.push_back(p);
@@ -183,8 +182,7 @@ TEST(Normals, PlaneNormalsFaceTheViewpoint)
     int valid = 0;
     for (const auto& q : n)
     {
-      if (!std::isfinite(q.normal_z))
-        continue;
+      if (!std::isfinite(q.normal_z)) continue;
       ++valid;
       EXPECT_LT(q.normal_z, -0.9999f) << method;  // towards the origin
     }
@@ -227,8 +225,7 @@ TEST(Normals, ThreadCountDoesNotChangeTheResult)
     CloudN one;
     tabletop::estimateNormals(v.cloud, p, one, &scene.cloud);
     int finite = 0;
-    for (const auto& q : one)
-      finite += std::isfinite(q.normal_x) ? 1 : 0;
+    for (const auto& q : one) finite += std::isfinite(q.normal_x) ? 1 : 0;
     EXPECT_GT(finite, static_cast<int>(v.cloud.size()) * 9 / 10);
     for (const int threads : {2, 3, 8, 0})
     {
@@ -277,12 +274,12 @@ TEST(Normals, GridMatchesKdTreeRadiusSearch)
         ++only_one;
         continue;
       }
-      if (!g)
-        continue;
+      if (!g) continue;
       ++both;
       const Eigen::Vector3f a(grid[i].normal_x, grid[i].normal_y, grid[i].normal_z);
       const Eigen::Vector3f b(kd[i].normal_x, kd[i].normal_y, kd[i].normal_z);
-      agree += (a.dot(b) > std::cos(0.5 * M_PI / 180.0) && std::fabs(grid[i].curvature - kd[i].curvature) < 1e-3f) ? 1 : 0;
+      agree +=
+          (a.dot(b) > std::cos(0.5 * M_PI / 180.0) && std::fabs(grid[i].curvature - kd[i].curvature) < 1e-3f) ? 1 : 0;
     }
     EXPECT_GT(both, v.cloud.size() * 9 / 10) << "full-resolution surface " << full_surface;
     EXPECT_LE(only_one, v.cloud.size() / 1000) << "full-resolution surface " << full_surface;
@@ -303,10 +300,10 @@ TEST(Parallel, EveryTaskOnceErrorsReachTheCallerConcurrentCallsFinish)
   }
   std::atomic<int> ran{0};
   EXPECT_THROW(tabletop::detail::parallelFor(2, 10,
-                                             [&](int t) {
+                                             [&](int t)
+                                             {
                                                ran.fetch_add(1);
-                                               if (t == 3)
-                                                 throw std::runtime_error("task 3");
+                                               if (t == 3) throw std::runtime_error("task 3");
                                              }),
                std::runtime_error);
   EXPECT_EQ(ran.load(), 10);
@@ -314,9 +311,9 @@ TEST(Parallel, EveryTaskOnceErrorsReachTheCallerConcurrentCallsFinish)
   EXPECT_GE(tabletop::detail::resolveThreads(0), 1);
 
   std::atomic<long> sum{0};
-  auto caller = [&] {
-    for (int round = 0; round < 200; ++round)
-      tabletop::detail::parallelFor(2, 8, [&](int t) { sum.fetch_add(t + 1); });
+  auto caller = [&]
+  {
+    for (int round = 0; round < 200; ++round) tabletop::detail::parallelFor(2, 8, [&](int t) { sum.fetch_add(t + 1); });
   };
   std::thread a(caller), b(caller);
   a.join();
@@ -333,32 +330,34 @@ TEST(Parallel, HelpersRunOffTheCallersCpu)
   cpu_set_t process;
   CPU_ZERO(&process);
   ASSERT_EQ(sched_getaffinity(getpid(), sizeof process, &process), 0);
-  if (CPU_COUNT(&process) < 2)
-    GTEST_SKIP() << "one CPU";
+  if (CPU_COUNT(&process) < 2) GTEST_SKIP() << "one CPU";
   int first = 0;
-  while (!CPU_ISSET(first, &process))
-    ++first;
+  while (!CPU_ISSET(first, &process)) ++first;
   std::atomic<int> on_caller_cpu{0}, by_helpers{0};
-  std::thread caller([&] {
-    cpu_set_t one;
-    CPU_ZERO(&one);
-    CPU_SET(first, &one);
-    ASSERT_EQ(pthread_setaffinity_np(pthread_self(), sizeof one, &one), 0);
-    const std::thread::id me = std::this_thread::get_id();
-    for (int round = 0; round < 50; ++round)
-      tabletop::detail::parallelFor(2, 16, [&](int) {
-        const auto until = std::chrono::steady_clock::now() + std::chrono::microseconds(200);
-        while (std::chrono::steady_clock::now() < until)
-        {
-        }
-        if (std::this_thread::get_id() != me)
-        {
-          by_helpers.fetch_add(1);
-          if (sched_getcpu() == first)
-            on_caller_cpu.fetch_add(1);
-        }
+  std::thread caller(
+      [&]
+      {
+        cpu_set_t one;
+        CPU_ZERO(&one);
+        CPU_SET(first, &one);
+        ASSERT_EQ(pthread_setaffinity_np(pthread_self(), sizeof one, &one), 0);
+        const std::thread::id me = std::this_thread::get_id();
+        for (int round = 0; round < 50; ++round)
+          tabletop::detail::parallelFor(2, 16,
+                                        [&](int)
+                                        {
+                                          const auto until =
+                                              std::chrono::steady_clock::now() + std::chrono::microseconds(200);
+                                          while (std::chrono::steady_clock::now() < until)
+                                          {
+                                          }
+                                          if (std::this_thread::get_id() != me)
+                                          {
+                                            by_helpers.fetch_add(1);
+                                            if (sched_getcpu() == first) on_caller_cpu.fetch_add(1);
+                                          }
+                                        });
       });
-  });
   caller.join();
   EXPECT_GT(by_helpers.load(), 0);
   EXPECT_EQ(on_caller_cpu.load(), 0) << "of " << by_helpers.load() << " tasks run by helpers";
@@ -406,14 +405,16 @@ TEST(Normals, EigenSolverIsAsAccurateAsPclEigen33)
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> exact(cov.cast<double>());
     const Eigen::Vector3d ev = exact.eigenvalues();
     const double err_pcl = std::abs(v_pcl - ev[0]), err_ours = std::abs(v_ours - ev[0]);
-    ASSERT_LE(err_ours, std::max(2.0 * err_pcl, 1e-6 * ev[2])) << "trial " << trial << ", eigenvalues " << ev.transpose();
+    ASSERT_LE(err_ours, std::max(2.0 * err_pcl, 1e-6 * ev[2]))
+        << "trial " << trial << ", eigenvalues " << ev.transpose();
     ASSERT_NEAR(n_ours.norm(), 1.f, 1e-5f) << "trial " << trial;
     // The eigenvector is defined when the smallest eigenvalue is separated from the next one.
     if (ev[1] - ev[0] > 1e-3 * ev[2])
     {
       ++checked_vectors;
       const Eigen::Vector3d e = exact.eigenvectors().col(0);
-      ASSERT_GT(std::abs(n_ours.cast<double>().dot(e)), 1.0 - 1e-5) << "trial " << trial << ", eigenvalues " << ev.transpose();
+      ASSERT_GT(std::abs(n_ours.cast<double>().dot(e)), 1.0 - 1e-5)
+          << "trial " << trial << ", eigenvalues " << ev.transpose();
     }
   }
   EXPECT_GT(checked_vectors, 10000);
@@ -463,8 +464,7 @@ TEST(TableHull, ScaleAndPaddingChangeTheSize)
   plane.found = true;
   plane.coefficients = Eigen::Vector4f(0, 0, -1, 1);  // z = 1, up towards the origin
   std::vector<int> all(n.size());
-  for (std::size_t i = 0; i < all.size(); ++i)
-    all[i] = static_cast<int>(i);
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   tabletop::HullParams hp;
   tabletop::TableHull h = tabletop::computeTableHull(n, all, plane, hp);
   ASSERT_TRUE(h.valid());
@@ -499,27 +499,28 @@ TEST(Prism, KeepsPointsAboveTheTableInsideTheHull)
   plane.found = true;
   plane.coefficients = Eigen::Vector4f(0, 0, -1, 1);
   std::vector<int> all(n.size());
-  for (std::size_t i = 0; i < all.size(); ++i)
-    all[i] = static_cast<int>(i);
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
   const tabletop::TableHull hull = tabletop::computeTableHull(n, all, plane, tabletop::HullParams());
   CloudN q;
-  auto add = [&](float x, float y, float z) {
+  auto add = [&](float x, float y, float z)
+  {
     pcl::PointXYZRGBNormal p;
     p.x = x, p.y = y, p.z = z;
     q.push_back(p);
   };
-  add(0.2f, 0.2f, 0.95f);  // 5 cm above: in
-  add(0.2f, 0.2f, 1.05f);  // below the table: out
-  add(0.2f, 0.2f, 0.995f); // 5 mm: below height_min
-  add(0.9f, 0.2f, 0.95f);  // outside the hull
-  add(0.2f, 0.2f, 0.2f);   // 80 cm: above height_max
+  add(0.2f, 0.2f, 0.95f);   // 5 cm above: in
+  add(0.2f, 0.2f, 1.05f);   // below the table: out
+  add(0.2f, 0.2f, 0.995f);  // 5 mm: below height_min
+  add(0.9f, 0.2f, 0.95f);   // outside the hull
+  add(0.2f, 0.2f, 0.2f);    // 80 cm: above height_max
   EXPECT_EQ(tabletop::extractPrism(q, plane, hull, tabletop::PrismParams()), (std::vector<int>{0}));
 }
 
 TEST(Clusters, SeparatesBlobsAndFiltersBySize)
 {
   CloudN c;
-  auto blob = [&](float x0, int n) {
+  auto blob = [&](float x0, int n)
+  {
     for (int i = 0; i < n; ++i)
       for (int j = 0; j < n; ++j)
       {
@@ -551,8 +552,7 @@ TEST(CellBuckets, LinkedNeighboursEqualTheHashQuery)
   std::mt19937 rng(5);
   std::uniform_real_distribution<float> u(-0.1f, 0.1f);
   std::vector<Eigen::Vector3f> pts;
-  for (int i = 0; i < 3000; ++i)
-    pts.emplace_back(u(rng), u(rng), i % 3 == 0 ? 1.f + 0.01f * u(rng) : 1.f + u(rng));
+  for (int i = 0; i < 3000; ++i) pts.emplace_back(u(rng), u(rng), i % 3 == 0 ? 1.f + 0.01f * u(rng) : 1.f + u(rng));
   pts[17] = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
   tabletop::detail::CellBuckets b;
   for (double edge : {0.02, 0.007})
@@ -578,8 +578,7 @@ TEST(TablePlane, UpsideDownCameraIsHandledByTheAutoAxis)
   // The same scene stored with y up (camera rotated 180 degrees about its optical x axis, as some
   // PCD files are): the prior camera -y now points into the table, the opposite cone finds it.
   auto scene = tabletop_test::render(tabletop_test::tableFrame(40.f), {{0.f, 0.f, 0.1f, 0.1f, 0.15f}}, 0.002f);
-  for (auto& p : scene.cloud)
-    p.y = -p.y, p.z = -p.z;
+  for (auto& p : scene.cloud) p.y = -p.y, p.z = -p.z;
   const Eigen::Vector3f up(scene.up.x(), -scene.up.y(), -scene.up.z());
   tabletop::VoxelGridResult<pcl::PointXYZRGB> v;
   tabletop::voxelGrid(scene.cloud, tabletop::VoxelGridParams(), v);
@@ -606,8 +605,7 @@ std::vector<Eigen::Vector2f> giftWrap(const std::vector<Eigen::Vector2f>& pts)
 {
   std::size_t start = 0;
   for (std::size_t i = 1; i < pts.size(); ++i)
-    if (pts[i].x() < pts[start].x() || (pts[i].x() == pts[start].x() && pts[i].y() < pts[start].y()))
-      start = i;
+    if (pts[i].x() < pts[start].x() || (pts[i].x() == pts[start].x() && pts[i].y() < pts[start].y())) start = i;
   std::vector<Eigen::Vector2f> hull;
   Eigen::Vector2f cur = pts[start];
   do
@@ -616,11 +614,9 @@ std::vector<Eigen::Vector2f> giftWrap(const std::vector<Eigen::Vector2f>& pts)
     Eigen::Vector2f next = pts[0] == cur ? pts[1 % pts.size()] : pts[0];
     for (const auto& p : pts)
     {
-      if (p == cur)
-        continue;
+      if (p == cur) continue;
       const float c = cross(cur, next, p);
-      if (c < 0 || (c == 0 && (p - cur).squaredNorm() > (next - cur).squaredNorm()))
-        next = p;
+      if (c < 0 || (c == 0 && (p - cur).squaredNorm() > (next - cur).squaredNorm())) next = p;
     }
     cur = next;
   } while (cur != hull.front() && hull.size() <= pts.size());
@@ -639,10 +635,10 @@ TEST(ConvexHull2d, EqualsGiftWrapping)
     for (int i = 0; i < n; ++i)
     {
       Eigen::Vector2f p(u(rng), u(rng));
-      if (trial % 3 == 1 && p.norm() > 1.f)
-        continue;  // a disk: many hull vertices
+      if (trial % 3 == 1 && p.norm() > 1.f) continue;  // a disk: many hull vertices
       if (trial % 3 == 2)
-        p = Eigen::Vector2f(std::round(p.x() * 8.f) / 8.f, std::round(p.y() * 4.f) / 4.f);  // a lattice: collinear + duplicates
+        p = Eigen::Vector2f(std::round(p.x() * 8.f) / 8.f,
+                            std::round(p.y() * 4.f) / 4.f);  // a lattice: collinear + duplicates
       pts.push_back(p);
     }
     const auto expected = hull_check::giftWrap(pts);
@@ -708,12 +704,12 @@ TEST(Objects, EachObjectGetsExactlyItsFinitePointsInOrder)
     {
       auto& p = cloud[i];
       p.x = coord(rng), p.y = coord(rng), p.z = 0.05f + 0.5f * (coord(rng) + 1.f);
-      p.r = static_cast<uint8_t>(colour(rng)), p.g = static_cast<uint8_t>(colour(rng)), p.b = static_cast<uint8_t>(colour(rng));
+      p.r = static_cast<uint8_t>(colour(rng)), p.g = static_cast<uint8_t>(colour(rng)),
+      p.b = static_cast<uint8_t>(colour(rng));
       const int k = pick(rng);
       // mostly unlabelled, some runs, lone points, a label beyond num_labels, NaN points inside objects
       labels[i] = k < 80 ? 0u : k < 92 ? 1u : k < 96 ? 2u : k < 98 ? 3u : 7u;
-      if (pick(rng) < 3)
-        p.x = std::numeric_limits<float>::quiet_NaN();
+      if (pick(rng) < 3) p.x = std::numeric_limits<float>::quiet_NaN();
     }
     labels[0] = 2;
     labels[n - 1] = 3;
@@ -740,8 +736,7 @@ TEST(Objects, EachObjectGetsExactlyItsFinitePointsInOrder)
       EXPECT_EQ(o.label, k);
       EXPECT_EQ(o.indices, expected) << "n " << n << " label " << k;
       EXPECT_EQ(o.point_count, expected.size());
-      if (expected.empty())
-        continue;
+      if (expected.empty()) continue;
       const Eigen::Vector3f mean = (sum / double(expected.size())).cast<float>();
       EXPECT_NEAR((o.centroid - mean).norm(), 0.f, 1e-6f) << n << " " << k;
       EXPECT_EQ(o.r, static_cast<uint8_t>(std::lround(r / double(expected.size()))));

@@ -3,13 +3,13 @@
 // object taken away and put back (its id is kept within the hold time, never given to another).
 #include <gtest/gtest.h>
 #include <tabletop_segmentation/pipeline.h>
-#include "scene/scene_generator.h"
 #include <tabletop_segmentation/tracker.h>
 
 #include <map>
 #include <set>
 
 #include "generated_scene.h"
+#include "scene/scene_generator.h"
 
 namespace
 {

@@ -4,11 +4,12 @@
 #include <pcl/common/io.h>
 #include <sys/resource.h>
 #include <tabletop_segmentation/pipeline.h>
-#include "scene/scene_generator.h"
 #include <tabletop_segmentation/work_budget.h>
 
 #include <algorithm>
 #include <string>
+
+#include "scene/scene_generator.h"
 
 namespace
 {

@@ -7,9 +7,9 @@
 #include <pcl_conversions/pcl_conversions.h>
 #include <ros/master.h>
 #include <ros/ros.h>
-#include <rosgraph_msgs/Clock.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <rosgraph_msgs/Clock.h>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 #include <std_srvs/Empty.h>
@@ -25,14 +25,14 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <fstream>
 #include <functional>
 #include <iostream>
 #include <map>
 #include <memory>
-#include <chrono>
-#include <condition_variable>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -216,8 +216,8 @@ private:
 /// wakes every 100 ms to look at them again.
 bool waitFor(const std::function<bool()>& done, double wall_seconds)
 {
-  const auto end = std::chrono::steady_clock::now() +
-                   std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(wall_seconds));
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                          std::chrono::duration<double>(wall_seconds));
   Events& e = events();
   std::unique_lock<std::mutex> lock(e.mutex);
   while (ros::ok())
@@ -229,7 +229,8 @@ bool waitFor(const std::function<bool()>& done, double wall_seconds)
     const auto now = std::chrono::steady_clock::now();
     if (now >= end) break;
     const uint64_t seen = e.count;
-    e.cv.wait_until(lock, std::min<std::chrono::steady_clock::time_point>(end, now + std::chrono::milliseconds(100)), [&] { return e.count != seen; });
+    e.cv.wait_until(lock, std::min<std::chrono::steady_clock::time_point>(end, now + std::chrono::milliseconds(100)),
+                    [&] { return e.count != seen; });
   }
   lock.unlock();
   return done();
@@ -600,12 +601,13 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     for (const auto& v : result->table.convex_hull.points) hull.vertices.emplace_back(v.x, v.y, v.z);
     const auto& tp = result->table.pose;
     hull.pose = Eigen::Isometry3f::Identity();
-    hull.pose.linear() =
-        Eigen::Quaternionf(float(tp.orientation.w), float(tp.orientation.x), float(tp.orientation.y), float(tp.orientation.z))
-            .normalized()
-            .toRotationMatrix();
+    hull.pose.linear() = Eigen::Quaternionf(float(tp.orientation.w), float(tp.orientation.x), float(tp.orientation.y),
+                                            float(tp.orientation.z))
+                             .normalized()
+                             .toRotationMatrix();
     hull.pose.translation() = Eigen::Vector3f(float(tp.position.x), float(tp.position.y), float(tp.position.z));
-    const auto boxes = tabletop::computeObjects(points, merged, static_cast<uint32_t>(truth.objects.size()), plane, hull);
+    const auto boxes =
+        tabletop::computeObjects(points, merged, static_cast<uint32_t>(truth.objects.size()), plane, hull);
     for (const auto& b : boxes)
       if (b.point_count > 0)
       {
@@ -616,9 +618,9 @@ TEST_F(Replay, MovingCameraInBaseFrame)
         standing_centers[static_cast<int>(b.label) - 1].push_back(standing);
         // The box's bottom and top above the table (0 = it reaches down to the table).
         const double center_z = b.box_pose.translation().z() - truth.table_height;
-        box_heights[static_cast<int>(b.label) - 1] += " " + std::to_string(frame) + ":[" +
-                                                      std::to_string(center_z - 0.5 * b.box_dimensions.z()).substr(0, 5) + ", " +
-                                                      std::to_string(center_z + 0.5 * b.box_dimensions.z()).substr(0, 5) + "]";
+        box_heights[static_cast<int>(b.label) - 1] +=
+            " " + std::to_string(frame) + ":[" + std::to_string(center_z - 0.5 * b.box_dimensions.z()).substr(0, 5) +
+            ", " + std::to_string(center_z + 0.5 * b.box_dimensions.z()).substr(0, 5) + "]";
       }
     // The biggest piece's own box, as published.
     std::map<int, std::pair<uint32_t, Eigen::Vector3d>> biggest;
@@ -630,7 +632,8 @@ TEST_F(Replay, MovingCameraInBaseFrame)
       const auto& t = truth.objects[static_cast<std::size_t>(k)];
       if ((t.center - c).head<2>().norm() > 0.5 * t.dims.head<2>().norm() + 0.01) continue;
       if (!biggest.count(k) || biggest[k].first < o.point_count)
-        biggest[k] = {o.point_count, Eigen::Vector3d(o.box_pose.position.x, o.box_pose.position.y, o.box_pose.position.z)};
+        biggest[k] = {o.point_count,
+                      Eigen::Vector3d(o.box_pose.position.x, o.box_pose.position.y, o.box_pose.position.z)};
     }
     for (const auto& entry : biggest) piece_centers[entry.first].push_back(entry.second.second);
   }
@@ -665,9 +668,9 @@ TEST_F(Replay, MovingCameraInBaseFrame)
     std::cout << "object " << t.label << " (" << t.shape << "): box center in base_link over " << entry.second.size()
               << " views spreads " << spread << " m (" << spread_xy << " m in x/y), at most " << to_truth
               << " m from the true center, " << standing_spread
-              << " m with its bottom put on the table; the biggest piece's box center spreads " << piece_spread << " m over "
-              << piece_centers[entry.first].size() << " views; box z above the table per frame:"
-              << box_heights[entry.first] << "\n";
+              << " m with its bottom put on the table; the biggest piece's box center spreads " << piece_spread
+              << " m over " << piece_centers[entry.first].size()
+              << " views; box z above the table per frame:" << box_heights[entry.first] << "\n";
   }
   std::cout << "per view: worst box-center spread " << worst_box_spread << " m (x/y " << worst_box_xy
             << " m), worst box center to truth " << worst_box_truth << " m, worst spread with the bottom on the table "
@@ -826,10 +829,10 @@ TEST_F(Replay, LoopingBagKeepsWorking)
   // Two loops after two jumps: the second jump finds whatever the first loop left in the queues.
   const bool looped = waitFor([&] { return loopAfterJump(1) >= per_loop - 1 && loopAfterJump(3) >= 0; }, 90.0);
   std::cout << "results by loop (frame indices): " << describe() << std::endl;
-  ASSERT_TRUE(looped) << "results: " << objects.size() << ", good results in the loop after the first jump: "
-                      << loopAfterJump(1) << " of " << per_loop << ", frames: " << describe();
-  EXPECT_GE(loopAfterJump(2), per_loop - 1) << "good results in the loop after the second jump, frames: "
-                                             << describe();
+  ASSERT_TRUE(looped) << "results: " << objects.size()
+                      << ", good results in the loop after the first jump: " << loopAfterJump(1) << " of " << per_loop
+                      << ", frames: " << describe();
+  EXPECT_GE(loopAfterJump(2), per_loop - 1) << "good results in the loop after the second jump, frames: " << describe();
   // The last frame of a loop is still on its way when the clock jumps back: the old time line's
   // transforms (and synchronizer) are kept for it, so at least one of the two loops is complete
   // (before they were, that frame was lost at every jump).
@@ -1109,7 +1112,8 @@ TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
   }
   for (const auto& m : tables.get()) EXPECT_LT(m->header.stamp.toSec(), 100.0) << "a half frame was answered";
   const std::vector<std::string> status{ns.substr(1) + ": sync"};
-  EXPECT_TRUE(waitFor([&] { return diagnostics.number(status, "synchronizer resets (clock jumped back)") >= 1; }, 10.0));
+  EXPECT_TRUE(
+      waitFor([&] { return diagnostics.number(status, "synchronizer resets (clock jumped back)") >= 1; }, 10.0));
   EXPECT_EQ(diagnostics.number(status, "synchronizer resets (clock jumped back)"), 1);
 }
 

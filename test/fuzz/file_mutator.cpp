@@ -6,7 +6,6 @@
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
-#include "scene/scene_generator.h"
 #include <unistd.h>
 
 #include <chrono>
@@ -17,6 +16,8 @@
 #include <set>
 #include <sstream>
 #include <thread>
+
+#include "scene/scene_generator.h"
 
 namespace tabletop
 {

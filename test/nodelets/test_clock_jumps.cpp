@@ -4,14 +4,15 @@
 #include <geometry_msgs/PointStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
-#include "nodelets/stage_nodelet.h"
-#include "nodelets/transform_gate.h"
 
 #include <atomic>
 #include <chrono>
 #include <future>
 #include <thread>
 #include <vector>
+
+#include "nodelets/stage_nodelet.h"
+#include "nodelets/transform_gate.h"
 
 namespace
 {

@@ -1,17 +1,17 @@
 // Offline checks of CloudMessage's PointCloud2 decoding (no master): the one-copy decoder gives
 // exactly what pcl::fromROSMsg gives, for PCL's own layouts and for foreign ones (other field
 // order, padding inside points and at row ends, rgba, normals), through the wire format too.
-#include "nodelets/pointcloud2_decoder.h"
-
 #include <gtest/gtest.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <ros/serialization.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
+#include <algorithm>
 #include <cstring>
 #include <random>
 #include <sstream>
-#include <algorithm>
+
+#include "nodelets/pointcloud2_decoder.h"
 
 namespace
 {
@@ -40,10 +40,8 @@ pcl::PointCloud<PointT> organized(uint32_t width, uint32_t height, unsigned seed
     p.x = u(rng);
     p.y = u(rng);
     p.z = 1.f + u(rng);
-    if constexpr (pcl::traits::has_color_v<PointT>)
-      p.rgba = static_cast<uint32_t>(rng());
-    if constexpr (pcl::traits::has_intensity_v<PointT>)
-      p.intensity = u(rng);
+    if constexpr (pcl::traits::has_color_v<PointT>) p.rgba = static_cast<uint32_t>(rng());
+    if constexpr (pcl::traits::has_intensity_v<PointT>) p.intensity = u(rng);
     if constexpr (pcl::traits::has_normal_v<PointT>)
     {
       p.normal_x = u(rng);
@@ -106,8 +104,7 @@ CloudConstPtr<PointT> decode(const sensor_msgs::PointCloud2& msg, const std::str
   const std::string why = tabletop::resolveCloud(rawMessage(msg), r, out);
   EXPECT_EQ(why, "");
   EXPECT_TRUE(std::holds_alternative<CloudConstPtr<PointT>>(out)) << "decoded as " << tabletop::describe(out);
-  if (!std::holds_alternative<CloudConstPtr<PointT>>(out))
-    return nullptr;
+  if (!std::holds_alternative<CloudConstPtr<PointT>>(out)) return nullptr;
 
   const CloudMessage wire = wireMessage(msg);
   EXPECT_EQ(wire.error, "");
@@ -115,7 +112,8 @@ CloudConstPtr<PointT> decode(const sensor_msgs::PointCloud2& msg, const std::str
   EXPECT_TRUE(wire.raw && wire.raw->data.empty()) << "its bytes are not kept a second time";
   AnyCloud from_wire;
   EXPECT_EQ(tabletop::resolveCloud(wire, r, from_wire), "");
-  EXPECT_TRUE(std::holds_alternative<CloudConstPtr<PointT>>(from_wire)) << "from the wire as " << tabletop::describe(from_wire);
+  EXPECT_TRUE(std::holds_alternative<CloudConstPtr<PointT>>(from_wire))
+      << "from the wire as " << tabletop::describe(from_wire);
   if (std::holds_alternative<CloudConstPtr<PointT>>(from_wire))
   {
     SCOPED_TRACE("through the wire, point_type " + request);
@@ -139,10 +137,8 @@ void expectSame(const pcl::PointCloud<PointT>& a, const pcl::PointCloud<PointT>&
   for (std::size_t i = 0; i < a.size(); ++i)
   {
     ASSERT_EQ(std::memcmp(a[i].data, b[i].data, 3 * sizeof(float)), 0) << "xyz of point " << i;
-    if constexpr (pcl::traits::has_color_v<PointT>)
-      ASSERT_EQ(a[i].rgba, b[i].rgba) << "point " << i;
-    if constexpr (pcl::traits::has_intensity_v<PointT>)
-      ASSERT_EQ(a[i].intensity, b[i].intensity) << "point " << i;
+    if constexpr (pcl::traits::has_color_v<PointT>) ASSERT_EQ(a[i].rgba, b[i].rgba) << "point " << i;
+    if constexpr (pcl::traits::has_intensity_v<PointT>) ASSERT_EQ(a[i].intensity, b[i].intensity) << "point " << i;
     if constexpr (pcl::traits::has_normal_v<PointT>)
     {
       ASSERT_EQ(std::memcmp(a[i].normal, b[i].normal, 3 * sizeof(float)), 0) << "normal of point " << i;
@@ -185,7 +181,8 @@ sensor_msgs::PointCloud2 foreignLayout(const pcl::PointCloud<pcl::PointXYZRGB>& 
   msg.header = header();
   msg.width = truth.width;
   msg.height = truth.height;
-  auto field = [](const char* name, uint32_t offset, uint8_t type) {
+  auto field = [](const char* name, uint32_t offset, uint8_t type)
+  {
     sensor_msgs::PointField f;
     f.name = name;
     f.offset = offset;
@@ -347,8 +344,7 @@ TEST(CloudMessageDecode, RequestsOnCloudsDecodedOnArrival)
                                 "z", 1, sensor_msgs::PointField::FLOAT32, "rgb", 1, sensor_msgs::PointField::FLOAT32,
                                 "intensity", 1, sensor_msgs::PointField::FLOAT32);
   modifier.resize(3);
-  for (std::size_t i = 0; i < both.data.size(); ++i)
-    both.data[i] = static_cast<uint8_t>(i * 7 % 64);
+  for (std::size_t i = 0; i < both.data.size(); ++i) both.data[i] = static_cast<uint8_t>(i * 7 % 64);
   const CloudMessage kept = wireMessage(both);
   EXPECT_EQ(kept.decoded_layout, -1);
   ASSERT_TRUE(kept.raw);
@@ -375,12 +371,12 @@ void expectSameBytes(const pcl::PointCloud<PointT>& reference, const pcl::PointC
   for (std::size_t i = 0; i < reference.size(); ++i)
   {
     ASSERT_EQ(std::memcmp(reference[i].data, got[i].data, 4 * sizeof(float)), 0) << "x y z 1 of point " << i;
-    if constexpr (pcl::traits::has_color_v<PointT>)
-      ASSERT_EQ(reference[i].rgba, got[i].rgba) << "point " << i;
+    if constexpr (pcl::traits::has_color_v<PointT>) ASSERT_EQ(reference[i].rgba, got[i].rgba) << "point " << i;
     if constexpr (pcl::traits::has_normal_v<PointT>)
     {
       ASSERT_EQ(std::memcmp(reference[i].data_n, got[i].data_n, 4 * sizeof(float)), 0) << "normal of point " << i;
-      ASSERT_EQ(std::memcmp(&reference[i].curvature, &got[i].curvature, sizeof(float)), 0) << "curvature of point " << i;
+      ASSERT_EQ(std::memcmp(&reference[i].curvature, &got[i].curvature, sizeof(float)), 0)
+          << "curvature of point " << i;
     }
   }
 }
@@ -391,7 +387,8 @@ void expectSameBytes(const pcl::PointCloud<PointT>& reference, const pcl::PointC
 TEST(CloudMessageDecode, FullFramesInBandsIntoRecycledClouds)
 {
   using Cloud = pcl::PointCloud<pcl::PointXYZRGB>;
-  auto frame = [](unsigned seed, bool foreign) {
+  auto frame = [](unsigned seed, bool foreign)
+  {
     const auto truth = organized<pcl::PointXYZRGB>(640, 480, seed);
     sensor_msgs::PointCloud2 msg;
     if (foreign)
@@ -402,14 +399,15 @@ TEST(CloudMessageDecode, FullFramesInBandsIntoRecycledClouds)
     msg.header.seq = seed;
     return msg;
   };
-  auto decodeWire = [](const sensor_msgs::PointCloud2& msg) -> CloudConstPtr<pcl::PointXYZRGB> {
+  auto decodeWire = [](const sensor_msgs::PointCloud2& msg) -> CloudConstPtr<pcl::PointXYZRGB>
+  {
     const CloudMessage m = wireMessage(msg);
     EXPECT_EQ(m.error, "");
-    if (!std::holds_alternative<CloudConstPtr<pcl::PointXYZRGB>>(m.cloud))
-      return nullptr;
+    if (!std::holds_alternative<CloudConstPtr<pcl::PointXYZRGB>>(m.cloud)) return nullptr;
     return std::get<CloudConstPtr<pcl::PointXYZRGB>>(m.cloud);
   };
-  auto reference = [](const sensor_msgs::PointCloud2& msg) {
+  auto reference = [](const sensor_msgs::PointCloud2& msg)
+  {
     Cloud c;
     pcl::fromROSMsg(msg, c);
     return c;
@@ -494,8 +492,8 @@ TEST(VoxelLineage, SelectionsPairingAndWire)
   EXPECT_FALSE(input.pairs(voxels, 4, 8)) << "an identity lineage must cover every voxel";
   EXPECT_FALSE(input.pairs(voxels, 5, 7)) << "the input's size must match its map";
 
-  const VoxelLineage cropped = voxels.select({4, 2, 1});       // e.g. the crop box kept voxels 4, 2, 1
-  const VoxelLineage above = cropped.select({2, -1, 0, 7});    // then the prism its points 2 and 0 (7: out of range)
+  const VoxelLineage cropped = voxels.select({4, 2, 1});     // e.g. the crop box kept voxels 4, 2, 1
+  const VoxelLineage above = cropped.select({2, -1, 0, 7});  // then the prism its points 2 and 0 (7: out of range)
   ASSERT_EQ(above.map->size(), 4u);
   EXPECT_EQ(above.voxelOf(0), 1);
   EXPECT_EQ(above.voxelOf(1), -1);
@@ -514,7 +512,8 @@ TEST(VoxelLineage, SelectionsPairingAndWire)
   // Copies keep it; the wire does not carry it.
   CloudMessage m;
   m.header = header();
-  m.cloud = CloudConstPtr<pcl::PointXYZ>(boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>(organized<pcl::PointXYZ>(4, 2, 1)));
+  m.cloud = CloudConstPtr<pcl::PointXYZ>(
+      boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>(organized<pcl::PointXYZ>(4, 2, 1)));
   m.lineage = input;
   CloudMessage copy(m), assigned;
   assigned = m;

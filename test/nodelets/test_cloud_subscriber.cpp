@@ -3,8 +3,6 @@
 // first cloud, which tells the input the publisher's type), a CloudMessage of our own stages as the
 // very same object, and a topic with publishers of both types delivers every cloud exactly once,
 // each read as what it is.
-#include "nodelets/cloud_subscriber.h"
-
 #include <gtest/gtest.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <ros/ros.h>
@@ -13,6 +11,8 @@
 #include <condition_variable>
 #include <map>
 #include <mutex>
+
+#include "nodelets/cloud_subscriber.h"
 
 namespace
 {
@@ -81,7 +81,7 @@ struct Received
 struct Input : Received
 {
   Input(const std::string& topic, uint32_t queue)
-    : sub(tabletop::subscribeCloud(nh, topic, queue, [this](const CloudMessageConstPtr& m) { add(m); }))
+      : sub(tabletop::subscribeCloud(nh, topic, queue, [this](const CloudMessageConstPtr& m) { add(m); }))
   {
   }
   ros::NodeHandle nh;
@@ -122,8 +122,7 @@ struct Publisher
 
 float firstX(const CloudMessage& m)
 {
-  if (const auto* c = std::get_if<tabletop::CloudConstPtr<pcl::PointXYZRGB>>(&m.cloud))
-    return (*c)->points[0].x;
+  if (const auto* c = std::get_if<tabletop::CloudConstPtr<pcl::PointXYZRGB>>(&m.cloud)) return (*c)->points[0].x;
   if (m.raw && m.raw->data.size() >= 4)
   {
     float x;
@@ -171,7 +170,8 @@ TEST(CloudSubscriber, PointCloud2InProcessWithoutCopy)
     }
   }
   const CloudMessage& m = *got.messages[5];
-  ASSERT_TRUE(std::holds_alternative<tabletop::CloudConstPtr<pcl::PointXYZRGB>>(m.cloud)) << tabletop::describe(m.cloud);
+  ASSERT_TRUE(std::holds_alternative<tabletop::CloudConstPtr<pcl::PointXYZRGB>>(m.cloud))
+      << tabletop::describe(m.cloud);
   const auto& c = *std::get<tabletop::CloudConstPtr<pcl::PointXYZRGB>>(m.cloud);
   const auto expected = smallCloud(7.f);
   ASSERT_EQ(c.size(), expected.size());

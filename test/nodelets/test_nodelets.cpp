@@ -3,13 +3,8 @@
 //   ~prefixes   list of output namespaces to check ("/chain", "/composite", ...)
 //   ~input      the topic the scene is published on (default /scene/points)
 // Every wait is on a message (condition variable with a timeout); nothing sleeps and polls.
-#include "ros_wait.h"
-#include "test_scene.h"
-
-#include <tabletop_segmentation/CloudAddress.h>
-#include <tabletop_segmentation/ObjectArray.h>
-
 #include <diagnostic_msgs/DiagnosticArray.h>
+#include <dynamic_reconfigure/Config.h>
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PolygonStamped.h>
@@ -20,11 +15,14 @@
 #include <nodelet/NodeletUnload.h>
 #include <pcl_msgs/ModelCoefficients.h>
 #include <pcl_msgs/PointIndices.h>
-#include <rosgraph_msgs/Log.h>
 #include <ros/master.h>
-#include <dynamic_reconfigure/Config.h>
 #include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/PointCloud2.h>
+#include <sys/wait.h>
+#include <tabletop_segmentation/CloudAddress.h>
+#include <tabletop_segmentation/ObjectArray.h>
+#include <unistd.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include <algorithm>
@@ -33,20 +31,20 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
-#include <set>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <sstream>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
+
+#include "ros_wait.h"
+#include "test_scene.h"
 
 namespace
 {
 using tabletop_segmentation::ObjectArray;
 
 using namespace tabletop_test::ros_wait;
-
 
 struct Truth
 {
@@ -60,7 +58,10 @@ Truth& truth()
   return t;
 }
 
-Eigen::Vector3f toEigen(const geometry_msgs::Point& p) { return Eigen::Vector3f(p.x, p.y, p.z); }
+Eigen::Vector3f toEigen(const geometry_msgs::Point& p)
+{
+  return Eigen::Vector3f(p.x, p.y, p.z);
+}
 
 /// Checks an ObjectArray of the default scene against the ground truth (boxes: `expected` indices).
 void checkObjects(const ObjectArray& a, const std::vector<int>& expected, const std::string& what)
@@ -108,8 +109,7 @@ void checkObjects(const ObjectArray& a, const std::vector<int>& expected, const 
     EXPECT_EQ(best->point_count, best->indices.size());
     EXPECT_GT(best->point_count, 300u);
     EXPECT_EQ(best->centroid_stamped.header.stamp, kStamp);
-    for (int i : best->indices)
-      ASSERT_TRUE(i >= 0 && i < 640 * 480) << i;
+    for (int i : best->indices) ASSERT_TRUE(i >= 0 && i < 640 * 480) << i;
   }
 }
 
@@ -119,16 +119,13 @@ std::map<uint32_t, uint32_t> labelCounts(const sensor_msgs::PointCloud2& c)
   std::map<uint32_t, uint32_t> counts;
   int offset = -1;
   for (const auto& f : c.fields)
-    if (f.name == "label")
-      offset = int(f.offset);
-  if (offset < 0)
-    return counts;
+    if (f.name == "label") offset = int(f.offset);
+  if (offset < 0) return counts;
   for (std::size_t i = 0; i < std::size_t(c.width) * c.height; ++i)
   {
     uint32_t l;
     std::memcpy(&l, &c.data[i * c.point_step + offset], 4);
-    if (l)
-      ++counts[l];
+    if (l) ++counts[l];
   }
   return counts;
 }
@@ -167,8 +164,8 @@ TEST(Scene, ChainAndComposite)
   for (const auto& p : ps)
   {
     const std::string base = p == "/composite" ? p + "/segmentation" : p;
-    for (const char* t : {"/voxel_grid/output", "/crop/output", "/normals/output", "/plane/output", "/hull/output",
-                          "/prism/output"})
+    for (const char* t :
+         {"/voxel_grid/output", "/crop/output", "/normals/output", "/plane/output", "/hull/output", "/prism/output"})
       clouds.emplace_back(new Collector<sensor_msgs::PointCloud2>(nh, base + t));
     indices.emplace_back(new Collector<pcl_msgs::PointIndices>(nh, base + "/plane/inliers"));
     indices.emplace_back(new Collector<pcl_msgs::PointIndices>(nh, base + "/prism/indices"));
@@ -180,8 +177,7 @@ TEST(Scene, ChainAndComposite)
   ASSERT_TRUE(pub.waitSubscribers(1, 30.0));
   warmUp(pub, truth().cloud, objects, labels, biggest, centroids, biggest_centroid, markers, clouds, indices, models,
          polygons, tables);
-  if (HasFatalFailure())
-    return;
+  if (HasFatalFailure()) return;
 
   pub.publish(truth().cloud, kStamp);
   std::vector<boost::shared_ptr<const ObjectArray>> results;
@@ -207,8 +203,7 @@ TEST(Scene, ChainAndComposite)
     auto b = biggest[k]->waitFor(kStamp);
     ASSERT_TRUE(b);
     uint32_t most = 0;
-    for (const auto& o : a->objects)
-      most = std::max(most, o.point_count);
+    for (const auto& o : a->objects) most = std::max(most, o.point_count);
     EXPECT_EQ(std::size_t(b->width) * b->height, most);
     auto c = centroids[k]->waitFor(kStamp);
     ASSERT_TRUE(c);
@@ -218,29 +213,23 @@ TEST(Scene, ChainAndComposite)
     EXPECT_TRUE(std::isfinite(bc->point.x));
     auto m = markers[k]->waitFor(kStamp);
     ASSERT_TRUE(m);
-    for (const auto& mk : m->markers)
-      EXPECT_EQ(mk.header.stamp, kStamp);
+    for (const auto& mk : m->markers) EXPECT_EQ(mk.header.stamp, kStamp);
     EXPECT_GE(m->markers.size(), 1 + 2 * a->objects.size());
     EXPECT_EQ(objects[k]->count(kStamp), 1) << "one result per input frame";
   }
   for (auto& c : clouds)
     EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic() << ": no message with the exact input stamp";
-  for (auto& c : indices)
-    EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
-  for (auto& c : models)
-    EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
-  for (auto& c : polygons)
-    EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
-  for (auto& c : tables)
-    EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
+  for (auto& c : indices) EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
+  for (auto& c : models) EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
+  for (auto& c : polygons) EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
+  for (auto& c : tables) EXPECT_TRUE(c->waitFor(kStamp, 10.0)) << c->topic();
 
   // Every pipeline gives the same result for the same input.
   for (std::size_t k = 1; k < results.size(); ++k)
   {
     SCOPED_TRACE(ps[0] + " vs " + ps[k]);
     const ObjectArray &x = *results[0], &y = *results[k];
-    for (int i = 0; i < 4; ++i)
-      EXPECT_NEAR(x.table.coefficients[i], y.table.coefficients[i], 1e-5);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(x.table.coefficients[i], y.table.coefficients[i], 1e-5);
     EXPECT_EQ(x.table.inlier_count, y.table.inlier_count);
     ASSERT_EQ(x.objects.size(), y.objects.size());
     for (std::size_t i = 0; i < x.objects.size(); ++i)
@@ -270,19 +259,22 @@ TEST(Scene, ChainAndComposite)
     std::mutex mutex;
     std::condition_variable cv;
     std::map<std::string, std::string> values;
-    ros::Subscriber sub = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
-        "/diagnostics", 50, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
-          std::lock_guard<std::mutex> lock(mutex);
-          for (const auto& status : msg->status)
-            if (status.name == name)
-              for (const auto& kv : status.values)
-                values[kv.key] = kv.value;
-          cv.notify_all();
-        });
+    ros::Subscriber sub =
+        nh.subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 50,
+                                                       [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg)
+                                                       {
+                                                         std::lock_guard<std::mutex> lock(mutex);
+                                                         for (const auto& status : msg->status)
+                                                           if (status.name == name)
+                                                             for (const auto& kv : status.values)
+                                                               values[kv.key] = kv.value;
+                                                         cv.notify_all();
+                                                       });
     std::unique_lock<std::mutex> lock(mutex);
     const std::string by_index = "frames labelled through the voxel index (one voxel grid run, in this manager)";
     const std::string by_grid = "frames labelled by a grid lookup (voxels from elsewhere, or over the wire)";
-    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(10), [&] { return values.count(by_index) && values.count(by_grid); }))
+    ASSERT_TRUE(
+        cv.wait_for(lock, std::chrono::seconds(10), [&] { return values.count(by_index) && values.count(by_grid); }))
         << "no diagnostics '" << name << "' within 10 s";
     EXPECT_GE(std::stoull(values[by_wire ? by_grid : by_index]), 1u) << name;
     EXPECT_EQ(values[by_wire ? by_index : by_grid], "0") << name;
@@ -301,14 +293,13 @@ TEST(Reconfigure, PrismHeightMax)
   ASSERT_EQ(ps.size(), prism_nodes.size());
   ScenePublisher pub(nh, inputTopic());
   std::vector<std::unique_ptr<Collector<ObjectArray>>> objects;
-  for (const auto& p : ps)
-    objects.emplace_back(new Collector<ObjectArray>(nh, p + "/objects"));
+  for (const auto& p : ps) objects.emplace_back(new Collector<ObjectArray>(nh, p + "/objects"));
   ASSERT_TRUE(pub.waitSubscribers(1, 30.0));
   warmUp(pub, objects, truth().cloud);
-  if (HasFatalFailure())
-    return;
+  if (HasFatalFailure()) return;
 
-  auto frame = [&](int sec, const std::vector<int>& expected, const std::string& what) {
+  auto frame = [&](int sec, const std::vector<int>& expected, const std::string& what)
+  {
     const ros::Time stamp(sec, 408474291);
     pub.publish(truth().cloud, stamp);
     for (std::size_t k = 0; k < ps.size(); ++k)
@@ -318,8 +309,7 @@ TEST(Reconfigure, PrismHeightMax)
       ObjectArray copy = *a;
       EXPECT_EQ(copy.header.stamp, stamp);
       copy.header.stamp = kStamp;  // checkObjects compares with kStamp
-      for (auto& o : copy.objects)
-        o.centroid_stamped.header.stamp = kStamp;
+      for (auto& o : copy.objects) o.centroid_stamped.header.stamp = kStamp;
       checkObjects(copy, expected, ps[k] + " " + what);
     }
   };
@@ -348,8 +338,7 @@ TEST(Reconfigure, PrismHeightMax)
     EXPECT_DOUBLE_EQ(on_server, 0.01) << node << ": the server's config must keep the valid one";
   }
   frame(2002, {0, 1}, "after the refused change");
-  for (const auto& node : prism_nodes)
-    ASSERT_TRUE(reconfigure(node, "height_max", 0.6, &applied)) << node;
+  for (const auto& node : prism_nodes) ASSERT_TRUE(reconfigure(node, "height_max", 0.6, &applied)) << node;
   frame(2003, {0, 1, 2}, "restored");
 }
 
@@ -370,11 +359,9 @@ TEST(ZeroCopy, SameObjectAcrossStages)
   // Warm up until every address topic has delivered a frame too: the test's subscriptions to the
   // seven debug topics connect asynchronously, and the measured frame is published only once.
   std::vector<Seen*> watched{objects[0].get()};
-  for (auto& entry : addr)
-    watched.push_back(entry.second.get());
+  for (auto& entry : addr) watched.push_back(entry.second.get());
   warmUpAll(pub, watched, truth().cloud);
-  if (HasFatalFailure())
-    return;
+  if (HasFatalFailure()) return;
   pub.publish(truth().cloud, kStamp);
   ASSERT_TRUE(objects[0]->waitFor(kStamp));
 
@@ -383,13 +370,15 @@ TEST(ZeroCopy, SameObjectAcrossStages)
   // input over the wire sees a freshly deserialized message (address 0 until converted).
   std::vector<std::string> remote;  // consumers in another process than their producer
   ros::NodeHandle("~").getParam("remote_consumers", remote);
-  auto address = [&](const std::string& stage, const std::string& direction) {
-    return addr[stage]->waitMatch(
-        [&](const tabletop_segmentation::CloudAddress& a) { return a.header.stamp == kStamp && a.direction == direction; },
-        10.0);
+  auto address = [&](const std::string& stage, const std::string& direction)
+  {
+    return addr[stage]->waitMatch([&](const tabletop_segmentation::CloudAddress& a)
+                                  { return a.header.stamp == kStamp && a.direction == direction; },
+                                  10.0);
   };
-  const std::pair<const char*, const char*> links[] = {{"voxel_grid", "crop"}, {"crop", "normals"}, {"normals", "plane"},
-                                                       {"normals", "prism"},   {"plane", "hull"},   {"prism", "clusters"}};
+  const std::pair<const char*, const char*> links[] = {{"voxel_grid", "crop"}, {"crop", "normals"},
+                                                       {"normals", "plane"},   {"normals", "prism"},
+                                                       {"plane", "hull"},      {"prism", "clusters"}};
   for (const auto& link : links)
   {
     SCOPED_TRACE(std::string(link.first) + " -> " + link.second);
@@ -427,16 +416,14 @@ sensor_msgs::PointCloud2 allNaN()
   sensor_msgs::PointCloud2 c = truth().cloud;
   const float nan = std::numeric_limits<float>::quiet_NaN();
   for (std::size_t i = 0; i < std::size_t(c.width) * c.height; ++i)
-    for (int k = 0; k < 3; ++k)
-      std::memcpy(&c.data[i * c.point_step + 4 * k], &nan, 4);
+    for (int k = 0; k < 3; ++k) std::memcpy(&c.data[i * c.point_step + 4 * k], &nan, 4);
   return c;
 }
 sensor_msgs::PointCloud2 noXYZ()
 {
   sensor_msgs::PointCloud2 c = truth().cloud;
   for (auto& f : c.fields)
-    if (f.name == "x" || f.name == "y" || f.name == "z")
-      f.name = "q" + f.name;
+    if (f.name == "x" || f.name == "y" || f.name == "z") f.name = "q" + f.name;
   return c;
 }
 sensor_msgs::PointCloud2 shortData()
@@ -466,15 +453,14 @@ struct Warnings
   void callback(const rosgraph_msgs::LogConstPtr& m)
   {
     std::lock_guard<std::mutex> lock(mutex);
-    if (m->level == rosgraph_msgs::Log::WARN)
-      logs.push_back(*m);
+    if (m->level == rosgraph_msgs::Log::WARN) logs.push_back(*m);
   }
   int count(const std::string& node, const std::string& text)
   {
     std::lock_guard<std::mutex> lock(mutex);
-    return int(std::count_if(logs.begin(), logs.end(), [&](const rosgraph_msgs::Log& l) {
-      return l.name == node && l.msg.find(text) != std::string::npos;
-    }));
+    return int(std::count_if(logs.begin(), logs.end(),
+                             [&](const rosgraph_msgs::Log& l)
+                             { return l.name == node && l.msg.find(text) != std::string::npos; }));
   }
   ros::Subscriber sub;
   std::mutex mutex;
@@ -502,13 +488,15 @@ TEST(BadInput, EmptyResultsAndRecovery)
   }
   ASSERT_TRUE(pub.waitSubscribers(1, 30.0));
   warmUp(pub, truth().cloud, objects, clouds, tables);
-  if (HasFatalFailure())
-    return;
+  if (HasFatalFailure()) return;
 
   const std::vector<std::pair<std::string, sensor_msgs::PointCloud2>> cases = {
-      {"empty cloud", emptyCloud()},          {"all-NaN cloud", allNaN()},
-      {"no x/y/z fields", noXYZ()},           {"data shorter than row_step * height", shortData()},
-      {"point_step smaller than the fields", smallPointStep()}, {"no table", noTable()},
+      {"empty cloud", emptyCloud()},
+      {"all-NaN cloud", allNaN()},
+      {"no x/y/z fields", noXYZ()},
+      {"data shorter than row_step * height", shortData()},
+      {"point_step smaller than the fields", smallPointStep()},
+      {"no table", noTable()},
       {"data shorter (again)", shortData()}};
   int sec = 3000;
   for (const auto& c : cases)
@@ -528,8 +516,7 @@ TEST(BadInput, EmptyResultsAndRecovery)
       statuses.push_back(a->status);
     }
     // The chain and the composite say the same (README lists the values).
-    for (std::size_t k = 1; k < statuses.size(); ++k)
-      EXPECT_EQ(statuses[k], statuses[0]) << ps[k] << " vs " << ps[0];
+    for (std::size_t k = 1; k < statuses.size(); ++k) EXPECT_EQ(statuses[k], statuses[0]) << ps[k] << " vs " << ps[0];
     const std::map<std::string, std::string> expected = {{"empty cloud", "empty input"},
                                                          {"all-NaN cloud", "no valid points"},
                                                          {"no x/y/z fields", "invalid input"},
@@ -537,8 +524,7 @@ TEST(BadInput, EmptyResultsAndRecovery)
                                                          {"point_step smaller than the fields", "invalid input"},
                                                          {"data shorter (again)", "invalid input"}};
     if (expected.count(c.first))
-      for (std::size_t k = 0; k < statuses.size(); ++k)
-        EXPECT_EQ(statuses[k], expected.at(c.first)) << ps[k];
+      for (std::size_t k = 0; k < statuses.size(); ++k) EXPECT_EQ(statuses[k], expected.at(c.first)) << ps[k];
     if (c.first == "no table")
       for (std::size_t k = 0; k < statuses.size(); ++k)
         EXPECT_EQ(statuses[k].rfind("no table: ", 0), 0u) << ps[k] << ": " << statuses[k];
@@ -548,7 +534,8 @@ TEST(BadInput, EmptyResultsAndRecovery)
     {
       auto m = cl->waitFor(stamp, 10.0);
       ASSERT_TRUE(m) << cl->topic() << ": no (empty) result";
-      const bool early = cl->topic().find("/plane/") == std::string::npos && cl->topic().find("/prism/") == std::string::npos;
+      const bool early =
+          cl->topic().find("/plane/") == std::string::npos && cl->topic().find("/prism/") == std::string::npos;
       if (has_points && early)
         EXPECT_GT(std::size_t(m->width) * m->height, 0u) << cl->topic();
       else
@@ -572,8 +559,7 @@ TEST(BadInput, EmptyResultsAndRecovery)
   // rosout is asynchronous to the outputs: one more frame through every pipeline before counting.
   const ros::Time extra(3999, 1);
   pub.publish(truth().cloud, extra);
-  for (auto& o : objects)
-    EXPECT_TRUE(o->waitFor(extra));
+  for (auto& o : objects) EXPECT_TRUE(o->waitFor(extra));
   // The malformed frame was sent twice: one warning per nodelet manager (throttled), naming the reason.
   for (const auto& p : ps)
   {
@@ -594,13 +580,11 @@ std::vector<std::string> subscribersOf(const std::string& topic)
   XmlRpc::XmlRpcValue req, res, payload;
   req[0] = ros::this_node::getName();
   std::vector<std::string> out;
-  if (!ros::master::execute("getSystemState", req, res, payload, true))
-    return out;
+  if (!ros::master::execute("getSystemState", req, res, payload, true)) return out;
   XmlRpc::XmlRpcValue& subs = payload[1];
   for (int i = 0; i < subs.size(); ++i)
     if (std::string(subs[i][0]) == topic)
-      for (int j = 0; j < subs[i][1].size(); ++j)
-        out.push_back(std::string(subs[i][1][j]));
+      for (int j = 0; j < subs[i][1].size(); ++j) out.push_back(std::string(subs[i][1][j]));
   return out;
 }
 }  // namespace
@@ -612,7 +596,8 @@ TEST(Lazy, SubscribesOnlyWhileListened)
   // Every stage is up once its dynamic_reconfigure server has published (latched): wait for that.
   std::vector<std::unique_ptr<Collector<dynamic_reconfigure::Config>>> ready;
   for (const char* s : {"voxel_grid", "crop", "normals", "plane", "hull", "prism", "clusters"})
-    ready.emplace_back(new Collector<dynamic_reconfigure::Config>(nh, std::string("/chain/") + s + "/parameter_updates"));
+    ready.emplace_back(
+        new Collector<dynamic_reconfigure::Config>(nh, std::string("/chain/") + s + "/parameter_updates"));
   for (auto& r : ready)
     ASSERT_TRUE(r->waitMatch([](const dynamic_reconfigure::Config&) { return true; }, 30.0)) << r->topic();
 
@@ -628,8 +613,7 @@ TEST(Lazy, SubscribesOnlyWhileListened)
     objects.emplace_back(new Collector<ObjectArray>(nh, "/chain/objects"));
     ASSERT_TRUE(pub.waitSubscribers(1, 30.0)) << "a listener on ~objects must subscribe the chain to its input";
     warmUp(pub, objects, truth().cloud);
-    if (HasFatalFailure())
-      return;
+    if (HasFatalFailure()) return;
     EXPECT_FALSE(subscribersOf("/chain/prism/frame").empty());
     objects.front()->shutdown();
   }
@@ -652,23 +636,25 @@ public:
       setpgid(0, 0);
       // Both in append mode: with stdout at its own offset ("w"), later stdout lines overwrote the
       // stderr lines (the errors and warnings) appended in between.
-      if (!freopen(log.c_str(), "w", stdout) || !freopen(log.c_str(), "a", stdout) || !freopen(log.c_str(), "a", stderr))
+      if (!freopen(log.c_str(), "w", stdout) || !freopen(log.c_str(), "a", stdout) ||
+          !freopen(log.c_str(), "a", stderr))
         _exit(127);
       std::vector<char*> argv;
-      for (const auto& a : args)
-        argv.push_back(const_cast<char*>(a.c_str()));
+      for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
       argv.push_back(nullptr);
       execvp(argv[0], argv.data());
       _exit(127);
     }
-    waiter_ = std::thread([this] {
-      int status = 0;
-      waitpid(pid_, &status, 0);
-      std::lock_guard<std::mutex> lock(mutex_);
-      status_ = status;
-      exited_ = true;
-      cv_.notify_all();
-    });
+    waiter_ = std::thread(
+        [this]
+        {
+          int status = 0;
+          waitpid(pid_, &status, 0);
+          std::lock_guard<std::mutex> lock(mutex_);
+          status_ = status;
+          exited_ = true;
+          cv_.notify_all();
+        });
   }
   ~Launch()
   {
@@ -677,8 +663,7 @@ public:
       kill(-pid_, SIGKILL);
       waitExit(10.0);
     }
-    if (waiter_.joinable())
-      waiter_.join();
+    if (waiter_.joinable()) waiter_.join();
   }
   void interrupt() { kill(pid_, SIGINT); }
   bool waitExit(double timeout)
@@ -711,23 +696,21 @@ TEST(Unload, WhileDataFlowsAndCleanStop)
   ros::NodeHandle nh;
   const std::string log = "/tmp/tabletop_unload_test_" + std::to_string(getpid()) + ".log";
   {
-    Launch launch({"roslaunch", "tabletop_segmentation", "tabletop.launch", "ns:=child", "input:=/scene/points",
-                   "lazy:=false"},
-                  log);
+    Launch launch(
+        {"roslaunch", "tabletop_segmentation", "tabletop.launch", "ns:=child", "input:=/scene/points", "lazy:=false"},
+        log);
     ScenePublisher pub(nh, inputTopic());
     std::vector<std::unique_ptr<Collector<ObjectArray>>> objects;
     objects.emplace_back(new Collector<ObjectArray>(nh, "/child/objects"));
     ASSERT_TRUE(pub.waitSubscribers(1, 60.0)) << launch.output();
     warmUp(pub, objects, truth().cloud);
-    if (HasFatalFailure())
-      return;
+    if (HasFatalFailure()) return;
 
     // Frames keep flowing (20 Hz) while the stages are unloaded one by one, middle stages while the
     // entry stages still feed them, the entry stage last.
     int sec = 5000;
-    ros::WallTimer feeder = nh.createWallTimer(ros::WallDuration(0.05), [&](const ros::WallTimerEvent&) {
-      pub.publish(truth().cloud, ros::Time(++sec, 0));
-    });
+    ros::WallTimer feeder = nh.createWallTimer(
+        ros::WallDuration(0.05), [&](const ros::WallTimerEvent&) { pub.publish(truth().cloud, ros::Time(++sec, 0)); });
     const ros::Time before(sec + 3, 0);
     ASSERT_TRUE(objects.front()->waitFor(before, 30.0)) << "frames do not flow";
     for (const char* s : {"clusters", "normals", "hull", "prism", "plane", "crop", "voxel_grid"})
@@ -842,8 +825,7 @@ TEST(FileSource, FileToPipeline)
   ObjectArray copy = *a;
   EXPECT_GT(copy.header.stamp.toSec(), 0.0);
   copy.header.stamp = kStamp;
-  for (auto& o : copy.objects)
-    o.centroid_stamped.header.stamp = kStamp;
+  for (auto& o : copy.objects) o.centroid_stamped.header.stamp = kStamp;
   checkObjects(copy, {0, 1, 2}, "from the PCD file");
 
   ros::param::set("/fs/missing_source/file", "/nonexistent/scene.pcd");
@@ -870,14 +852,17 @@ TEST(SimTime, DiagnosticsWithoutClock)
   std::mutex mutex;
   std::condition_variable cv;
   std::set<std::string> seen;
-  ros::Subscriber sub = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
-      "/diagnostics", 50, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg) {
-        std::lock_guard<std::mutex> lock(mutex);
-        for (const auto& status : msg->status)
-          for (const auto& name : expected)
-            if (status.name.find(name) != std::string::npos) seen.insert(name);
-        cv.notify_all();
-      });
+  ros::Subscriber sub =
+      nh.subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 50,
+                                                     [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg)
+                                                     {
+                                                       std::lock_guard<std::mutex> lock(mutex);
+                                                       for (const auto& status : msg->status)
+                                                         for (const auto& name : expected)
+                                                           if (status.name.find(name) != std::string::npos)
+                                                             seen.insert(name);
+                                                       cv.notify_all();
+                                                     });
   std::unique_lock<std::mutex> lock(mutex);
   const bool all = cv.wait_for(lock, std::chrono::seconds(20), [&] { return seen.size() == expected.size(); });
   EXPECT_EQ(ros::Time::now(), ros::Time(0)) << "nothing may publish /clock in this test";

@@ -1,5 +1,6 @@
 // config/tabletop.yaml, the generated dynamic_reconfigure configs (cfg/*.cfg) and the core's
 // parameterTable() must agree: the same parameters per stage, the same defaults, the same ranges.
+#include <gtest/gtest.h>
 #include <tabletop_segmentation/ClustersConfig.h>
 #include <tabletop_segmentation/CropConfig.h>
 #include <tabletop_segmentation/HullConfig.h>
@@ -12,15 +13,14 @@
 #include <tabletop_segmentation/PrismConfig.h>
 #include <tabletop_segmentation/TrackConfig.h>
 #include <tabletop_segmentation/VoxelGridConfig.h>
-#include "nodelets/params_ros.h"
 #include <tabletop_segmentation/params.h>
 #include <tabletop_segmentation/steps.h>
-
-#include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
 #include <map>
 #include <set>
+
+#include "nodelets/params_ros.h"
 
 namespace
 {
@@ -35,14 +35,10 @@ struct Flat
 Flat flatten(const dynamic_reconfigure::Config& c)
 {
   Flat f;
-  for (const auto& b : c.bools)
-    f.numbers[b.name] = b.value ? 1.0 : 0.0;
-  for (const auto& i : c.ints)
-    f.numbers[i.name] = i.value;
-  for (const auto& d : c.doubles)
-    f.numbers[d.name] = d.value;
-  for (const auto& s : c.strs)
-    f.strings[s.name] = s.value;
+  for (const auto& b : c.bools) f.numbers[b.name] = b.value ? 1.0 : 0.0;
+  for (const auto& i : c.ints) f.numbers[i.name] = i.value;
+  for (const auto& d : c.doubles) f.numbers[d.name] = d.value;
+  for (const auto& s : c.strs) f.strings[s.name] = s.value;
   return f;
 }
 
@@ -50,8 +46,7 @@ std::vector<tabletop::ParamRow> rowsOf(const std::string& stage)
 {
   std::vector<tabletop::ParamRow> rows;
   for (const auto& r : tabletop::parameterTable())
-    if (r.stage == stage)
-      rows.push_back(r);
+    if (r.stage == stage) rows.push_back(r);
   return rows;
 }
 
@@ -111,27 +106,30 @@ void checkStepType(tabletop::StepType type)
   const Flat d = flatten(dflt), lo = flatten(min), hi = flatten(max);
   std::size_t fields = 0;
   std::visit(
-      [&](auto p) {
-        p.visit([&](auto& field, const tabletop::ParamInfo& info) {
-          using T = std::decay_t<decltype(field)>;
-          ++fields;
-          SCOPED_TRACE(info.name);
-          if constexpr (std::is_same_v<T, std::string>)
-          {
-            ASSERT_TRUE(d.strings.count(info.name)) << "missing in the .cfg";
-            EXPECT_EQ(d.strings.at(info.name), field);
-          }
-          else
-          {
-            ASSERT_TRUE(d.numbers.count(info.name)) << "missing in the .cfg";
-            EXPECT_DOUBLE_EQ(d.numbers.at(info.name), static_cast<double>(field)) << "cfg default";
-            if constexpr (!std::is_same_v<T, bool>)
+      [&](auto p)
+      {
+        p.visit(
+            [&](auto& field, const tabletop::ParamInfo& info)
             {
-              EXPECT_DOUBLE_EQ(lo.numbers.at(info.name), info.min) << "cfg min";
-              EXPECT_DOUBLE_EQ(hi.numbers.at(info.name), info.max) << "cfg max";
-            }
-          }
-        });
+              using T = std::decay_t<decltype(field)>;
+              ++fields;
+              SCOPED_TRACE(info.name);
+              if constexpr (std::is_same_v<T, std::string>)
+              {
+                ASSERT_TRUE(d.strings.count(info.name)) << "missing in the .cfg";
+                EXPECT_EQ(d.strings.at(info.name), field);
+              }
+              else
+              {
+                ASSERT_TRUE(d.numbers.count(info.name)) << "missing in the .cfg";
+                EXPECT_DOUBLE_EQ(d.numbers.at(info.name), static_cast<double>(field)) << "cfg default";
+                if constexpr (!std::is_same_v<T, bool>)
+                {
+                  EXPECT_DOUBLE_EQ(lo.numbers.at(info.name), info.min) << "cfg min";
+                  EXPECT_DOUBLE_EQ(hi.numbers.at(info.name), info.max) << "cfg max";
+                }
+              }
+            });
       },
       tabletop::defaultStepParams(type));
   EXPECT_EQ(d.numbers.size() + d.strings.size(), fields) << "the .cfg and the core list different parameters";
@@ -139,7 +137,10 @@ void checkStepType(tabletop::StepType type)
 
 }  // namespace
 
-TEST(ParamConsistency, Passthrough) { checkStepType<tabletop_segmentation::PassthroughConfig>(tabletop::StepType::Passthrough); }
+TEST(ParamConsistency, Passthrough)
+{
+  checkStepType<tabletop_segmentation::PassthroughConfig>(tabletop::StepType::Passthrough);
+}
 TEST(ParamConsistency, OutlierRemoval)
 {
   checkStepType<tabletop_segmentation::OutlierRemovalConfig>(tabletop::StepType::OutlierRemoval);
@@ -149,26 +150,51 @@ TEST(ParamConsistency, Primitives)
 {
   checkStepType<tabletop_segmentation::PrimitivesConfig>(tabletop::StepType::Primitives);
 }
-TEST(ParamConsistency, Track) { checkStepType<tabletop_segmentation::TrackConfig>(tabletop::StepType::Track); }
-TEST(ParamConsistency, Mesh) { checkStepType<tabletop_segmentation::MeshConfig>(tabletop::StepType::Mesh); }
+TEST(ParamConsistency, Track)
+{
+  checkStepType<tabletop_segmentation::TrackConfig>(tabletop::StepType::Track);
+}
+TEST(ParamConsistency, Mesh)
+{
+  checkStepType<tabletop_segmentation::MeshConfig>(tabletop::StepType::Mesh);
+}
 
-TEST(ParamConsistency, VoxelGrid) { checkStage<tabletop_segmentation::VoxelGridConfig>("voxel_grid"); }
-TEST(ParamConsistency, Crop) { checkStage<tabletop_segmentation::CropConfig>("crop"); }
-TEST(ParamConsistency, Normals) { checkStage<tabletop_segmentation::NormalsConfig>("normals"); }
-TEST(ParamConsistency, Plane) { checkStage<tabletop_segmentation::PlaneConfig>("plane"); }
-TEST(ParamConsistency, Hull) { checkStage<tabletop_segmentation::HullConfig>("hull"); }
-TEST(ParamConsistency, Prism) { checkStage<tabletop_segmentation::PrismConfig>("prism"); }
-TEST(ParamConsistency, Clusters) { checkStage<tabletop_segmentation::ClustersConfig>("clusters"); }
+TEST(ParamConsistency, VoxelGrid)
+{
+  checkStage<tabletop_segmentation::VoxelGridConfig>("voxel_grid");
+}
+TEST(ParamConsistency, Crop)
+{
+  checkStage<tabletop_segmentation::CropConfig>("crop");
+}
+TEST(ParamConsistency, Normals)
+{
+  checkStage<tabletop_segmentation::NormalsConfig>("normals");
+}
+TEST(ParamConsistency, Plane)
+{
+  checkStage<tabletop_segmentation::PlaneConfig>("plane");
+}
+TEST(ParamConsistency, Hull)
+{
+  checkStage<tabletop_segmentation::HullConfig>("hull");
+}
+TEST(ParamConsistency, Prism)
+{
+  checkStage<tabletop_segmentation::PrismConfig>("prism");
+}
+TEST(ParamConsistency, Clusters)
+{
+  checkStage<tabletop_segmentation::ClustersConfig>("clusters");
+}
 
 TEST(ParamConsistency, EveryStageHasASection)
 {
   const YAML::Node yaml = YAML::LoadFile(std::string(TABLETOP_SOURCE_DIR) + "/config/tabletop.yaml");
   std::set<std::string> stages;
-  for (const auto& r : tabletop::parameterTable())
-    stages.insert(r.stage);
+  for (const auto& r : tabletop::parameterTable()) stages.insert(r.stage);
   EXPECT_EQ(stages.size(), yaml.size());
-  for (const auto& s : stages)
-    EXPECT_TRUE(yaml[s]) << s;
+  for (const auto& s : stages) EXPECT_TRUE(yaml[s]) << s;
   // The YAML also loads through the core's own loader.
   EXPECT_NO_THROW(tabletop::loadParamsYaml(std::string(TABLETOP_SOURCE_DIR) + "/config/tabletop.yaml"));
 }

@@ -7,12 +7,12 @@
 #include <pcl/common/io.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <tabletop_segmentation/pipeline.h>
-#include "scene/shelves.h"
 #include <tabletop_segmentation/steps.h>
 
 #include <random>
 
 #include "ros_wait.h"
+#include "scene/shelves.h"
 #include "test_scene.h"
 
 namespace

@@ -6,10 +6,10 @@
  */
 #pragma once
 
-#include <Eigen/Geometry>
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/point_cloud2_iterator.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -63,8 +63,10 @@ inline Scene defaultScene()
   camera_in_table.linear() = cam_in_table;
   camera_in_table.translation() = eye;
   s.table_in_camera = camera_in_table.inverse();
-  s.boxes.push_back(Box{Eigen::Vector3f(-0.22f, 0.05f, 0.075f), Eigen::Vector3f(0.08f, 0.08f, 0.15f), 0.f, 200, 30, 30});
-  s.boxes.push_back(Box{Eigen::Vector3f(0.20f, 0.12f, 0.05f), Eigen::Vector3f(0.12f, 0.06f, 0.10f), float(M_PI) / 6.f, 30, 200, 30});
+  s.boxes.push_back(
+      Box{Eigen::Vector3f(-0.22f, 0.05f, 0.075f), Eigen::Vector3f(0.08f, 0.08f, 0.15f), 0.f, 200, 30, 30});
+  s.boxes.push_back(
+      Box{Eigen::Vector3f(0.20f, 0.12f, 0.05f), Eigen::Vector3f(0.12f, 0.06f, 0.10f), float(M_PI) / 6.f, 30, 200, 30});
   s.boxes.push_back(Box{Eigen::Vector3f(0.0f, 0.20f, 0.31f), Eigen::Vector3f(0.10f, 0.10f, 0.12f), 0.f, 30, 30, 200});
   return s;
 }
@@ -80,17 +82,14 @@ inline float hitBox(const Box& b, const Eigen::Vector3f& origin_t, const Eigen::
     const float h = 0.5f * b.size[a];
     if (std::fabs(d[a]) < 1e-9f)
     {
-      if (o[a] < -h || o[a] > h)
-        return std::numeric_limits<float>::infinity();
+      if (o[a] < -h || o[a] > h) return std::numeric_limits<float>::infinity();
       continue;
     }
     float ta = (-h - o[a]) / d[a], tb = (h - o[a]) / d[a];
-    if (ta > tb)
-      std::swap(ta, tb);
+    if (ta > tb) std::swap(ta, tb);
     t0 = std::max(t0, ta);
     t1 = std::min(t1, tb);
-    if (t0 > t1)
-      return std::numeric_limits<float>::infinity();
+    if (t0 > t1) return std::numeric_limits<float>::infinity();
   }
   return t0 > 0.f ? t0 : std::numeric_limits<float>::infinity();
 }

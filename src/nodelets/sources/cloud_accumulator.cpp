@@ -4,17 +4,14 @@
 //   (tabletop::ViewFusion) of the last ~max_views views (0 = all since the last reset), each
 //   transformed into ~fixed_frame first. Services ~reset (std_srvs/Empty) and ~publish
 //   (std_srvs/Trigger: publish the fused cloud now). Not lazy: it accumulates without listeners.
-#include "nodelets/pointcloud2_decoder.h"
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <nodelet/nodelet.h>
 #include <nodelet_topic_tools/nodelet_lazy.h>
 #include <ros/ros.h>
 #include <std_srvs/Empty.h>
 #include <std_srvs/Trigger.h>
-#include <tabletop_segmentation/fusion.h>
 #include <tabletop_segmentation/cloud_message.h>
-#include "nodelets/cloud_subscriber.h"
-#include "nodelets/transform_gate.h"
+#include <tabletop_segmentation/fusion.h>
 
 #include <boost/make_shared.hpp>
 #include <memory>
@@ -22,6 +19,10 @@
 #include <pluginlib/class_list_macros.hpp>
 #include <stdexcept>
 #include <string>
+
+#include "nodelets/cloud_subscriber.h"
+#include "nodelets/pointcloud2_decoder.h"
+#include "nodelets/transform_gate.h"
 
 namespace tabletop
 {

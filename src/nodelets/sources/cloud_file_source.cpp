@@ -3,25 +3,24 @@
 // looping. The file's fields are kept as they are (e.g. x y z rgba label); the stamp is the time of
 // publication, the frame_id is ~frame_id. `~file: generated:SEED` publishes the package's own
 // synthetic scene for that seed (tabletop_make_scene --seed SEED), so a demo needs no data file.
-#include "nodelets/pointcloud2_decoder.h"
-#include "scene/scene_generator.h"
-
-#include <boost/filesystem.hpp>
 #include <nodelet/nodelet.h>
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl_conversions/pcl_conversions.h>
-#include <pluginlib/class_list_macros.hpp>
 #include <ros/ros.h>
-
 #include <unistd.h>
 
 #include <algorithm>
+#include <boost/filesystem.hpp>
 #include <cstdio>
 #include <cstdlib>
+#include <pluginlib/class_list_macros.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "nodelets/pointcloud2_decoder.h"
+#include "scene/scene_generator.h"
 
 namespace tabletop
 {
@@ -39,8 +38,7 @@ private:
     if (!pnh.getParam("file", path) || path.empty())
       fail(pnh.resolveName("file") + " is not set (a .pcd / .ply file, a directory or generated:SEED)");
     const bool generated = path.compare(0, 10, "generated:") == 0;
-    if (generated)
-      path = generatedScene(pnh, path.substr(10));
+    if (generated) path = generatedScene(pnh, path.substr(10));
     pnh.param<std::string>("frame_id", frame_id_, "camera_rgb_optical_frame");
     pnh.param("rate", rate_, 1.0);
     pnh.param("loop", loop_, true);
@@ -57,8 +55,7 @@ private:
           files_.push_back(entry.path().string());
       }
       std::sort(files_.begin(), files_.end());
-      if (files_.empty())
-        fail("directory " + path + " holds no .pcd or .ply file");
+      if (files_.empty()) fail("directory " + path + " holds no .pcd or .ply file");
     }
     else if (fs::is_regular_file(path))
       files_.push_back(path);
@@ -67,8 +64,7 @@ private:
     // Load the first file now, so that an unreadable one is reported at start-up.
     clouds_.resize(files_.size());
     load(0);
-    if (generated)
-      std::remove(path.c_str());  // loaded (and kept) above: the file is not needed any more
+    if (generated) std::remove(path.c_str());  // loaded (and kept) above: the file is not needed any more
 
     pub_ = pnh.advertise<CloudMessage>("output", 1, rate_ == 0.0);
     if (rate_ == 0.0)
@@ -119,19 +115,16 @@ private:
 
   void load(std::size_t i)
   {
-    if (clouds_[i])
-      return;
+    if (clouds_[i]) return;
     pcl::PCLPointCloud2 blob;
     const std::string& f = files_[i];
     const bool ply = f.size() > 4 && f.compare(f.size() - 4, 4, ".ply") == 0;
     const int rc = ply ? pcl::io::loadPLYFile(f, blob) : pcl::io::loadPCDFile(f, blob);
-    if (rc < 0)
-      fail("cannot read point cloud file " + f);
+    if (rc < 0) fail("cannot read point cloud file " + f);
     auto msg = boost::make_shared<sensor_msgs::PointCloud2>();
     pcl_conversions::moveFromPCL(blob, *msg);
     const std::string invalid = checkPointCloud2(*msg);
-    if (!invalid.empty())
-      fail(f + ": " + invalid);
+    if (!invalid.empty()) fail(f + ": " + invalid);
     clouds_[i] = msg;
   }
 

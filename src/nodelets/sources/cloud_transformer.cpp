@@ -5,17 +5,14 @@
 //   seconds; frames without a transform are dropped, warned about and counted in diagnostics).
 //   Lazy (~lazy, default true). Put it in front of the composite or the chain to run the pipeline
 //   in a robot frame (then plane axis_mode fixed, axis = the frame's up).
-#include "nodelets/pointcloud2_decoder.h"
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <nodelet/nodelet.h>
 #include <nodelet_topic_tools/nodelet_lazy.h>
 #include <ros/ros.h>
 #include <std_srvs/Empty.h>
 #include <std_srvs/Trigger.h>
-#include <tabletop_segmentation/fusion.h>
 #include <tabletop_segmentation/cloud_message.h>
-#include "nodelets/cloud_subscriber.h"
-#include "nodelets/transform_gate.h"
+#include <tabletop_segmentation/fusion.h>
 
 #include <boost/make_shared.hpp>
 #include <memory>
@@ -23,6 +20,10 @@
 #include <pluginlib/class_list_macros.hpp>
 #include <stdexcept>
 #include <string>
+
+#include "nodelets/cloud_subscriber.h"
+#include "nodelets/pointcloud2_decoder.h"
+#include "nodelets/transform_gate.h"
 
 namespace tabletop
 {
@@ -63,7 +64,10 @@ protected:
     onInitPostProcess();
   }
 
-  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
+  void subscribe() override
+  {
+    sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); });
+  }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:

@@ -4,23 +4,23 @@
 // crop/output, normals/output, plane/{output,inliers,model,table}, hull/{output,polygon,table},
 // prism/{output,indices}). ~pipeline: the step list (config/pipelines/*.yaml; default: the list of
 // config/tabletop.yaml's stages); each step's parameters are reconfigurable in ~<step name>/.
-#include "nodelets/stage_nodelet.h"
-#include "nodelets/transform_gate.h"
-#include "nodelets/planning_outputs.h"
-#include "nodelets/final_outputs.h"
-#include "nodelets/segment_service.h"
-#include <tabletop_segmentation/pipeline.h>
-
-#include "nodelets/step_params_ros.h"
-
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PolygonStamped.h>
 #include <geometry_msgs/PoseArray.h>
 #include <pcl/common/io.h>
 #include <pcl_msgs/ModelCoefficients.h>
 #include <pcl_msgs/PointIndices.h>
-#include <pluginlib/class_list_macros.hpp>
+#include <tabletop_segmentation/pipeline.h>
 #include <visualization_msgs/MarkerArray.h>
+
+#include <pluginlib/class_list_macros.hpp>
+
+#include "nodelets/final_outputs.h"
+#include "nodelets/planning_outputs.h"
+#include "nodelets/segment_service.h"
+#include "nodelets/stage_nodelet.h"
+#include "nodelets/step_params_ros.h"
+#include "nodelets/transform_gate.h"
 
 namespace tabletop
 {
@@ -38,14 +38,12 @@ protected:
       frames_.init(*nh_, *pnh_, getName());  // throws std::invalid_argument for a bad ~tf_timeout
       use_frames_ = true;
     }
-    viewpoint_.init(*nh_, *pnh_, getName());  // ~viewpoint_frame (unused when empty)
-    steps_ = loadStepListParam(*pnh_);  // throws InvalidParameter naming the step
+    viewpoint_.init(*nh_, *pnh_, getName());              // ~viewpoint_frame (unused when empty)
+    steps_ = loadStepListParam(*pnh_);                    // throws InvalidParameter naming the step
     PlanningParams planning = readPlanningParams(*pnh_);  // throws InvalidParameter
     appendDeprecatedSteps(planning);
-    if (!layout_request_.automatic)
-      steps_.check(layout_request_.layout);
-    for (const auto& note : steps_.notes())
-      NODELET_INFO("%s", note.c_str());
+    if (!layout_request_.automatic) steps_.check(layout_request_.layout);
+    for (const auto& note : steps_.notes()) NODELET_INFO("%s", note.c_str());
     for (const Step& step : steps_.steps())
     {
       step_params_.push_back(makeStepParamsRos(step.type, step.name, ros::NodeHandle(*pnh_, step.name), config_mutex_));
@@ -62,11 +60,9 @@ protected:
     for (const char* k : {"pipeline", "primitives", "track_ids", "meshes", "primitive", "tracker", "mesh",
                           "segment_timeout", "find_objects", "segment"})
       known.push_back(k);
-    for (const Step& step : steps_.steps())
-      known.push_back(step.name);
+    for (const Step& step : steps_.steps()) known.push_back(step.name);
     const StepList default_list = StepList::defaults();
-    for (const Step& step : default_list.steps())
-      known.push_back(step.name);
+    for (const Step& step : default_list.steps()) known.push_back(step.name);
     checkNamespaceKeys(*pnh_, known);
   }
 
@@ -88,7 +84,10 @@ protected:
     planningOutputs();
   }
 
-  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
+  void subscribe() override
+  {
+    sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); });
+  }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
@@ -143,8 +142,7 @@ private:
   {
     boost::recursive_mutex::scoped_lock lock(config_mutex_);
     StepList list = steps_;
-    for (std::size_t i = 0; i < list.size(); ++i)
-      list.setParams(list[i].name, step_params_[i]->get());
+    for (std::size_t i = 0; i < list.size(); ++i) list.setParams(list[i].name, step_params_[i]->get());
     return list;
   }
 
@@ -153,12 +151,10 @@ private:
     // ~target_frame: the cloud is moved into it with tf2 at its stamp (bounded wait), or the
     // frame is dropped and counted (warning throttled) when there is no transform.
     const CloudMessageConstPtr moved = use_frames_ ? frames_.apply(in_msg, layout_request_) : in_msg;
-    if (!moved)
-      return;
+    if (!moved) return;
     // ~viewpoint_frame: normals face that frame's origin (tf2 at the stamp), or the frame is dropped.
     const CloudMessageConstPtr msg = viewpoint_.apply(moved, layout_request_);
-    if (!msg)
-      return;
+    if (!msg) return;
     FrameTimer timer(stats_);
     publishAddress(*msg, true);
     AnyCloud in;
@@ -169,8 +165,7 @@ private:
       {
         const TabletopPipeline pipeline(currentSteps());  // the parameters were validated one by one already
         ok = visitInputTypes(in, [&](const auto& cloud) { run(pipeline, msg->header, cloud); });
-        if (!ok)
-          warnFrame("composite: input of type " + describe(in) + " has normals; expected xyz, xyzrgb or xyzi");
+        if (!ok) warnFrame("composite: input of type " + describe(in) + " has normals; expected xyz, xyzrgb or xyzi");
       }
       catch (const InvalidParameter& e)
       {
@@ -178,8 +173,7 @@ private:
         ok = false;
       }
     }
-    if (!ok)
-      publishEmpty(msg->header);
+    if (!ok) publishEmpty(msg->header);
     timer.done(!ok);
   }
 
@@ -189,18 +183,20 @@ private:
     using PointNT = typename WithNormal<PointT>::type;
     auto result = boost::make_shared<PipelineResult<PointT>>();
     pipeline.process(std::shared_ptr<const pcl::PointCloud<PointT>>(cloud.get(), [cloud](const void*) {}), *result);
-    if (result->status != "ok" && result->status != "ok (no objects)")
-      warnFrame("composite: " + result->status);
+    if (result->status != "ok" && result->status != "ok (no objects)") warnFrame("composite: " + result->status);
     // Intermediates: aliases into the one result object, no copies.
-    voxel_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, &result->voxels->cloud))));
-    crop_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, result->cropped.get()))));
-    normals_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(result, result->normals.get()))));
+    voxel_pub_.publish(
+        CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, &result->voxels->cloud))));
+    crop_pub_.publish(
+        CloudMessageConstPtr(makeCloudMessage<PointT>(header, CloudConstPtr<PointT>(result, result->cropped.get()))));
+    normals_pub_.publish(
+        CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(result, result->normals.get()))));
     if (plane_output_pub_.getNumSubscribers() > 0)
     {
       auto inliers = boost::make_shared<pcl::PointCloud<PointNT>>();
-      if (result->plane.found)
-        pcl::copyPointCloud(*result->normals, result->plane.inliers, *inliers);
-      plane_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(inliers))));
+      if (result->plane.found) pcl::copyPointCloud(*result->normals, result->plane.inliers, *inliers);
+      plane_output_pub_.publish(
+          CloudMessageConstPtr(makeCloudMessage<PointNT>(header, CloudConstPtr<PointNT>(inliers))));
     }
     auto indices = boost::make_shared<pcl_msgs::PointIndices>();
     indices->header = header;
@@ -211,14 +207,16 @@ private:
     if (result->plane.found)
       model->values.assign(result->plane.coefficients.data(), result->plane.coefficients.data() + 4);
     plane_model_pub_.publish(model);
-    plane_table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, TableHull())));
+    plane_table_pub_.publish(
+        boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, TableHull())));
 
     auto vertices = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    for (const auto& v : result->hull.vertices)
-      vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
+    for (const auto& v : result->hull.vertices) vertices->push_back(pcl::PointXYZ(v.x(), v.y(), v.z()));
     hull_polygon_pub_.publish(toPolygonMessage(header, result->hull));
-    hull_output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<pcl::PointXYZ>(header, CloudConstPtr<pcl::PointXYZ>(vertices))));
-    hull_table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, result->hull)));
+    hull_output_pub_.publish(
+        CloudMessageConstPtr(makeCloudMessage<pcl::PointXYZ>(header, CloudConstPtr<pcl::PointXYZ>(vertices))));
+    hull_table_pub_.publish(
+        boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, result->plane, result->hull)));
 
     if (prism_output_pub_.getNumSubscribers() > 0)
     {
@@ -247,9 +245,9 @@ private:
   void publishEmpty(const std_msgs::Header& header)
   {
     auto empty = makeCloudMessage<pcl::PointXYZ>(header, boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>());
-    for (ros::Publisher* pub : {&voxel_pub_, &crop_pub_, &hull_output_pub_})
-      pub->publish(CloudMessageConstPtr(empty));
-    auto empty_normals = makeCloudMessage<pcl::PointNormal>(header, boost::make_shared<pcl::PointCloud<pcl::PointNormal>>());
+    for (ros::Publisher* pub : {&voxel_pub_, &crop_pub_, &hull_output_pub_}) pub->publish(CloudMessageConstPtr(empty));
+    auto empty_normals =
+        makeCloudMessage<pcl::PointNormal>(header, boost::make_shared<pcl::PointCloud<pcl::PointNormal>>());
     for (ros::Publisher* pub : {&normals_pub_, &plane_output_pub_, &prism_output_pub_})
       pub->publish(CloudMessageConstPtr(empty_normals));
     auto indices = boost::make_shared<pcl_msgs::PointIndices>();
@@ -275,7 +273,7 @@ private:
   ros::Publisher voxel_pub_, crop_pub_, normals_pub_, plane_output_pub_, plane_inliers_pub_, plane_model_pub_,
       plane_table_pub_, hull_output_pub_, hull_polygon_pub_, hull_table_pub_, prism_output_pub_, prism_indices_pub_;
 
-  TransformGate frames_;     ///< ~target_frame (unused when empty)
+  TransformGate frames_;  ///< ~target_frame (unused when empty)
   bool use_frames_ = false;
   ViewpointSource viewpoint_;  ///< ~viewpoint_frame (unused when empty)
 
@@ -305,10 +303,8 @@ private:
 
   void addDiagnostics(diagnostic_updater::Updater& updater) override
   {
-    if (use_frames_)
-      updater.add("tf", &frames_, &TransformGate::report);
-    if (!viewpoint_.frame().empty())
-      updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
+    if (use_frames_) updater.add("tf", &frames_, &TransformGate::report);
+    if (!viewpoint_.frame().empty()) updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
   }
 };
 

@@ -1,19 +1,20 @@
 // tabletop_segmentation/EuclideanClusters: ~input (PolygonalPrism's ~output) + ~table (TableHull's
 // ~table) [+ ~full_resolution (the original input cloud) when ~use_full_resolution], same stamp ->
 // ~objects, ~biggest, ~labels, ~centroids, ~biggest_centroid, ~markers, ~output (the clustered points).
-#include <tabletop_segmentation/ClustersConfig.h>
-#include "nodelets/stage_nodelet.h"
-#include "nodelets/final_outputs.h"
-#include <tabletop_segmentation/pipeline.h>
-#include <tabletop_segmentation/stages.h>
-#include <tabletop_segmentation/work_budget.h>
-
 #include <geometry_msgs/PointStamped.h>
 #include <geometry_msgs/PoseArray.h>
 #include <pcl/common/io.h>
-#include <pluginlib/class_list_macros.hpp>
-#include <atomic>
+#include <tabletop_segmentation/ClustersConfig.h>
+#include <tabletop_segmentation/pipeline.h>
+#include <tabletop_segmentation/stages.h>
+#include <tabletop_segmentation/work_budget.h>
 #include <visualization_msgs/MarkerArray.h>
+
+#include <atomic>
+#include <pluginlib/class_list_macros.hpp>
+
+#include "nodelets/final_outputs.h"
+#include "nodelets/stage_nodelet.h"
 
 namespace tabletop
 {
@@ -53,9 +54,8 @@ protected:
                           const CloudMessageConstPtr& full) { onInput(c, t, full); });
     else
       sync2_.start(*pnh_, "input", "table", queue_size_, approximate_sync_,
-                   [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t) {
-                     onInput(c, t, CloudMessageConstPtr());
-                   });
+                   [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t)
+                   { onInput(c, t, CloudMessageConstPtr()); });
   }
   void unsubscribe() override
   {
@@ -64,13 +64,15 @@ protected:
   }
   void addDiagnostics(diagnostic_updater::Updater& updater) override
   {
-    if (!use_full_resolution_)
-      return;
-    updater.add("labels", [this](diagnostic_updater::DiagnosticStatusWrapper& stat) {
-      stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "full-resolution labels");
-      stat.add("frames labelled through the voxel index (one voxel grid run, in this manager)", by_index_.load());
-      stat.add("frames labelled by a grid lookup (voxels from elsewhere, or over the wire)", by_grid_.load());
-    });
+    if (!use_full_resolution_) return;
+    updater.add(
+        "labels",
+        [this](diagnostic_updater::DiagnosticStatusWrapper& stat)
+        {
+          stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "full-resolution labels");
+          stat.add("frames labelled through the voxel index (one voxel grid run, in this manager)", by_index_.load());
+          stat.add("frames labelled by a grid lookup (voxels from elsewhere, or over the wire)", by_grid_.load());
+        });
   }
 
 private:
@@ -105,86 +107,90 @@ private:
       return;
     }
     bool done = false;
-    visitNormalTypes(in, [&](const auto& cloud) {
-      using PointNT = typename std::decay_t<decltype(*cloud)>::PointType;
-      std::vector<std::vector<int>> clusters;
-      std::string over_budget;
-      if (plane.found)
-      {
-        try
+    visitNormalTypes(
+        in,
+        [&](const auto& cloud)
         {
-          clusters = clusterObjects(*cloud, std::vector<int>(), p, &plane);
-        }
-        catch (const OverBudget& e)  // an empty result that says why (work_budget.h)
-        {
-          over_budget = e.what();
-          warnFrame(over_budget);
-        }
-      }
-      traceMark("clusters_clustered", msg->header);
-      std::vector<uint32_t> voxel_labels(cloud->size(), 0u);
-      for (std::size_t k = 0; k < clusters.size(); ++k)
-        for (int i : clusters[k])
-          voxel_labels[i] = static_cast<uint32_t>(k + 1);
-      const auto num = static_cast<uint32_t>(clusters.size());
-      const std::string status = !plane.found           ? noTableStatus(plane.reason, false)
-                                 : !over_budget.empty() ? over_budget
-                                 : num == 0             ? "ok (no objects)"
-                                                        : "ok";
-
-      if (output_pub_.getNumSubscribers() > 0)
-      {
-        std::vector<int> clustered;
-        for (const auto& c : clusters)
-          clustered.insert(clustered.end(), c.begin(), c.end());
-        auto points = boost::make_shared<pcl::PointCloud<PointNT>>();
-        pcl::copyPointCloud(*cloud, clustered, *points);
-        output_pub_.publish(CloudMessageConstPtr(makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(points))));
-      }
-
-      if (!full)
-      {
-        const std::vector<ObjectInfo> objects = computeObjects(*cloud, voxel_labels, num, plane, hull);
-        out_.publish<PointNT>(msg->header, cloud, voxel_labels, objects, plane, hull, status, table->inlier_count);
-        done = true;
-        return;
-      }
-      VoxelGridParams grid;
-      double height_min = 0;
-      siblingParams(grid, height_min);
-      done = visitInputTypes(full_cloud, [&](const auto& input) {
-        using PointT = typename std::decay_t<decltype(*input)>::PointType;
-        std::vector<uint32_t> labels;
-        const float min_height = static_cast<float>(0.5 * height_min);
-        const VoxelLineage& voxels = msg->lineage;
-        if (full->lineage.pairs(voxels, cloud->size(), input->size()))
-        {
-          // Both come from one voxel grid run in this manager: labels through the voxel index.
-          std::vector<uint32_t> run_labels(voxels.voxel_count, 0u);
-          for (std::size_t i = 0; i < voxel_labels.size(); ++i)
+          using PointNT = typename std::decay_t<decltype(*cloud)>::PointType;
+          std::vector<std::vector<int>> clusters;
+          std::string over_budget;
+          if (plane.found)
           {
-            const int v = voxels.voxelOf(i);
-            if (v >= 0 && voxel_labels[i] != 0)
-              run_labels[v] = voxel_labels[i];
+            try
+            {
+              clusters = clusterObjects(*cloud, std::vector<int>(), p, &plane);
+            }
+            catch (const OverBudget& e)  // an empty result that says why (work_budget.h)
+            {
+              over_budget = e.what();
+              warnFrame(over_budget);
+            }
           }
-          propagateLabels(*input, *full->lineage.map, run_labels, plane, min_height, labels);
-          ++by_index_;
-        }
-        else
-        {
-          propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, min_height, labels);
-          ++by_grid_;
-        }
-        traceMark("clusters_labelled", msg->header);
-        const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
-        traceMark("clusters_objects", msg->header);
-        // Only the full-resolution input tells an empty input from one without valid points.
-        out_.publish<PointT>(msg->header, input, labels, objects, plane, hull,
-                             !plane.found && input->empty() ? noTableStatus(plane.reason, true) : status,
-                             table->inlier_count);
-        traceMark("clusters_out", msg->header);
-      });
-    });
+          traceMark("clusters_clustered", msg->header);
+          std::vector<uint32_t> voxel_labels(cloud->size(), 0u);
+          for (std::size_t k = 0; k < clusters.size(); ++k)
+            for (int i : clusters[k]) voxel_labels[i] = static_cast<uint32_t>(k + 1);
+          const auto num = static_cast<uint32_t>(clusters.size());
+          const std::string status = !plane.found           ? noTableStatus(plane.reason, false)
+                                     : !over_budget.empty() ? over_budget
+                                     : num == 0             ? "ok (no objects)"
+                                                            : "ok";
+
+          if (output_pub_.getNumSubscribers() > 0)
+          {
+            std::vector<int> clustered;
+            for (const auto& c : clusters) clustered.insert(clustered.end(), c.begin(), c.end());
+            auto points = boost::make_shared<pcl::PointCloud<PointNT>>();
+            pcl::copyPointCloud(*cloud, clustered, *points);
+            output_pub_.publish(
+                CloudMessageConstPtr(makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(points))));
+          }
+
+          if (!full)
+          {
+            const std::vector<ObjectInfo> objects = computeObjects(*cloud, voxel_labels, num, plane, hull);
+            out_.publish<PointNT>(msg->header, cloud, voxel_labels, objects, plane, hull, status, table->inlier_count);
+            done = true;
+            return;
+          }
+          VoxelGridParams grid;
+          double height_min = 0;
+          siblingParams(grid, height_min);
+          done = visitInputTypes(
+              full_cloud,
+              [&](const auto& input)
+              {
+                using PointT = typename std::decay_t<decltype(*input)>::PointType;
+                std::vector<uint32_t> labels;
+                const float min_height = static_cast<float>(0.5 * height_min);
+                const VoxelLineage& voxels = msg->lineage;
+                if (full->lineage.pairs(voxels, cloud->size(), input->size()))
+                {
+                  // Both come from one voxel grid run in this manager: labels through the voxel index.
+                  std::vector<uint32_t> run_labels(voxels.voxel_count, 0u);
+                  for (std::size_t i = 0; i < voxel_labels.size(); ++i)
+                  {
+                    const int v = voxels.voxelOf(i);
+                    if (v >= 0 && voxel_labels[i] != 0) run_labels[v] = voxel_labels[i];
+                  }
+                  propagateLabels(*input, *full->lineage.map, run_labels, plane, min_height, labels);
+                  ++by_index_;
+                }
+                else
+                {
+                  propagateLabelsByGrid(*input, *cloud, voxel_labels, grid, plane, min_height, labels);
+                  ++by_grid_;
+                }
+                traceMark("clusters_labelled", msg->header);
+                const std::vector<ObjectInfo> objects = computeObjects(*input, labels, num, plane, hull);
+                traceMark("clusters_objects", msg->header);
+                // Only the full-resolution input tells an empty input from one without valid points.
+                out_.publish<PointT>(msg->header, input, labels, objects, plane, hull,
+                                     !plane.found && input->empty() ? noTableStatus(plane.reason, true) : status,
+                                     table->inlier_count);
+                traceMark("clusters_out", msg->header);
+              });
+        });
     if (!done)
     {
       warnFrame("clusters: unexpected input types " + describe(in) + " / " + describe(full_cloud) +

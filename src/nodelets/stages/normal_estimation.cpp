@@ -2,11 +2,12 @@
 // normals: PointNormal / PointXYZRGBNormal / PointXYZINormal). Normals face the cloud's sensor origin,
 // or with ~viewpoint_frame the origin of that frame at the cloud's stamp (tf2; see ViewpointSource).
 #include <tabletop_segmentation/NormalsConfig.h>
-#include "nodelets/stage_nodelet.h"
-#include "nodelets/transform_gate.h"
 #include <tabletop_segmentation/stages.h>
 
 #include <pluginlib/class_list_macros.hpp>
+
+#include "nodelets/stage_nodelet.h"
+#include "nodelets/transform_gate.h"
 
 namespace tabletop
 {
@@ -23,11 +24,13 @@ protected:
   }
   void addDiagnostics(diagnostic_updater::Updater& updater) override
   {
-    if (!viewpoint_.frame().empty())
-      updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
+    if (!viewpoint_.frame().empty()) updater.add("viewpoint", &viewpoint_, &ViewpointSource::report);
   }
   void advertiseOutputs() override { pub_ = advertiseOutput<CloudMessage>("output"); }
-  void subscribe() override { sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); }); }
+  void subscribe() override
+  {
+    sub_ = subscribeCloud(*pnh_, "input", queue_size_, [this](const CloudMessageConstPtr& m) { onCloud(m); });
+  }
   void unsubscribe() override { sub_.shutdown(); }
 
 private:
@@ -35,23 +38,25 @@ private:
   {
     // ~viewpoint_frame: the viewpoint from tf2, or the frame is dropped (warned, counted).
     const CloudMessageConstPtr msg = viewpoint_.apply(in_msg, layout_request_);
-    if (!msg)
-      return;
+    if (!msg) return;
     FrameTimer timer(stats_);
     traceMark("normals", msg->header);
     publishAddress(*msg, true);
     const NormalParams p = params_->get();
     CloudMessagePtr out;
     AnyCloud in;
-    if (resolveInput(*msg, in) && !visitInputTypes(in, [&](const auto& cloud) {
-          using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
-          using PointNT = typename WithNormal<PointT>::type;
-          auto result = boost::make_shared<pcl::PointCloud<PointNT>>();
-          estimateNormals(*cloud, p, *result);
-          out = makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(result));
-          if (result->size() == cloud->size())  // point i has the normal of input point i
-            out->lineage = in_msg->lineage;
-        }))
+    if (resolveInput(*msg, in) &&
+        !visitInputTypes(in,
+                         [&](const auto& cloud)
+                         {
+                           using PointT = typename std::decay_t<decltype(*cloud)>::PointType;
+                           using PointNT = typename WithNormal<PointT>::type;
+                           auto result = boost::make_shared<pcl::PointCloud<PointNT>>();
+                           estimateNormals(*cloud, p, *result);
+                           out = makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(result));
+                           if (result->size() == cloud->size())  // point i has the normal of input point i
+                             out->lineage = in_msg->lineage;
+                         }))
       warnFrame("normals: input of type " + describe(in) + " already has normals");
     const bool bad = !out;
     if (!out)

@@ -1,13 +1,14 @@
 // tabletop_segmentation/PolygonalPrism: ~input (cloud with normals, the plane's input) + ~table
 // (TableHull's ~table), same stamp -> ~output (points above the table inside the hull), ~indices.
-#include <tabletop_segmentation/PrismConfig.h>
-#include "nodelets/stage_nodelet.h"
-#include "nodelets/final_outputs.h"
-#include <tabletop_segmentation/stages.h>
-
 #include <pcl/common/io.h>
 #include <pcl_msgs/PointIndices.h>
+#include <tabletop_segmentation/PrismConfig.h>
+#include <tabletop_segmentation/stages.h>
+
 #include <pluginlib/class_list_macros.hpp>
+
+#include "nodelets/final_outputs.h"
+#include "nodelets/stage_nodelet.h"
 
 namespace tabletop
 {
@@ -26,7 +27,8 @@ protected:
   void subscribe() override
   {
     sync_.start(*pnh_, "input", "table", queue_size_, approximate_sync_,
-                [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t) { onInput(c, t); });
+                [this](const CloudMessageConstPtr& c, const tabletop_segmentation::TableConstPtr& t)
+                { onInput(c, t); });
   }
   void unsubscribe() override { sync_.stop(); }
 
@@ -43,16 +45,18 @@ private:
     std::vector<int> above;
     CloudMessagePtr out;
     AnyCloud in;
-    if (resolveInput(*msg, in) && !visitNormalTypes(in, [&](const auto& cloud) {
-          using PointNT = typename std::decay_t<decltype(*cloud)>::PointType;
-          if (plane.found && hull.valid())
-            above = extractPrism(*cloud, plane, hull, p);
-          auto result = boost::make_shared<pcl::PointCloud<PointNT>>();
-          pcl::copyPointCloud(*cloud, above, *result);
-          result->header = cloud->header;
-          out = makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(result));
-          out->lineage = msg->lineage.select(above);
-        }))
+    if (resolveInput(*msg, in) &&
+        !visitNormalTypes(in,
+                          [&](const auto& cloud)
+                          {
+                            using PointNT = typename std::decay_t<decltype(*cloud)>::PointType;
+                            if (plane.found && hull.valid()) above = extractPrism(*cloud, plane, hull, p);
+                            auto result = boost::make_shared<pcl::PointCloud<PointNT>>();
+                            pcl::copyPointCloud(*cloud, above, *result);
+                            result->header = cloud->header;
+                            out = makeCloudMessage<PointNT>(msg->header, CloudConstPtr<PointNT>(result));
+                            out->lineage = msg->lineage.select(above);
+                          }))
       warnFrame("prism: input of type " + describe(in) + " has no normals (expected NormalEstimation's ~output)");
     const bool bad = !out;
     if (!out)

@@ -14,17 +14,16 @@
 #include <pcl_msgs/ModelCoefficients.h>
 #include <pcl_msgs/PointIndices.h>
 #include <ros/names.h>
-
-#include "nodelets/final_outputs.h"
-#include "nodelets/segment_service.h"
-#include "nodelets/stage_nodelet.h"
-#include "nodelets/transform_gate.h"
 #include <tabletop_segmentation/steps.h>
 
 #include <pluginlib/class_list_macros.hpp>
 
+#include "nodelets/final_outputs.h"
 #include "nodelets/frame_queue.h"
+#include "nodelets/segment_service.h"
+#include "nodelets/stage_nodelet.h"
 #include "nodelets/step_params_ros.h"
+#include "nodelets/transform_gate.h"
 
 namespace tabletop
 {

@@ -3,12 +3,13 @@
 // ~table (Table with the hull and the table frame).
 #include <geometry_msgs/PolygonStamped.h>
 #include <tabletop_segmentation/HullConfig.h>
-#include "nodelets/stage_nodelet.h"
-#include "nodelets/final_outputs.h"
 #include <tabletop_segmentation/stages.h>
 
 #include <numeric>
 #include <pluginlib/class_list_macros.hpp>
+
+#include "nodelets/final_outputs.h"
+#include "nodelets/stage_nodelet.h"
 
 namespace tabletop
 {
