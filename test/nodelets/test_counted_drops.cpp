@@ -190,7 +190,10 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
   }
   const uint64_t warm_up = sent;
 
-  // The stream: 150 frames at 30 Hz, the 20th the slow one.
+  // The stream: 150 frames at 30 Hz, the 20th the slow one, the ten after it sent at once (a burst
+  // as when a driver's frames queued behind a stall come out together): the first step, busy with
+  // the slow frame and with its input queue of 1 (the .test files), supersedes frames of the burst
+  // on any machine, so the drop path is always exercised.
   const ros::Time start = t + ros::Duration(1.0);
   ros::Time slow_stamp;
   ros::WallRate rate(30.0);
@@ -203,7 +206,7 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
     if (i == 20) slow_stamp = stamp;
     pub.publish(c);
     ++sent;
-    rate.sleep();
+    if (i < 20 || i > 30) rate.sleep();
   }
   std::map<std::string, QueueCounts> final_counts = waitIdle(sent, start + ros::Duration(5.0));
   busy = false;
