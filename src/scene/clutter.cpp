@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "scene/random.h"
 #include "scene/scene_clutter.h"
 
 namespace tabletop
@@ -17,36 +18,7 @@ namespace
 
 constexpr float kPi = 3.14159265358979323846f;
 
-/// The world's own seed streams are 1000+, 2000, 3000 (scene_generator.cpp); clutter uses 5000+.
-uint32_t mixClutterSeed(uint32_t seed, uint32_t stream)
-{
-  uint64_t z = ((static_cast<uint64_t>(seed) << 32) | stream) + 0x9E3779B97F4A7C15ULL;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  z ^= z >> 31;
-  return static_cast<uint32_t>(z ^ (z >> 32));
-}
-
-/// std::mt19937 with its own uniform transform: the same numbers with every standard library.
-class Rng
-{
-public:
-  explicit Rng(uint32_t seed) : gen_(seed) {}
-  double uniform()
-  {
-    const uint64_t a = gen_() >> 5, b = gen_() >> 6;
-    return (static_cast<double>(a) * 67108864.0 + static_cast<double>(b)) / 9007199254740992.0;
-  }
-  float uniform(float lo, float hi) { return lo + (hi - lo) * static_cast<float>(uniform()); }
-  int uniformInt(int lo, int hi)
-  {
-    if (hi <= lo) return lo;
-    return std::min(hi, lo + static_cast<int>(uniform() * (hi - lo + 1)));
-  }
-
-private:
-  std::mt19937 gen_;
-};
+// The world's own seed streams are 1000+, 2000, 3000 (scene_generator.cpp); clutter uses 5000+.
 
 Eigen::Vector2f rot2(float yaw, const Eigen::Vector2f& p)
 {
@@ -397,11 +369,11 @@ World generateClutterWorld(const ClutterSpec& spec)
   for (uint32_t attempt = 0; attempt < 20; ++attempt)
   {
     WorldSpec table;  // the table (size, height, pose, colour) as in generateWorld(), no objects
-    table.seed = mixClutterSeed(spec.seed, 5000u + attempt);
+    table.seed = mixSeed(spec.seed, 5000u + attempt);
     table.min_objects = table.max_objects = 0;
     World w = generateWorld(table);
     w.seed = spec.seed;
-    Rng rng(mixClutterSeed(spec.seed, 6000u + attempt));
+    Rng rng(mixSeed(spec.seed, 6000u + attempt));
 
     // The robot stands at the base origin: "behind" an object is away from it, in the table frame.
     const Eigen::Matrix3f rt = w.table_pose.linear();
