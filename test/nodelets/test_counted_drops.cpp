@@ -1,11 +1,12 @@
 // Counted drops in the chain (counted_drops.test, counted_drops_sim.test): on a machine loaded by
-// busy threads (started here, one per core), a 30 Hz stream with one slow frame (a 1.2 million
-// point cloud) through the chain in a manager with 4 worker threads. Once every step is idle, at
-// every step: frames in == frames done + frames dropped (each counted with its reason in the
-// step's "input queue" diagnostics), the first step got every frame sent, each later step every
-// frame the one before it finished, the last step's results are the ones received, and frames sent
-// == results + drops (the slow frame among them, answered or counted), and no clock-jump reset is
-// reported (the clock did not jump). ~sim_time: this node publishes /clock (the .test sets /use_sim_time).
+// busy threads (started here, one per core), a 30 Hz stream with a slow frame (a cloud of 1.2
+// million points or more) and a burst behind it, through the chain in a manager with 4 worker
+// threads. Once every step is idle, at every step: frames in == frames done + frames dropped (each
+// counted with its reason in the step's "input queue" diagnostics), the first step got every frame
+// sent, each later step every frame the one before it finished, the last step's results are the
+// ones received, frames sent == results + drops (the slow frames among them, answered or counted),
+// and no clock-jump reset is reported (the clock did not jump). ~sim_time: this node publishes
+// /clock (the .test sets /use_sim_time).
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -190,25 +191,51 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
   }
   const uint64_t warm_up = sent;
 
-  // The stream: 150 frames at 30 Hz, the 20th the slow one, the ten after it sent at once (a burst
-  // as when a driver's frames queued behind a stall come out together): the first step, busy with
-  // the slow frame and with its input queue of 1 (the .test files), supersedes frames of the burst
-  // on any machine, so the drop path is always exercised.
-  const ros::Time start = t + ros::Duration(1.0);
-  ros::Time slow_stamp;
-  ros::WallRate rate(30.0);
-  for (int i = 0; i < 150; ++i)
+  // The stream: 30 Hz frames with a slow frame, the ten frames after it sent at once (a burst as
+  // when a driver's frames queued behind a stall come out together): the first step, busy with the
+  // slow frame and with its input queue of 1 (the .test files), supersedes frames of the burst.
+  // Whether it is still busy when the burst arrives depends on the machine (its cores, its load), so
+  // when an episode dropped nothing, the next one's slow frame is twice as large (1.2, 2.4, 4.8
+  // million points): the drop path is exercised on any machine, and every frame of every episode
+  // is in the counts.
+  uint64_t drops_seen = 0;
+  auto droppedSoFar = [&](const std::map<std::string, QueueCounts>& q)
   {
-    const ros::Time stamp = start + ros::Duration(i / 30.0);
-    tick(stamp);
-    sensor_msgs::PointCloud2 c = i == 20 ? slow : normal;
-    c.header.stamp = stamp;
-    if (i == 20) slow_stamp = stamp;
-    pub.publish(c);
-    ++sent;
-    if (i < 20 || i > 30) rate.sleep();
+    uint64_t d = 0;
+    for (const auto& kv : q) d += kv.second.dropped;
+    return d;
+  };
+  const uint64_t dropped_before = droppedSoFar(before);
+  std::set<ros::Time> slow_stamps;
+  std::map<std::string, QueueCounts> final_counts;
+  ros::Time next = t + ros::Duration(1.0);
+  ros::WallRate rate(30.0);
+  sensor_msgs::PointCloud2 slow_k = slow;
+  for (int episode = 0; episode < 3 && drops_seen == 0; ++episode)
+  {
+    if (episode > 0)
+    {  // twice the rows: the same points once more, a valid organized cloud
+      slow_k.data.insert(slow_k.data.end(), slow_k.data.begin(), slow_k.data.end());
+      slow_k.height *= 2;
+    }
+    for (int i = 0; i < 50; ++i)
+    {
+      const ros::Time stamp = next;
+      next += ros::Duration(1.0 / 30.0);
+      tick(stamp);
+      sensor_msgs::PointCloud2 c = i == 20 ? slow_k : normal;
+      c.header.stamp = stamp;
+      if (i == 20) slow_stamps.insert(stamp);
+      pub.publish(c);
+      ++sent;
+      if (i < 20 || i > 30) rate.sleep();
+    }
+    final_counts = waitIdle(sent, next + ros::Duration(5.0));
+    if (final_counts.size() != kSteps.size()) break;
+    drops_seen = droppedSoFar(final_counts) - dropped_before;
+    std::printf("episode %d: slow frame of %u points, %llu frames dropped so far\n", episode,
+                slow_k.width * slow_k.height, static_cast<unsigned long long>(drops_seen));
   }
-  std::map<std::string, QueueCounts> final_counts = waitIdle(sent, start + ros::Duration(5.0));
   busy = false;
   for (auto& s : spinners) s.join();
   ASSERT_EQ(final_counts.size(), kSteps.size()) << "no input queue diagnostics from every step";
@@ -241,7 +268,8 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
   EXPECT_EQ(stream, results + drops);
   // The slow frame is answered or counted like any other: a later step whose queue overflows while
   // it waits there drops it (the oldest) like the frames behind it.
-  std::printf("the slow frame was %s\n", obs.results.count(slow_stamp) ? "answered" : "dropped (counted)");
+  for (const ros::Time& st : slow_stamps)
+    std::printf("a slow frame was %s\n", obs.results.count(st) ? "answered" : "dropped (counted)");
   EXPECT_GT(drops, 0u) << "nothing was dropped: the slow frame did not hold the chain up (no test of the counts)";
   EXPECT_TRUE(obs.clock_warnings.empty()) << obs.clock_warnings.front();
   std::printf("stream %llu frames, results %llu, counted drops %llu\n", static_cast<unsigned long long>(stream),
