@@ -269,6 +269,100 @@ TEST(Metrics, OptionsChangeWhatCounts)
   EXPECT_EQ(s.matches, 1u);
 }
 
+// Parts of one object (MetricOptions::part_group, mOSD's labels 20-29 one object, 30-39 the next).
+// A scene of 3000 points: object 2 in three parts, 20 (1000..1199), 21 (1200..1499) and 22
+// (1500..1699); object 3 one part, 30 (2000..2399); the rest background.
+Labels partsGroundTruth()
+{
+  Labels gt(3000, 0);
+  fill(gt, 1000, 200, 20);
+  fill(gt, 1200, 300, 21);
+  fill(gt, 1500, 200, 22);
+  fill(gt, 2000, 400, 30);
+  return gt;
+}
+
+tabletop::MetricOptions mosdParts()
+{
+  tabletop::MetricOptions o;
+  o.part_group = 10;
+  return o;
+}
+
+TEST(MetricsParts, MergingThePartsOfOneObjectIsOneMatch)
+{
+  const Labels gt = partsGroundTruth();
+  Labels pred(gt.size(), 0);
+  fill(pred, 1000, 700, 1);  // all three parts of object 2
+  fill(pred, 2000, 400, 2);
+  const tabletop::SceneScore strict = tabletop::scoreScene(gt, pred);
+  EXPECT_EQ(strict.gt_segments, 4u);
+  EXPECT_EQ(strict.matches, 1u);  // 30 only: the merge has IoU 0.43 with 21, under 0.5
+  EXPECT_EQ(strict.under_segmented, 1u);
+  const tabletop::SceneScore s = tabletop::scoreScene(gt, pred, mosdParts());
+  EXPECT_EQ(s.gt_segments, 2u);
+  EXPECT_EQ(s.matches, 2u);
+  EXPECT_EQ(s.under_segmented, 0u);
+  EXPECT_DOUBLE_EQ(s.f1(), 1.0);
+}
+
+TEST(MetricsParts, PartsKeptApartScoreAsWithoutGrouping)
+{
+  const Labels gt = partsGroundTruth();
+  Labels pred(gt.size(), 0);
+  fill(pred, 1000, 200, 1);
+  fill(pred, 1200, 300, 2);
+  fill(pred, 1500, 200, 3);
+  fill(pred, 2000, 400, 4);
+  const tabletop::SceneScore strict = tabletop::scoreScene(gt, pred), s = tabletop::scoreScene(gt, pred, mosdParts());
+  EXPECT_EQ(s.gt_segments, 4u);
+  EXPECT_EQ(s.matches, 4u);
+  EXPECT_EQ(s.gt_segments, strict.gt_segments);
+  EXPECT_EQ(s.matches, strict.matches);
+}
+
+TEST(MetricsParts, MergingTwoObjectsStaysUnderSegmented)
+{
+  const Labels gt = partsGroundTruth();
+  Labels pred(gt.size(), 0);
+  fill(pred, 1000, 500, 1);  // 20 + 21 (object 2)
+  fill(pred, 1500, 200, 2);  // 22 (object 2) ...
+  fill(pred, 2000, 400, 2);  // ... with 30 (object 3)
+  const tabletop::SceneScore s = tabletop::scoreScene(gt, pred, mosdParts());
+  EXPECT_EQ(s.gt_segments, 3u);  // 20+21 one, 22, 30
+  EXPECT_EQ(s.matches, 2u);      // 20+21, and 30 (IoU 400 / 600)
+  EXPECT_EQ(s.under_segmented, 1u);
+  ASSERT_EQ(s.under_pred.size(), 1u);
+  EXPECT_EQ(s.under_pred[0], 2u);
+}
+
+TEST(MetricsParts, ASubsetOfPartsMergedIsOneSegmentTheRestStayParts)
+{
+  const Labels gt = partsGroundTruth();
+  Labels pred(gt.size(), 0);
+  fill(pred, 1000, 500, 1);  // 20 + 21
+  fill(pred, 1500, 200, 2);  // 22 alone
+  fill(pred, 2000, 400, 3);
+  const tabletop::SceneScore s = tabletop::scoreScene(gt, pred, mosdParts());
+  EXPECT_EQ(s.gt_segments, 3u);
+  EXPECT_EQ(s.matches, 3u);
+  EXPECT_EQ(s.under_segmented, 0u);
+  EXPECT_TRUE(s.unmatched_pred.empty());
+}
+
+TEST(MetricsParts, AMergeThatDoesNotMatchTheUnionChangesNothing)
+{
+  const Labels gt = partsGroundTruth();
+  Labels pred(gt.size(), 0);
+  fill(pred, 0, 1500, 1);  // 20 + 21 and 1000 background points: IoU 500 / 1500 with their union
+  fill(pred, 2000, 400, 2);
+  const tabletop::SceneScore strict = tabletop::scoreScene(gt, pred), s = tabletop::scoreScene(gt, pred, mosdParts());
+  EXPECT_EQ(s.gt_segments, strict.gt_segments);
+  EXPECT_EQ(s.matches, strict.matches);
+  EXPECT_EQ(s.under_segmented, strict.under_segmented);
+  EXPECT_EQ(s.under_segmented, 1u);
+}
+
 TEST(Metrics, FormatCountsNamesTheScores)
 {
   tabletop::SegmentCounts c;

@@ -42,8 +42,15 @@ TEST(MosdAccuracy, DefaultConfigOnLearnSet)
   for (const auto& c : rep.categories)
     std::printf("  %s: F1 %.3f (%zu scenes)\n", c.category.c_str(), c.totals.f1(), c.totals.scenes);
 
+  std::printf("an object's parts merged counting as that object: %s\n",
+              tabletop::formatCounts(rep.object_totals).c_str());
+  // Segment level: every ground-truth label a segment of its own.
   EXPECT_GE(rep.totals.f1(), 0.93) << tabletop::formatCounts(rep.totals);
   EXPECT_LE(rep.totals.under_segmented, 8u) << tabletop::formatCounts(rep.totals);
+  // mOSD's labels 20-29 are the parts of one object: a predicted object that merges them (a pot
+  // and its handles) is that object (issue 20's targets).
+  EXPECT_GE(rep.object_totals.f1(), 0.96) << tabletop::formatCounts(rep.object_totals);
+  EXPECT_LE(rep.object_totals.under_segmented, 3u) << tabletop::formatCounts(rep.object_totals);
   EXPECT_LE(rep.totals.tablePercent(), 1.0) << tabletop::formatCounts(rep.totals);
   // Every predicted label of the 45 learn scenes, folded in order: a change of any label fails here.
   // The default list gave the fixed pipeline's labels exactly (137adf78512fba2c at 8e220ff); the

@@ -172,7 +172,11 @@ EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const 
                        r.objects = result.objects.size();
                        r.timings = result.timings;
                        r.total_ms = result.total_ms;
-                       r.score = scoreScene(cloud.labels, result.labels, options.metric);
+                       MetricOptions strict = options.metric, parts = options.metric;
+                       strict.part_group = 0;
+                       parts.part_group = options.part_group;
+                       r.score = scoreScene(cloud.labels, result.labels, strict);
+                       r.object_score = scoreScene(cloud.labels, result.labels, parts);
                        r.labels_hash = labelsHash(result.labels);
                      });
     }
@@ -184,6 +188,7 @@ EvalReport evaluateDataset(const std::string& dir, const StepList& steps, const 
     if (r.error.empty())
     {
       report.totals.add(r.score);
+      report.object_totals.add(r.object_score);
       by_category[r.category].add(r.score);
       for (const auto& t : r.timings)
       {

@@ -21,12 +21,13 @@ namespace tabletop
 /// \brief Result of one scene.
 struct SceneResult
 {
-  std::string name;         ///< file name without directory, e.g. "learn3.pcd"
-  std::string category;     ///< mosdCategory(name)
-  std::string error;        ///< non-empty when the file could not be loaded (then nothing else is set)
-  std::string status;       ///< the pipeline's status ("ok", "no table: ...")
-  std::size_t objects = 0;  ///< objects the pipeline found
-  SceneScore score;
+  std::string name;                  ///< file name without directory, e.g. "learn3.pcd"
+  std::string category;              ///< mosdCategory(name)
+  std::string error;                 ///< non-empty when the file could not be loaded (then nothing else is set)
+  std::string status;                ///< the pipeline's status ("ok", "no table: ...")
+  std::size_t objects = 0;           ///< objects the pipeline found
+  SceneScore score;                  ///< segment level: every gt label its own segment (strict)
+  SceneScore object_score;           ///< an object's parts matched as a whole count as one (EvalOptions::part_group)
   std::vector<StageTiming> timings;  ///< per stage, milliseconds
   double total_ms = 0.0;
   uint64_t labels_hash = 0;  ///< labelsHash() of the predicted labels
@@ -51,7 +52,8 @@ struct CategoryTotals
 struct EvalReport
 {
   std::vector<SceneResult> scenes;         ///< in evaluation order (failed loads included, with error set)
-  Totals totals;                           ///< over the scenes that loaded
+  Totals totals;                           ///< over the scenes that loaded (segment level, strict)
+  Totals object_totals;                    ///< the same with an object's parts matched as a whole counting as one
   std::vector<CategoryTotals> categories;  ///< boxes, stacked boxes, occluded, cylinders, clutter, other: those present
   std::vector<TimingSummary> timings;      ///< per stage in pipeline order, then "total"
   std::size_t failed = 0;                  ///< scenes that could not be loaded
@@ -66,8 +68,9 @@ uint64_t labelsHash(const std::vector<uint32_t>& labels, uint64_t seed = 1469598
 /// \brief What evaluateDataset does besides the defaults.
 struct EvalOptions
 {
-  std::size_t limit = 0;  ///< evaluate only the first N labelled scenes (0 = all)
-  MetricOptions metric;   ///< segment conventions (mOSD's by default)
+  std::size_t limit = 0;     ///< evaluate only the first N labelled scenes (0 = all)
+  MetricOptions metric;      ///< segment conventions (mOSD's by default); its part_group is not used
+  uint32_t part_group = 10;  ///< for object_score: gt labels equal after division are parts of one object (mOSD)
 };
 
 /// \brief mOSD learn-set category from a file name "learnN.pcd": 0-16 "boxes", 17-24 "stacked boxes",

@@ -28,6 +28,9 @@ void usage(std::ostream& os)
         "  under-segmented counts, % of table points labelled as object, F1 per mOSD category (files\n"
         "  clutter*.pcd, from tabletop_make_scene --clutter: category clutter), and the median and p95\n"
         "  time of each stage and of the whole. --csv writes one row per scene.\n"
+        "  Overall also a second time with the parts of one object merged counting as that object\n"
+        "  (mOSD: labels 20-29 are the parts of one object, 30-39 of the next; a predicted segment may\n"
+        "  match a part or the union of an object's parts, see src/tools/metrics.h).\n"
         "  --verbose also lists, per scene, the missed / unmatched / split / merged segment labels.\n"
         "  The pipeline:\n"
      << tabletop::PipelineOptions::help()
@@ -203,6 +206,9 @@ int main(int argc, char** argv)
                 "    missed gt %s, unmatched predicted %s, over-segmented gt %s, under-segmenting predicted %s\n",
                 labelList(r.score.missed_gt).c_str(), labelList(r.score.unmatched_pred).c_str(),
                 labelList(r.score.over_gt).c_str(), labelList(r.score.under_pred).c_str());
+          if (verbose && r.object_score.gt_segments != r.score.gt_segments)
+            std::printf("    an object's parts merged counting as that object: %s\n",
+                        tabletop::formatCounts(r.object_score).c_str());
           std::fflush(stdout);
         });
   }
@@ -225,6 +231,10 @@ int main(int argc, char** argv)
   }
   const std::size_t ok = rep.scenes.size() - rep.failed;
   std::printf("overall (%zu scenes): %s\n", ok, tabletop::formatCounts(rep.totals).c_str());
+  std::printf(
+      "overall, an object's parts merged count as that object (labels 20-29 one object, 30-39 the next, "
+      "...): %s\n",
+      tabletop::formatCounts(rep.object_totals).c_str());
   std::printf("F1 by category:");
   for (const auto& c : rep.categories)
     std::printf(" %s %.3f (%zu scenes, P %.3f R %.3f)%s", c.category.c_str(), c.totals.f1(), c.totals.scenes,

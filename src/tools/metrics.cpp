@@ -40,7 +40,10 @@ SegmentCounts& SegmentCounts::operator+=(const SegmentCounts& o)
   return *this;
 }
 
-SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_t>& pred, const MetricOptions& opt)
+namespace
+{
+
+void checkOptions(const std::vector<uint32_t>& gt, const std::vector<uint32_t>& pred, const MetricOptions& opt)
 {
   if (gt.size() != pred.size())
     throw std::invalid_argument("scoreScene: ground truth has " + std::to_string(gt.size()) +
@@ -49,7 +52,10 @@ SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_
     throw std::invalid_argument("scoreScene: match_iou must be in (0, 1]");
   if (!(opt.split_fraction > 0.0 && opt.split_fraction <= 1.0))
     throw std::invalid_argument("scoreScene: split_fraction must be in (0, 1]");
+}
 
+SceneScore scoreSegments(const std::vector<uint32_t>& gt, const std::vector<uint32_t>& pred, const MetricOptions& opt)
+{
   SceneScore s;
   // Segment sizes and the gt x pred intersection table (only object gt labels and pred > 0).
   std::unordered_map<uint32_t, std::size_t> gt_size, pred_size;
@@ -137,6 +143,83 @@ SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_
   s.over_segmented = s.over_gt.size();
   s.under_segmented = s.under_pred.size();
   return s;
+}
+
+}  // namespace
+
+std::vector<uint32_t> mergeMatchedParts(const std::vector<uint32_t>& gt, const std::vector<uint32_t>& pred,
+                                        const MetricOptions& opt)
+{
+  checkOptions(gt, pred, opt);
+  if (opt.part_group == 0) return gt;
+  std::map<uint32_t, std::size_t> gt_size, pred_size;
+  std::map<std::pair<uint32_t, uint32_t>, std::size_t> inter;
+  for (std::size_t i = 0; i < gt.size(); ++i)
+  {
+    const uint32_t g = gt[i], p = pred[i];
+    if (g >= opt.gt_object_min_label) ++gt_size[g];
+    if (p > 0) ++pred_size[p];
+    if (g >= opt.gt_object_min_label && p > 0) ++inter[{g, p}];
+  }
+  // Merging candidates: a predicted segment and the parts of one object of which it holds
+  // split_fraction or more, when those are two or more, with the IoU of it and their union.
+  struct Merge
+  {
+    uint32_t p;
+    std::vector<uint32_t> parts;  // ascending
+    double iou;
+  };
+  std::map<std::pair<uint32_t, uint32_t>, Merge> by_object;                           // (object, pred)
+  std::map<std::pair<uint32_t, uint32_t>, std::pair<std::size_t, std::size_t>> sums;  // held points, union size
+  for (const auto& [gp, n] : inter)
+  {
+    const auto& [g, p] = gp;
+    if (gt_size[g] < opt.min_segment_points || pred_size[p] < opt.min_segment_points) continue;
+    if (double(n) < opt.split_fraction * double(gt_size[g])) continue;
+    const std::pair<uint32_t, uint32_t> key{g / opt.part_group, p};
+    by_object[key].p = p;
+    by_object[key].parts.push_back(g);  // inter is ordered by (g, p): ascending per key
+    sums[key].first += n;
+    sums[key].second += gt_size[g];
+  }
+  std::vector<Merge> merges;
+  for (auto& [key, m] : by_object)
+  {
+    if (m.parts.size() < 2) continue;
+    const auto [held, uni] = sums[key];
+    m.iou = double(held) / double(uni + pred_size[m.p] - held);
+    if (m.iou >= opt.match_iou) merges.push_back(m);
+  }
+  std::sort(merges.begin(), merges.end(),
+            [](const Merge& a, const Merge& b)
+            {
+              if (a.iou != b.iou) return a.iou > b.iou;
+              return a.parts.front() != b.parts.front() ? a.parts.front() < b.parts.front() : a.p < b.p;
+            });
+  std::map<uint32_t, uint32_t> relabel;  // part -> the lowest part of its accepted merge
+  std::map<uint32_t, bool> pred_taken;
+  for (const Merge& m : merges)
+  {
+    bool free = !pred_taken[m.p];
+    for (uint32_t g : m.parts) free = free && !relabel.count(g);
+    if (!free) continue;
+    pred_taken[m.p] = true;
+    for (uint32_t g : m.parts) relabel[g] = m.parts.front();
+  }
+  std::vector<uint32_t> out = gt;
+  for (uint32_t& g : out)
+  {
+    const auto r = relabel.find(g);
+    if (r != relabel.end()) g = r->second;
+  }
+  return out;
+}
+
+SceneScore scoreScene(const std::vector<uint32_t>& gt, const std::vector<uint32_t>& pred, const MetricOptions& opt)
+{
+  checkOptions(gt, pred, opt);
+  if (opt.part_group == 0) return scoreSegments(gt, pred, opt);
+  return scoreSegments(mergeMatchedParts(gt, pred, opt), pred, opt);
 }
 
 std::string formatCounts(const SegmentCounts& c)

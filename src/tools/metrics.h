@@ -23,6 +23,16 @@
  * - Table points: gt label in [gt_table_min_label, gt_table_max_label] (mOSD: 1..9); those with
  *   pred > 0 (any predicted label, small segments included) are "table labelled as object".
  *
+ * - Parts of one object (MetricOptions::part_group > 0; mOSD: 10): gt labels g and h with
+ *   g / part_group == h / part_group are disjoint parts of one object (mOSD labels 20-29 the first
+ *   object, 30-39 the second, ...). A predicted segment that merges parts of one object (holds
+ *   >= split_fraction of two or more of them) and matches the union of the parts it merges
+ *   (IoU >= match_iou) is scored against that union, which counts as one gt segment: merging the
+ *   parts of one object is not an under-segmentation. Merges are taken greedily by IoU (a part in
+ *   one merge only); the relabelled ground truth is then scored as above. A predicted segment that
+ *   holds one part is scored against that part, so keeping parts apart scores as without part_group.
+ *   With part_group 0 every gt label is its own segment (the strict, segment-level score).
+ *
  * Totals accumulate scenes micro-averaged: counts are summed, then P, R, F1 are computed.
  */
 #pragma once
@@ -44,7 +54,13 @@ struct MetricOptions
   std::size_t min_segment_points = 100;  ///< smaller segments (gt and predicted) are ignored, points
   double match_iou = 0.5;                ///< IoU (0..1) from which a gt and a predicted segment match
   double split_fraction = 0.2;           ///< fraction (0..1) of a gt segment that counts for over/under-segmentation
+  uint32_t part_group = 0;  ///< > 0: gt labels equal after division by this are parts of one object (mOSD: 10)
 };
+
+/// \brief The ground truth with the parts that one predicted segment merges (see metrics.h,
+/// part_group) relabelled to the lowest of them; `gt` itself when part_group is 0.
+std::vector<uint32_t> mergeMatchedParts(const std::vector<uint32_t>& gt, const std::vector<uint32_t>& pred,
+                                        const MetricOptions& options);
 
 /// \brief Ratio with the convention of metrics.h: 0/0 = 1 when `other` is 0 too, else 0.
 double safeRatio(std::size_t num, std::size_t den, std::size_t other);
