@@ -1,6 +1,7 @@
 /**
  * \file malloc_tuning.h
- * \brief keepLargeBuffersMapped(): keeps large per-frame buffers mapped between frames.
+ * \brief keepLargeBuffersMapped(): keeps large per-frame buffers mapped between frames;
+ * giveBackRetainedMemory(): gives back what a rare large frame left mapped.
  *
  * glibc returns every freed block above its mmap threshold (128 KiB at start, raised dynamically
  * only up to the largest block freed so far, per arena) to the kernel, so each 640x480 frame's
@@ -13,9 +14,47 @@
 #pragma once
 
 #include <malloc.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <mutex>
 
 namespace tabletop
 {
+
+namespace detail
+{
+
+struct RetainedMemory
+{
+  std::atomic<bool> armed{false};         ///< keepLargeBuffersMapped() was called
+  std::atomic<int64_t> last_check_ns{0};  ///< steady clock (ns since boot)
+  std::mutex mutex;
+  long outside_heap_kb = -1;  ///< resident set not in the heaps (code, stacks), at the last give-back or first check
+  std::chrono::steady_clock::time_point last_trim{};
+};
+
+inline RetainedMemory& retainedMemory()
+{
+  static RetainedMemory r;
+  return r;
+}
+
+/// The process's resident set in kB (/proc/self/statm), or -1.
+inline long residentKb()
+{
+  std::FILE* f = std::fopen("/proc/self/statm", "r");
+  if (!f) return -1;
+  long size = 0, resident = -1;
+  if (std::fscanf(f, "%ld %ld", &size, &resident) != 2) resident = -1;
+  std::fclose(f);
+  return resident < 0 ? -1 : resident * (sysconf(_SC_PAGESIZE) / 1024);
+}
+
+}  // namespace detail
 
 inline void keepLargeBuffersMapped()
 {
@@ -27,6 +66,59 @@ inline void keepLargeBuffersMapped()
   // threads; two keep it flat. Only takes effect for
   // threads that have not allocated yet; MALLOC_ARENA_MAX=2 in the environment covers them all.
   mallopt(M_ARENA_MAX, 2);
+  detail::retainedMemory().armed = true;
+}
+
+/// Free heap memory a process that keeps large buffers mapped may hold resident before
+/// giveBackRetainedMemory() trims: above what a steady 640x480 stream keeps mapped between frames,
+/// far below what one 1280x960 frame leaves behind.
+constexpr long kRetainedBudgetKb = 96 * 1024;
+/// At most one give-back per this many seconds, so a stream whose every frame is that large pays
+/// the trim and the page faults after it once per interval, not once per frame.
+constexpr double kGiveBackIntervalS = 5.0;
+
+/**
+ * \brief Where a frame starts: once keepLargeBuffersMapped() is in effect, gives the free pages
+ * of the heaps back to the kernel (malloc_trim) when more than kRetainedBudgetKb of the resident
+ * set is neither in use by malloc's callers nor outside the heaps. Returns whether it trimmed.
+ *
+ * With the trim threshold raised, nothing freed is ever returned: a rare frame far larger than
+ * the stream's (a 1280x960 cloud in a 640x480 stream) leaves its buffers' pages resident, and
+ * the heaps' fragments left by mixed frame sizes add up, so the resident set of a manager that
+ * sees such frames grows in steps towards the thresholds (hundreds of MB) while the memory in use
+ * stays small. Giving back the free pages after such a frame keeps the resident set bounded; the
+ * next frame faults its own buffers in again once. Cheap when nothing is to be done (a clock read,
+ * at most ten /proc reads a second); callers on several threads: one checks, the others go on.
+ */
+inline bool giveBackRetainedMemory()
+{
+  detail::RetainedMemory& r = detail::retainedMemory();
+  if (!r.armed.load(std::memory_order_relaxed)) return false;
+  const auto now = std::chrono::steady_clock::now();
+  const int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(now.time_since_epoch()).count();
+  if (now_ns - r.last_check_ns.load(std::memory_order_relaxed) < 100000000) return false;
+  std::unique_lock<std::mutex> lock(r.mutex, std::try_to_lock);
+  if (!lock.owns_lock()) return false;
+  r.last_check_ns = now_ns;
+  // Resident but free: the resident set less what is in use (mallinfo2) less what lies outside
+  // the heaps (measured at the last give-back, when little free memory was resident).
+  auto in_use_kb = []
+  {
+    const struct mallinfo2 m = mallinfo2();
+    return long((m.uordblks + m.hblkhd) / 1024);
+  };
+  const long kb = detail::residentKb();
+  if (kb < 0) return false;
+  const long used_kb = in_use_kb();
+  if (r.outside_heap_kb < 0) r.outside_heap_kb = kb - used_kb;
+  if (kb - used_kb - r.outside_heap_kb <= kRetainedBudgetKb) return false;
+  if (r.last_trim != std::chrono::steady_clock::time_point{} &&
+      std::chrono::duration<double>(now - r.last_trim).count() < kGiveBackIntervalS)
+    return false;
+  malloc_trim(0);
+  r.last_trim = std::chrono::steady_clock::now();
+  r.outside_heap_kb = detail::residentKb() - in_use_kb();
+  return true;
 }
 
 }  // namespace tabletop

@@ -11,8 +11,12 @@ namespace tabletop
 
 void FrameStats::received()
 {
+  // Before the frame's work, what earlier frames far larger than the stream's left resident is
+  // given back (malloc_tuning.h): with the buffers kept mapped it never would be.
+  const bool given_back = giveBackRetainedMemory();
   std::lock_guard<std::mutex> lock(mutex_);
   ++received_;
+  if (given_back) ++given_back_;
 }
 
 void FrameStats::processed(double ms, bool bad)
@@ -48,6 +52,7 @@ void FrameStats::report(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("processing time last (ms)", last_ms_);
   stat.add("processing time mean (ms)", processed_ ? total_ms_ / double(processed_) : 0.0);
   stat.add("processing time max (ms)", max_ms_);
+  stat.add("memory given back before a frame (malloc_trim)", given_back_);
 }
 
 StageNodelet::~StageNodelet() = default;
@@ -159,15 +164,19 @@ bool StageNodelet::resolveInput(const CloudMessage& msg, AnyCloud& out, const ch
 
 void StageNodelet::warnFrame(const std::string& why)
 {
-  // One warning per 5 s per kind of reason (the text up to the first digit), so a stream of bad
-  // frames does not flood the log but a new kind of problem is still reported.
+  // One warning per 5 s per kind of reason (the text up to the first digit or parenthesis), so a
+  // stream of bad frames does not flood the log but a new kind of problem is still reported.
+  // The reasons name the message's fields and frames, which a hostile stream varies without end:
+  // the table of kinds is emptied when it is full, so it stays bounded (a few warnings more).
   static const double period = 5.0;
-  const std::string kind = why.substr(0, why.find_first_of("0123456789"));
+  static const std::size_t max_kinds = 256;
+  const std::string kind = why.substr(0, std::min<std::size_t>(why.find_first_of("0123456789("), 120));
   const ros::WallTime now = ros::WallTime::now();
   static std::mutex mutex;
   static std::map<std::pair<const void*, std::string>, ros::WallTime> last;
   {
     std::lock_guard<std::mutex> lock(mutex);
+    if (last.size() >= max_kinds && last.count({this, kind}) == 0) last.clear();
     auto& t = last[{this, kind}];
     if (!t.isZero() && (now - t).toSec() < period) return;
     t = now;

@@ -59,6 +59,7 @@ public:
 private:
   std::mutex mutex_;
   uint64_t received_ = 0, processed_ = 0, bad_ = 0, received_at_last_report_ = 0;
+  uint64_t given_back_ = 0;  ///< frames before which retained memory was given back (malloc_tuning.h)
   double last_ms_ = 0, total_ms_ = 0, max_ms_ = 0;
   ros::WallTime last_report_;
 };
@@ -88,18 +89,23 @@ protected:
   }
 
   /// \brief The six final outputs (~objects, ~biggest, ~labels, ~centroids, ~biggest_centroid,
-  /// ~markers), as the clusters stage and the composite both publish them.
+  /// ~markers), as the last step of the chain, the clusters stage and the composite all publish
+  /// them, with a publisher queue of kFinalOutputQueue: roscpp's queue of 1 dropped results
+  /// (without a count) for a listener over TCP that fell behind for a moment, as when the frames
+  /// queued behind a slow one come out together. (roscpp keeps the queue size of a topic's first
+  /// advertise, so a stage advertises these once, here.)
   FinalOutputs advertiseFinalOutputs()
   {
     FinalOutputs out;
-    out.objects = advertiseOutput<tabletop_segmentation::ObjectArray>("objects");
-    out.biggest = advertiseOutput<CloudMessage>("biggest");
-    out.labels = advertiseOutput<sensor_msgs::PointCloud2>("labels");
-    out.centroids = advertiseOutput<geometry_msgs::PoseArray>("centroids");
-    out.biggest_centroid = advertiseOutput<geometry_msgs::PointStamped>("biggest_centroid");
-    out.markers = advertiseOutput<visualization_msgs::MarkerArray>("markers");
+    out.objects = advertise<tabletop_segmentation::ObjectArray>(*pnh_, "objects", kFinalOutputQueue);
+    out.biggest = advertise<CloudMessage>(*pnh_, "biggest", kFinalOutputQueue);
+    out.labels = advertise<sensor_msgs::PointCloud2>(*pnh_, "labels", kFinalOutputQueue);
+    out.centroids = advertise<geometry_msgs::PoseArray>(*pnh_, "centroids", kFinalOutputQueue);
+    out.biggest_centroid = advertise<geometry_msgs::PointStamped>(*pnh_, "biggest_centroid", kFinalOutputQueue);
+    out.markers = advertise<visualization_msgs::MarkerArray>(*pnh_, "markers", kFinalOutputQueue);
     return out;
   }
+  static constexpr int kFinalOutputQueue = 50;
 
   /// \brief Typed cloud of an incoming message (see resolveCloud). On failure: warns (throttled)
   /// and returns false; the caller then publishes its empty result.

@@ -93,14 +93,6 @@ bool hasXYZ(const PointCloud2& c)
   return fieldIndex(c, "x") >= 0 && fieldIndex(c, "y") >= 0 && fieldIndex(c, "z") >= 0;
 }
 
-/// stamp + seconds, kept inside what a ros::Time can hold (an earlier mutation may have put the
-/// stamp at an edge already; ros::Time throws outside it).
-ros::Time shiftedStamp(const ros::Time& stamp, double seconds)
-{
-  const double t = std::min(std::max(stamp.toSec() + seconds, 0.0), 4294967295.0);
-  return ros::Time(t);
-}
-
 /// Keeps only the first n points of an unorganized copy.
 void shrinkTo(PointCloud2& c, uint32_t n)
 {
@@ -414,6 +406,12 @@ void mutateOnce(PointCloud2& c, std::mt19937& rng, std::string& what, Expect& ex
 }
 
 }  // namespace
+
+ros::Time shiftedStamp(const ros::Time& stamp, double seconds)
+{
+  const double t = std::min(std::max(stamp.toSec() + seconds, 0.0), 4294967295.0);
+  return ros::Time(t);
+}
 
 const char* expectName(Expect e)
 {

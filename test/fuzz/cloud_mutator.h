@@ -54,5 +54,9 @@ CloudMutant mutateCloud(const CloudSeeds& seeds, std::mt19937& rng, std::size_t 
 
 const char* expectName(Expect e);
 
+/// \brief stamp + seconds, clamped to what a ros::Time can hold (0 .. 4294967295 s): an earlier
+/// mutation may have put the stamp at an edge already, and ros::Time throws outside it.
+ros::Time shiftedStamp(const ros::Time& stamp, double seconds);
+
 }  // namespace fuzz
 }  // namespace tabletop

@@ -6,6 +6,7 @@
 #include <tabletop_segmentation/ObjectArray.h>
 #include <xmlrpcpp/XmlRpcClient.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -102,20 +103,20 @@ bool MessageFuzzReport::passed() const
 {
   for (const auto& p : pipelines)
     if (p.crashed || p.hung || p.missing > 0 || p.broken_promise > 0) return false;
-  return !pipelines.empty();
+  return !pipelines.empty() && fuzzer_errors == 0 && sent == requested;  // a run that stopped early did not pass
 }
 
 std::string MessageFuzzReport::summary() const
 {
   std::ostringstream s;
-  s << sent << " messages (" << valid << " valid, " << invalid << " invalid, " << any << " either) in " << seconds
-    << " s\n";
+  s << sent << " of " << requested << " messages sent (" << valid << " valid, " << invalid << " invalid, " << any
+    << " either), fuzzer errors " << fuzzer_errors << ", in " << seconds << " s\n";
   for (const auto& p : pipelines)
     s << "  " << p.prefix << ": crashed " << (p.crashed ? "yes" : "no") << ", hung " << (p.hung ? "yes" : "no")
       << ", answered " << p.answered << " (ok " << p.ok << ", empty " << p.empty << "), frames without a result "
       << p.missing << ", late or foreign results " << p.wrong_header << ", broken promises " << p.broken_promise << "; "
       << p.manager << " RSS start " << p.rss_start_kb << " kB, end " << p.rss_end_kb << " kB, max " << p.rss_max_kb
-      << " kB\n";
+      << " kB, max of the second half " << p.rss_second_half_max_kb << " kB\n";
   for (const auto& f : failures) s << "  " << f << "\n";
   s << (passed() ? "PASSED" : "FAILED");
   return s.str();
@@ -125,6 +126,7 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
                                  const std::function<void(const MessageFuzzReport&)>& progress)
 {
   MessageFuzzReport rep;
+  rep.requested = opts.messages > opts.first ? opts.messages - opts.first : 0;
   const auto t0 = std::chrono::steady_clock::now();
   const CloudSeeds seeds = makeCloudSeeds(opts.seed);
   ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>(opts.input, 2);
@@ -175,6 +177,24 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
     std::lock_guard<std::mutex> lock(box->mutex);
     box->results.clear();
   }
+  // RSS over the run, so growth that plateaus can be told from a leak (the CSV is written as the
+  // samples come, so a run that is killed still has them).
+  std::ofstream csv;
+  auto sample = [&]()
+  {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rep.rss_sent.push_back(rep.sent);
+    if (csv.is_open()) csv << rep.sent << "," << s;
+    for (std::size_t k = 0; k < pids.size(); ++k)
+    {
+      PipelineTotals& t = rep.pipelines[k];
+      const long kb = rssKb(pids[k]);
+      t.rss_samples_kb.push_back(kb);
+      t.rss_max_kb = std::max(t.rss_max_kb, kb);
+      if (csv.is_open()) csv << "," << kb;
+    }
+    if (csv.is_open()) csv << std::endl;
+  };
   for (std::size_t k = 0; k < rep.pipelines.size(); ++k)
   {
     pids.push_back(nodePid(rep.pipelines[k].manager));
@@ -185,7 +205,15 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
       fail(rep.pipelines[k].prefix + ": no answer to a valid frame before the stream");
     }
   }
-  if (!rep.passed() && !rep.pipelines.empty())
+  if (!opts.rss_csv.empty())
+  {
+    csv.open(opts.rss_csv, std::ios::app);
+    csv << "sent,seconds";
+    for (const auto& p : rep.pipelines) csv << "," << p.manager << " RSS kB";
+    csv << std::endl;
+  }
+  sample();
+  if (std::find(warm.begin(), warm.end(), false) != warm.end())
   {
     rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return rep;
@@ -196,7 +224,27 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
   bool stop = false;
   for (std::size_t i = 0; i < opts.messages && !stop && ros::ok(); ++i)
   {
-    const CloudMutant m = mutateCloud(seeds, rng, i);
+    // A mutation the fuzzer cannot make is its own bug: reported (the run fails), and the
+    // message sent as the valid seed so that the stream goes on and N messages are N.
+    CloudMutant m;
+    try
+    {
+      m = mutateCloud(seeds, rng, i);
+    }
+    catch (const std::exception& e)
+    {
+      if (i >= opts.first)
+      {
+        ++rep.fuzzer_errors;
+        fail("#" + std::to_string(i) + ": the fuzzer failed to make the message (" + e.what() + ")");
+      }
+      m = CloudMutant();
+      m.cloud = seeds.clouds[0];
+      m.cloud.header.frame_id = "camera_rgb_optical_frame";
+      m.cloud.header.stamp = ros::Time(1700000000, 0) + ros::Duration(double(i) / 30.0);
+      m.description = seeds.kinds[0] + ": valid (in place of the failed mutation)";
+      m.expect = Expect::Valid;
+    }
     if (i < opts.first) continue;
     ++rep.sent;
     if (m.expect == Expect::Valid)
@@ -254,6 +302,7 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
     if (i % 200 == 0)
       for (std::size_t k = 0; k < pids.size(); ++k)
         rep.pipelines[k].rss_max_kb = std::max(rep.pipelines[k].rss_max_kb, rssKb(pids[k]));
+    if (opts.rss_every > 0 && rep.sent % opts.rss_every == 0) sample();
     if (progress && opts.progress_every > 0 && (i + 1) % opts.progress_every == 0)
     {
       rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -267,8 +316,17 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
       rep.pipelines[k].crashed = true;
       fail(rep.pipelines[k].prefix + ": the manager died");
     }
-    rep.pipelines[k].rss_end_kb = rssKb(pids[k]);
-    rep.pipelines[k].rss_max_kb = std::max(rep.pipelines[k].rss_max_kb, rep.pipelines[k].rss_end_kb);
+  }
+  if (rep.sent < rep.requested)
+    fail("stopped after " + std::to_string(rep.sent) + " of " + std::to_string(rep.requested) + " messages" +
+         (ros::ok() ? "" : " (ROS shut down)"));
+  if (rep.rss_sent.back() != rep.sent) sample();
+  for (auto& t : rep.pipelines)
+  {
+    t.rss_end_kb = t.rss_samples_kb.back();
+    for (std::size_t j = 0; j < rep.rss_sent.size(); ++j)
+      if (2 * rep.rss_sent[j] >= rep.sent)
+        t.rss_second_half_max_kb = std::max(t.rss_second_half_max_kb, t.rss_samples_kb[j]);
   }
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;

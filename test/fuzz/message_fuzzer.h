@@ -30,7 +30,9 @@ struct MessageFuzzOptions
   std::vector<std::string> prefixes = {"/chain", "/composite"};  ///< results on <prefix>/objects
   double timeout_s = 60.0;                                       ///< per message, for every pipeline's answer
   std::size_t progress_every = 0;                                ///< > 0: the callback every that many messages
-  std::size_t first = 0;  ///< the stream's messages before this one are generated, not sent (to resume a run)
+  std::size_t first = 0;         ///< the stream's messages before this one are generated, not sent (to resume a run)
+  std::size_t rss_every = 1000;  ///< > 0: each manager's RSS sampled every that many messages sent
+  std::string rss_csv;           ///< not empty: the samples are appended there as they are taken (sent,seconds,kB...)
 };
 
 /// \brief One pipeline's totals.
@@ -44,12 +46,17 @@ struct PipelineTotals
   bool crashed = false;            ///< its manager stopped answering
   bool hung = false;               ///< alive, but 3 frames in a row without a result
   long rss_start_kb = -1, rss_end_kb = -1, rss_max_kb = -1;
+  long rss_second_half_max_kb = -1;  ///< the largest sample taken after half of the messages were sent
+  std::vector<long> rss_samples_kb;  ///< at MessageFuzzReport::rss_sent: the start, every rss_every, the end
 };
 
 struct MessageFuzzReport
 {
+  std::size_t requested = 0;  ///< messages - first: what a run that did not stop early sends
   std::size_t sent = 0, valid = 0, invalid = 0, any = 0;
+  std::size_t fuzzer_errors = 0;  ///< messages the fuzzer itself failed to make (sent as the valid seed instead)
   std::vector<PipelineTotals> pipelines;
+  std::vector<std::size_t> rss_sent;  ///< messages sent when each RSS sample was taken
   std::vector<std::string> failures;  ///< the first 50, one line each (message index, mutation, what went wrong)
   double seconds = 0.0;
   bool passed() const;

@@ -17,6 +17,7 @@ TEST(FuzzMessages, EveryFrameAnsweredNoCrash)
   const auto rep = tabletop::fuzz::runMessageFuzz(nh, opts);
   std::printf("%s\n", rep.summary().c_str());
   EXPECT_EQ(rep.sent, opts.messages);
+  EXPECT_EQ(rep.fuzzer_errors, 0u);
   EXPECT_GT(rep.valid, 0u);
   EXPECT_GT(rep.invalid, 0u);
   ASSERT_EQ(rep.pipelines.size(), 2u);

@@ -112,16 +112,7 @@ protected:
     if (type_ == StepType::Prism) indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("indices");
     if (final_)
     {
-      // The final outputs as advertiseFinalOutputs() has them, with a publisher queue: roscpp's
-      // queue of 1 dropped results (without a count) for a listener over TCP that fell behind for
-      // a moment, as when the frames queued behind a slow one come out together. (roscpp keeps the
-      // queue size of a topic's first advertise, so these are advertised here, not re-advertised.)
-      out_.objects = advertise<tabletop_segmentation::ObjectArray>(*pnh_, "objects", kResultQueue);
-      out_.biggest = advertise<CloudMessage>(*pnh_, "biggest", kResultQueue);
-      out_.labels = advertise<sensor_msgs::PointCloud2>(*pnh_, "labels", kResultQueue);
-      out_.centroids = advertise<geometry_msgs::PoseArray>(*pnh_, "centroids", kResultQueue);
-      out_.biggest_centroid = advertise<geometry_msgs::PointStamped>(*pnh_, "biggest_centroid", kResultQueue);
-      out_.markers = advertise<visualization_msgs::MarkerArray>(*pnh_, "markers", kResultQueue);
+      out_ = advertiseFinalOutputs();                       // with a publisher queue (stage_nodelet.h)
       auto planning = std::make_shared<PlanningOutputs>();  // the list's steps fill what is on
       planning->collision_scene = advertiseOutput<visualization_msgs::MarkerArray>("collision_scene");
       planning->mesh_markers = advertiseOutput<visualization_msgs::MarkerArray>("mesh_markers");
@@ -170,7 +161,6 @@ protected:
 
 private:
   static constexpr int kTransportQueue = 100;
-  static constexpr int kResultQueue = 50;
 
   const char* dropReason() const
   {
