@@ -7,6 +7,10 @@ catkin_add_gtest(test_core_pipeline test/core/test_pipeline.cpp)
 target_link_libraries(test_core_pipeline tabletop_core gtest_main)
 catkin_add_gtest(test_core_table_search test/core/test_table_search.cpp)
 target_link_libraries(test_core_table_search tabletop_core gtest_main)
+# The nodelets' give-back of retained heap memory (src/common/malloc_tuning.h).
+catkin_add_gtest(test_malloc_tuning test/core/test_malloc_tuning.cpp)
+target_include_directories(test_malloc_tuning PRIVATE src)
+target_link_libraries(test_malloc_tuning gtest_main)
 
 # Accuracy on the project's own generated scenes (needs the scene generator and the metric).
 if(TARGET tabletop_scene AND TARGET tabletop_metrics)

@@ -16,6 +16,7 @@
 #include <malloc.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -33,7 +34,8 @@ struct RetainedMemory
   std::atomic<bool> armed{false};         ///< keepLargeBuffersMapped() was called
   std::atomic<int64_t> last_check_ns{0};  ///< steady clock (ns since boot)
   std::mutex mutex;
-  long outside_heap_kb = -1;  ///< resident set not in the heaps (code, stacks), at the last give-back or first check
+  long outside_heap_kb = -1;  ///< resident set not in the heaps (code, stacks): the least measured
+  double interval_s = 0.0;    ///< between give-backs: longer while they give back little
   std::chrono::steady_clock::time_point last_trim{};
 };
 
@@ -74,8 +76,11 @@ inline void keepLargeBuffersMapped()
 /// far below what one 1280x960 frame leaves behind.
 constexpr long kRetainedBudgetKb = 96 * 1024;
 /// At most one give-back per this many seconds, so a stream whose every frame is that large pays
-/// the trim and the page faults after it once per interval, not once per frame.
+/// the trim and the page faults after it once per interval, not once per frame; doubled (up to
+/// kGiveBackMaxIntervalS) after a give-back that returned less than half the budget (what is left
+/// is then resident for another reason: arena tops, stacks), so a trim that cannot help is rare.
 constexpr double kGiveBackIntervalS = 5.0;
+constexpr double kGiveBackMaxIntervalS = 80.0;
 
 /**
  * \brief Where a frame starts: once keepLargeBuffersMapped() is in effect, gives the free pages
@@ -101,7 +106,8 @@ inline bool giveBackRetainedMemory()
   if (!lock.owns_lock()) return false;
   r.last_check_ns = now_ns;
   // Resident but free: the resident set less what is in use (mallinfo2) less what lies outside
-  // the heaps (measured at the last give-back, when little free memory was resident).
+  // the heaps (the least measured, at the first check or after a give-back: a measure after a
+  // give-back that left some free pages resident must not raise the bound).
   auto in_use_kb = []
   {
     const struct mallinfo2 m = mallinfo2();
@@ -113,11 +119,15 @@ inline bool giveBackRetainedMemory()
   if (r.outside_heap_kb < 0) r.outside_heap_kb = kb - used_kb;
   if (kb - used_kb - r.outside_heap_kb <= kRetainedBudgetKb) return false;
   if (r.last_trim != std::chrono::steady_clock::time_point{} &&
-      std::chrono::duration<double>(now - r.last_trim).count() < kGiveBackIntervalS)
+      std::chrono::duration<double>(now - r.last_trim).count() < r.interval_s)
     return false;
   malloc_trim(0);
   r.last_trim = std::chrono::steady_clock::now();
-  r.outside_heap_kb = detail::residentKb() - in_use_kb();
+  const long after_kb = detail::residentKb();
+  r.outside_heap_kb = std::min(r.outside_heap_kb, after_kb - in_use_kb());
+  r.interval_s = kb - after_kb < kRetainedBudgetKb / 2
+                     ? std::min(2.0 * std::max(r.interval_s, kGiveBackIntervalS), kGiveBackMaxIntervalS)
+                     : kGiveBackIntervalS;
   return true;
 }
 
