@@ -39,8 +39,8 @@ namespace tabletop
 /// the private namespace's name). Messages that arrived in the last 2 s (wall) but were not yet
 /// delivered, stamped nearer the new time than the old one, are handed to the new synchronizer
 /// again: they belong to the new time line but may arrive before this process sees the new clock
-/// (the same rule as TransformGate's for transforms). The old synchronizer is kept for the messages
-/// of the old time line (OldTimeLine, shared with TransformGate: for 2 s, stamped later than the
+/// (tf2_ros's listener has no such rule; the gate needs none, see doc/frames.md). The old synchronizer
+/// is kept for the messages of the old time line (OldTimeLine: for 2 s, stamped later than the
 /// clock by more than half the jump): a frame still in flight through the chain at the jump (the last frame of a bag
 /// loop) completes there instead of being lost, and only sets wholly of the old time line are delivered from it.
 ///
@@ -107,6 +107,7 @@ public:
   {
     stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "ok");
     stat.add("policy", approximate_.load() ? std::string("approximate time") : std::string("exact time"));
+    stat.add("messages received", received_.load());
     stat.add("sets delivered", delivered_.load());
     stat.add("synchronizer resets (clock jumped back)", resets_.load());
     stat.add("messages handed again after a reset", replayed_.load());
@@ -140,6 +141,7 @@ private:
     // otherwise carry a time older than the one recorded meanwhile, i.e. a false jump back.
     const ros::Time now = ros::Time::now();
     if (!exact_ && !approximate_sync_) return;  // stopped
+    ++received_;                                // (a test waits on it: the message reached the synchronizer)
     ros::Time from;
     if (clock_.jumped(now, from)) resetLocked(from, now);
     const ros::WallTime wall = ros::WallTime::now();
@@ -292,7 +294,7 @@ private:
   std::string name_;
   std::vector<std::string> topics_;
   BackwardsClock clock_;
-  std::atomic<uint64_t> resets_{0}, delivered_{0}, replayed_{0}, previous_delivered_{0};
+  std::atomic<uint64_t> resets_{0}, delivered_{0}, replayed_{0}, previous_delivered_{0}, received_{0};
   // After a jump: the old synchronizer, for the old time line's messages (OldTimeLine).
   std::unique_ptr<message_filters::Synchronizer<Exact>> previous_exact_;
   std::unique_ptr<message_filters::Synchronizer<Approximate>> previous_approximate_;

@@ -1,7 +1,7 @@
 /**
  * \file time_jumps.h
- * \brief The clock-jump rule shared by TransformGate and SyncedInputs, and the window in which a
- * frame of the old time line (after a backwards jump, e.g. a looping bag) is still served.
+ * \brief The clock-jump rule shared by TransformGate and SyncedInputs, and the window in which the
+ * synchronisers still serve a frame of the old time line (after a backwards jump, e.g. a looping bag).
  */
 #pragma once
 
@@ -34,8 +34,8 @@ private:
   ros::Time last_;
 };
 
-/// \brief After a backwards jump, which stamps still belong to the old time line, the rule
-/// TransformGate and the chain's synchronisers share: for 2 s (wall) after the jump, a stamp later
+/// \brief After a backwards jump, which stamps still belong to the old time line (the rule of the
+/// chain's synchronisers; tf has no such window, see doc/frames.md): for 2 s (wall) after the jump, a stamp later
 /// than the clock by more than half the jump (a frame in flight at the jump, e.g. the last one of a
 /// bag loop, arriving after the process saw the new clock). Not thread-safe: guard it.
 class OldTimeLine

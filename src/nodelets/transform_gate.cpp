@@ -1,17 +1,21 @@
-// TransformGate: tf2 frame handling shared by the nodelets that need frames (see frames.h).
+// TransformGate: tf2 frame handling shared by the nodelets that need frames (see transform_gate.h).
 #include "nodelets/transform_gate.h"
 
 #include <pcl/common/transforms.h>
 #include <pcl/type_traits.h>
+#include <ros/callback_queue.h>
 #include <tf2/exceptions.h>
 #include <tf2_eigen/tf2_eigen.h>
 
 #include <boost/bind/bind.hpp>
 #include <boost/make_shared.hpp>
+#include <deque>
 #include <iomanip>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 #include <type_traits>
+#include <utility>
 
 namespace tabletop
 {
@@ -44,26 +48,263 @@ AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& trans
       cloud);
 }
 
+namespace
+{
+
+/// A function as a callback of a ros::CallbackQueue.
+class FunctionCallback : public ros::CallbackInterface
+{
+public:
+  explicit FunctionCallback(std::function<void()> f) : f_(std::move(f)) {}
+  CallResult call() override
+  {
+    f_();
+    return Success;
+  }
+
+private:
+  std::function<void()> f_;
+};
+
+// addTransformableRequest's answer for a stamp older than everything the buffer can still hold.
+constexpr tf2::TransformableRequestHandle kNeverTransformable = 0xffffffffffffffffULL;
+
+}  // namespace
+
+/// The frames of one gate waiting for their transforms, answered in the order they came. Held by a
+/// shared pointer: tf2's callbacks, the timeout timers and the posted deliveries hold weak ones, so
+/// that none of them runs on a gate that is gone.
+class TransformWaits : public std::enable_shared_from_this<TransformWaits>
+{
+public:
+  TransformWaits(std::shared_ptr<TfListener> tf, const ros::NodeHandle& nh, double timeout_s)
+      : tf_(std::move(tf)), nh_(nh), timeout_s_(timeout_s)
+  {
+    queue_ = nh_.getCallbackQueue() ? nh_.getCallbackQueue() : ros::getGlobalCallbackQueue();
+  }
+
+  void start()
+  {
+    std::weak_ptr<TransformWaits> weak = shared_from_this();
+    callback_ = tf_->buffer.addTransformableCallback(
+        [weak](tf2::TransformableRequestHandle request, const std::string&, const std::string&, ros::Time,
+               tf2::TransformableResult result)
+        {
+          if (auto self = weak.lock()) self->onTransformable(request, result);
+        });
+  }
+
+  /// Frames still waiting are forgotten (the nodelet is going away).
+  void stop()
+  {
+    tf_->buffer.removeTransformableCallback(callback_);  // and every request made with it
+    std::deque<std::shared_ptr<Entry>> forgotten;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (auto& entry : waiting_) entry->timer.stop();
+      forgotten.swap(waiting_);
+      by_request_.clear();
+    }
+    forgotten.clear();  // their answers' callbacks go, outside the lock
+    queue_->removeByID(ownerId());
+  }
+
+  void wait(const std::string& target, const std::string& source, const ros::Time& stamp, TransformGate::Done done)
+  {
+    auto entry = std::make_shared<Entry>();
+    entry->target = target;
+    entry->source = source;
+    entry->stamp = stamp;
+    entry->done = std::move(done);
+    std::unique_lock<std::mutex> lock(mutex_);
+    // tf2 answers at once (0) when it can transform already (or target == source), and with
+    // kNeverTransformable when the stamp is older than the buffer can hold; else it calls back when the
+    // transform arrives or can no longer arrive.
+    const tf2::TransformableRequestHandle request =
+        target == source ? 0 : tf_->buffer.addTransformableRequest(callback_, target, source, stamp);
+    if (request == 0)
+      resolve(*entry, lookup(*entry));
+    else if (request == kNeverTransformable)
+      resolve(*entry, failure(*entry, "the stamp is older than the tf buffer holds (~tf_cache_time)"));
+    else if (timeout_s_ <= 0.0)
+    {
+      tf_->buffer.cancelTransformableRequest(request);
+      resolve(*entry, lookup(*entry));
+    }
+    else
+    {
+      entry->request = request;
+      by_request_[request] = entry;
+      std::weak_ptr<TransformWaits> weak = shared_from_this();
+      std::weak_ptr<Entry> weak_entry = entry;
+      entry->timer = nh_.createWallTimer(
+          ros::WallDuration(timeout_s_),
+          [weak, weak_entry](const ros::WallTimerEvent&)
+          {
+            auto self = weak.lock();
+            auto e = weak_entry.lock();
+            if (self && e) self->onTimeout(e);
+          },
+          true);
+    }
+    if (entry->resolved && waiting_.empty() && !posted_ && delivering_ == 0)
+    {
+      // Nothing earlier is waiting: answer in the caller, without a trip through the queue.
+      ++delivering_;
+      lock.unlock();
+      entry->done(entry->result);
+      lock.lock();
+      --delivering_;
+      return;
+    }
+    waiting_.push_back(entry);
+    if (waiting_.front()->resolved) postLocked();
+  }
+
+private:
+  struct Entry
+  {
+    std::string target, source;
+    ros::Time stamp;
+    TransformGate::Done done;
+    tf2::TransformableRequestHandle request = 0;
+    ros::WallTimer timer;
+    bool resolved = false;
+    TfLookup result;
+  };
+
+  uint64_t ownerId() const { return reinterpret_cast<uint64_t>(this); }
+
+  TfLookup lookup(const Entry& e)
+  {
+    TfLookup r;
+    if (e.target == e.source)
+    {
+      r.ok = true;
+      return r;
+    }
+    try
+    {
+      const tf2::BufferCore& core = tf_->buffer;
+      r.transform = tf2::transformToEigen(core.lookupTransform(e.target, e.source, e.stamp));
+      r.ok = true;
+    }
+    catch (const tf2::TransformException& ex)
+    {
+      r.why = ex.what();
+    }
+    return r;
+  }
+
+  static TfLookup failure(const Entry&, const std::string& why)
+  {
+    TfLookup r;
+    r.why = why;
+    return r;
+  }
+
+  void resolve(Entry& e, TfLookup result)
+  {
+    e.result = std::move(result);
+    e.resolved = true;
+    e.timer.stop();
+    e.timer = ros::WallTimer();
+  }
+
+  // tf2's listener thread, after it stored a transform (tf2 holds none of its locks here).
+  void onTransformable(tf2::TransformableRequestHandle request, tf2::TransformableResult result)
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = by_request_.find(request);
+    if (it == by_request_.end()) return;  // timed out meanwhile
+    const std::shared_ptr<Entry> entry = it->second;
+    by_request_.erase(it);
+    // The transform is read now, while the buffer has it (a clock jump clears the buffer).
+    resolve(*entry, result == tf2::TransformAvailable
+                        ? lookup(*entry)
+                        : failure(*entry, "the stamp is older than the tf buffer holds (~tf_cache_time)"));
+    if (!waiting_.empty() && waiting_.front()->resolved) postLocked();
+  }
+
+  // The nodelet's callback queue, ~tf_timeout after the frame came.
+  void onTimeout(const std::shared_ptr<Entry>& entry)
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (entry->resolved) return;
+    tf_->buffer.cancelTransformableRequest(entry->request);
+    by_request_.erase(entry->request);
+    // A last look: a transform stored while the request was being made is not reported by tf2.
+    TfLookup r = lookup(*entry);
+    resolve(*entry, std::move(r));
+    if (!waiting_.empty() && waiting_.front()->resolved) postLocked();
+  }
+
+  // The answers go out on the nodelet's callback queue, in order: one delivery pass at a time.
+  void postLocked()
+  {
+    if (posted_) return;
+    posted_ = true;
+    std::weak_ptr<TransformWaits> weak = shared_from_this();
+    queue_->addCallback(boost::make_shared<FunctionCallback>(
+                            [weak]
+                            {
+                              if (auto self = weak.lock()) self->deliver();
+                            }),
+                        ownerId());
+  }
+
+  void deliver()
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    posted_ = false;
+    ++delivering_;
+    while (!waiting_.empty() && waiting_.front()->resolved)
+    {
+      const std::shared_ptr<Entry> entry = waiting_.front();
+      waiting_.pop_front();
+      lock.unlock();
+      entry->done(entry->result);
+      lock.lock();
+    }
+    --delivering_;
+  }
+
+  std::shared_ptr<TfListener> tf_;
+  ros::NodeHandle nh_;
+  ros::CallbackQueueInterface* queue_ = nullptr;
+  double timeout_s_;
+  tf2::TransformableCallbackHandle callback_ = 0;
+
+  std::mutex mutex_;  // guards everything below
+  std::deque<std::shared_ptr<Entry>> waiting_;
+  std::map<tf2::TransformableRequestHandle, std::shared_ptr<Entry>> by_request_;
+  bool posted_ = false;  // a delivery pass is on the queue
+  int delivering_ = 0;   // delivery passes running
+};
+
 TransformGate::~TransformGate()
 {
-  if (tf_spinner_) tf_spinner_->stop();
-  tf_sub_.shutdown();
-  tf_static_sub_.shutdown();
+  stop();
+}
+
+void TransformGate::stop()
+{
+  if (waits_) waits_->stop();
 }
 
 void TransformGate::init(const ros::NodeHandle& nh, const ros::NodeHandle& pnh, const std::string& name,
-                         const std::string& default_target_frame)
+                         const std::string& default_target_frame, std::shared_ptr<TfListener> tf)
 {
   std::string target;
   double timeout = 0.3, cache = 30.0;
   pnh.param<std::string>("target_frame", target, default_target_frame);
   pnh.param("tf_timeout", timeout, timeout);
   pnh.param("tf_cache_time", cache, cache);
-  init(nh, name, target, timeout, cache);
+  init(nh, name, target, timeout, cache, std::move(tf));
 }
 
 void TransformGate::init(const ros::NodeHandle& nh, const std::string& name, const std::string& target_frame,
-                         double timeout_s, double cache_time_s)
+                         double timeout_s, double cache_time_s, std::shared_ptr<TfListener> tf)
 {
   if (!(timeout_s >= 0.0 && timeout_s <= 10.0))
     throw std::invalid_argument("tf_timeout must be in [0, 10] s (got " + std::to_string(timeout_s) + ")");
@@ -74,51 +315,9 @@ void TransformGate::init(const ros::NodeHandle& nh, const std::string& name, con
   if (!target_frame_.empty() && target_frame_[0] == '/')
     target_frame_.erase(0, 1);  // tf2 frame ids have no leading slash
   timeout_s_ = timeout_s;
-  cache_time_s_ = cache_time_s;
-  buffer_ = std::make_unique<tf2_ros::Buffer>(ros::Duration(cache_time_s));
-  ros::NodeHandle tf_nh(nh);
-  tf_nh.setCallbackQueue(&tf_queue_);
-  // Absolute names: tf is global whatever namespace the nodelet runs in.
-  tf_sub_ = tf_nh.subscribe<tf2_msgs::TFMessage>(
-      "/tf", 100, boost::bind(&TransformGate::onTf, this, boost::placeholders::_1, false));
-  tf_static_sub_ = tf_nh.subscribe<tf2_msgs::TFMessage>(
-      "/tf_static", 100, boost::bind(&TransformGate::onTf, this, boost::placeholders::_1, true));
-  tf_spinner_ = std::make_unique<ros::AsyncSpinner>(1, &tf_queue_);
-  tf_spinner_->start();
-}
-
-void TransformGate::onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool is_static)
-{
-  checkClock();
-  for (const auto& t : msg->transforms)
-  {
-    try
-    {
-      // A late transform of the old time line (after a jump) goes to the old line's buffer.
-      const auto previous = is_static ? nullptr : previousFor(t.header.stamp);
-      if (previous)
-      {
-        previous->setTransform(t, "tf (old time line)", false);
-        continue;
-      }
-      buffer_->setTransform(t, "tf", is_static);
-    }
-    catch (const tf2::TransformException& e)
-    {
-      ROS_WARN_STREAM_THROTTLE(
-          5.0, name_ << ": ignoring transform " << t.header.frame_id << " -> " << t.child_frame_id << ": " << e.what());
-      continue;
-    }
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (is_static)
-      statics_[t.child_frame_id] = t;
-    else
-    {
-      const ros::WallTime now = ros::WallTime::now();
-      recent_.emplace_back(now, t);
-      while (!recent_.empty() && (now - recent_.front().first).toSec() > 2.0) recent_.pop_front();
-    }
-  }
+  tf_ = tf ? std::move(tf) : std::make_shared<TfListener>(nh, cache_time_s);
+  waits_ = std::make_shared<TransformWaits>(tf_, nh, timeout_s);
+  waits_->start();
 }
 
 bool TransformGate::checkClock()
@@ -134,74 +333,11 @@ bool TransformGate::checkClock()
     ++resets_;
     callbacks = reset_callbacks_;
   }
-  resetBuffer(from, now);
+  ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << now << " (" << std::fixed
+                        << std::setprecision(3) << (from - now).toSec()
+                        << " s): the tf listener clears its buffer at the next tf message (static transforms kept)");
   for (auto& cb : callbacks) cb();
   return true;
-}
-
-void TransformGate::resetBuffer(const ros::Time& from, const ros::Time& to)
-{
-  if (!buffer_) return;
-  buffer_->clear();
-  std::map<std::string, geometry_msgs::TransformStamped> statics;
-  std::vector<geometry_msgs::TransformStamped> kept, old_line;
-  OldTimeLine window;
-  window.begin(from, to);
-  const ros::Time middle = window.middle();
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    statics = statics_;
-    // The jump is noticed when this process sees the new clock, which may come after the first
-    // transforms of the new time line: keep the recent ones stamped nearer the new time than the old.
-    // The others are the old time line's: clouds of it may still be on their way.
-    for (const auto& entry : recent_) (entry.second.header.stamp <= middle ? kept : old_line).push_back(entry.second);
-    recent_.clear();
-  }
-  auto previous = std::make_shared<tf2::BufferCore>(ros::Duration(cache_time_s_));
-  for (const auto& entry : statics) previous->setTransform(entry.second, "tf (kept static)", true);
-  for (const auto& t : old_line)
-  {
-    try
-    {
-      previous->setTransform(t, "tf (old time line)", false);
-    }
-    catch (const tf2::TransformException&)
-    {
-    }
-  }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    previous_ = previous;
-    old_line_ = window;
-  }
-  for (const auto& entry : statics) buffer_->setTransform(entry.second, "tf (kept static)", true);
-  for (const auto& t : kept)
-  {
-    try
-    {
-      buffer_->setTransform(t, "tf (new time line)", false);
-    }
-    catch (const tf2::TransformException&)
-    {
-    }
-  }
-  ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << to << " (" << std::fixed
-                        << std::setprecision(3) << (from - to).toSec() << " s): tf buffer reset, " << statics.size()
-                        << " static transform(s) kept, " << kept.size() << " transform(s) of the new time line kept, "
-                        << old_line.size() << " of the old one kept apart for 2 s");
-}
-
-std::shared_ptr<tf2::BufferCore> TransformGate::previousFor(const ros::Time& stamp)
-{
-  const ros::Time now = ros::Time::now();
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!previous_) return nullptr;
-  if (!old_line_.open())
-  {
-    previous_.reset();  // the window is over
-    return nullptr;
-  }
-  return old_line_.contains(stamp, now) ? previous_ : nullptr;
 }
 
 void TransformGate::onReset(std::function<void()> callback)
@@ -210,40 +346,16 @@ void TransformGate::onReset(std::function<void()> callback)
   reset_callbacks_.push_back(std::move(callback));
 }
 
-bool TransformGate::lookup(const std::string& target, const std::string& source, const ros::Time& stamp,
-                           Eigen::Isometry3d& out, std::string* why, bool* old_time_line)
+void TransformGate::wait(const std::string& target, const std::string& source, const ros::Time& stamp, Done done)
 {
-  if (!buffer_)
+  if (!waits_)
   {
-    if (why) *why = "TransformGate not initialized";
-    return false;
+    TfLookup r;
+    r.why = "TransformGate not initialized";
+    done(r);
+    return;
   }
-  // A cloud of the old time line still in flight after a jump: the old line's transforms.
-  const std::shared_ptr<tf2::BufferCore> previous = previousFor(stamp);
-  if (old_time_line) *old_time_line = previous != nullptr;
-  const tf2::BufferCore& core = previous ? *previous : *buffer_;
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(timeout_s_);
-  std::string error;
-  while (!core.canTransform(target, source, stamp, &error))
-  {
-    if (ros::WallTime::now() >= deadline || !ros::ok())
-    {
-      if (why) *why = error;
-      return false;
-    }
-    error.clear();
-    ros::WallDuration(0.002).sleep();
-  }
-  try
-  {
-    out = tf2::transformToEigen(core.lookupTransform(target, source, stamp));
-  }
-  catch (const tf2::TransformException& e)
-  {
-    if (why) *why = e.what();
-    return false;
-  }
-  return true;
+  waits_->wait(target, source, stamp, std::move(done));
 }
 
 void TransformGate::drop(const std::string& why)
@@ -275,52 +387,68 @@ void TransformGate::drop(const std::string& why)
   }
 }
 
-CloudMessageConstPtr TransformGate::apply(const CloudMessageConstPtr& msg, const LayoutRequest& layout)
+void TransformGate::apply(const CloudMessageConstPtr& msg, const LayoutRequest& layout, Deliver deliver)
 {
   checkClock();
-  if (!msg) return msg;
+  if (!msg)
+  {
+    deliver(msg);
+    return;
+  }
   std::string source = msg->header.frame_id;
   if (!source.empty() && source[0] == '/') source.erase(0, 1);
-  if (target_frame_.empty() || source == target_frame_)
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++passed_;
-    return msg;
-  }
   AnyCloud in;
-  if (!resolveCloud(*msg, layout, in).empty())
+  // No target, already there, or unreadable (the stage reports it as bad input): passed on as it
+  // is, in its turn (through wait(), so that it does not overtake a frame still waiting).
+  if (target_frame_.empty() || source == target_frame_ || !resolveCloud(*msg, layout, in).empty() || !waits_)
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++passed_;  // unreadable: the stage reports it as bad input
-    return msg;
+    wait(source, source, msg->header.stamp,
+         [this, msg, deliver](const TfLookup&)
+         {
+           {
+             std::lock_guard<std::mutex> lock(mutex_);
+             ++passed_;
+           }
+           deliver(msg);
+         });
+    return;
   }
   std::ostringstream stamp;
   stamp << msg->header.stamp;
   if (source.empty())
   {
-    drop("dropping the cloud stamped " + stamp.str() + ": it has no frame_id, cannot transform it into '" +
-         target_frame_ + "'");
-    return nullptr;
+    wait(source, source, msg->header.stamp,
+         [this, deliver,
+          text = "dropping the cloud stamped " + stamp.str() + ": it has no frame_id, cannot transform it into '" +
+                 target_frame_ + "'"](const TfLookup&)
+         {
+           drop(text);
+           deliver(nullptr);
+         });
+    return;
   }
-  Eigen::Isometry3d transform;
-  std::string why;
-  bool previous = false;  // of the old time line (counted)
-  if (!lookup(target_frame_, source, msg->header.stamp, transform, &why, &previous))
-  {
-    std::ostringstream text;
-    text << "dropping the cloud stamped " << stamp.str() << ": no transform from '" << source << "' to '"
-         << target_frame_ << "' within " << timeout_s_ << " s: " << why;
-    drop(text.str());
-    return nullptr;
-  }
-  auto out = boost::make_shared<CloudMessage>();
-  out->header = msg->header;
-  out->header.frame_id = target_frame_;
-  out->cloud = transformAnyCloud(in, transform);
-  std::lock_guard<std::mutex> lock(mutex_);
-  ++transformed_;
-  if (previous) ++previous_transformed_;
-  return out;
+  wait(target_frame_, source, msg->header.stamp,
+       [this, msg, in, source, deliver, stamp = stamp.str()](const TfLookup& r)
+       {
+         if (!r.ok)
+         {
+           std::ostringstream text;
+           text << "dropping the cloud stamped " << stamp << ": no transform from '" << source << "' to '"
+                << target_frame_ << "' within " << timeout_s_ << " s: " << r.why;
+           drop(text.str());
+           deliver(nullptr);
+           return;
+         }
+         auto out = boost::make_shared<CloudMessage>();
+         out->header = msg->header;
+         out->header.frame_id = target_frame_;
+         out->cloud = transformAnyCloud(in, r.transform);
+         {
+           std::lock_guard<std::mutex> lock(mutex_);
+           ++transformed_;
+         }
+         deliver(out);
+       });
 }
 
 void TransformGate::report(diagnostic_updater::DiagnosticStatusWrapper& stat)
@@ -337,7 +465,6 @@ void TransformGate::report(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("frames passed through", passed_);
   stat.add("frames dropped (no transform)", dropped_);
   stat.add("tf resets (clock jumped back)", resets_);
-  stat.add("frames of the old time line transformed after a jump", previous_transformed_);
   stat.add("last drop", last_drop_);
 }
 

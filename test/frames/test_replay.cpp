@@ -6,6 +6,7 @@
 #include <pcl/common/transforms.h>
 #include <pcl_conversions/pcl_conversions.h>
 #include <ros/master.h>
+#include <ros/network.h>
 #include <ros/ros.h>
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -22,6 +23,7 @@
 #include <tabletop_segmentation/stages.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/transform_listener.h>
+#include <xmlrpcpp/XmlRpcClient.h>
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -185,8 +187,11 @@ public:
                                                             {
                                                               std::lock_guard<std::mutex> lock(mutex_);
                                                               for (const auto& status : msg->status)
+                                                              {
+                                                                stamps_[status.name] = msg->header.stamp;
                                                                 for (const auto& kv : status.values)
                                                                   values_[status.name][kv.key] = kv.value;
+                                                              }
                                                             }
                                                             events().notify();
                                                           });
@@ -205,9 +210,24 @@ public:
     return -1;
   }
 
+  /// The stamp of the last report of the first status whose name contains every part of
+  /// `name_parts` (the reporting node's ros::Time::now() when it published); zero if none.
+  ros::Time stamp(const std::vector<std::string>& name_parts)
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& status : stamps_)
+    {
+      bool all = true;
+      for (const auto& part : name_parts) all = all && status.first.find(part) != std::string::npos;
+      if (all) return status.second;
+    }
+    return ros::Time();
+  }
+
 private:
   std::mutex mutex_;
   std::map<std::string, std::map<std::string, std::string>> values_;
+  std::map<std::string, ros::Time> stamps_;
   ros::Subscriber sub_;
 };
 
@@ -310,6 +330,34 @@ int subscriberCount(const std::string& topic)
   for (int i = 0; i < subscribers.size(); ++i)
     if (std::string(subscribers[i][0]) == topic) return subscribers[i][1].size();
   return 0;
+}
+
+/// True when `node` has a live connection from a publisher of `topic` (the node's own account, its
+/// slave API's getBusInfo): messages published from then on reach it.
+bool inboundConnected(const std::string& node, const std::string& topic)
+{
+  XmlRpc::XmlRpcValue request, response, payload;
+  request[0] = ros::this_node::getName();
+  request[1] = node;
+  if (!ros::master::execute("lookupNode", request, response, payload, false)) return false;
+  std::string host;
+  uint32_t port = 0;
+  if (!ros::network::splitURI(std::string(payload), host, port)) return false;
+  XmlRpc::XmlRpcClient client(host.c_str(), int(port), "/");
+  XmlRpc::XmlRpcValue args, result;
+  args[0] = ros::this_node::getName();
+  if (!client.execute("getBusInfo", args, result) || result.getType() != XmlRpc::XmlRpcValue::TypeArray ||
+      result.size() < 3)
+    return false;
+  // One entry per connection: [id, peer, direction, transport, topic, connected, ...].
+  XmlRpc::XmlRpcValue& info = result[2];
+  for (int i = 0; i < info.size(); ++i)
+  {
+    XmlRpc::XmlRpcValue& c = info[i];
+    if (c.size() < 5 || std::string(c[2]) != "i" || std::string(c[4]) != topic) continue;
+    if (c.size() < 6 || c[5].getType() != XmlRpc::XmlRpcValue::TypeBoolean || bool(c[5])) return true;
+  }
+  return false;
 }
 
 /// The clouds and transforms of a bag, composed here without tf2: the reference for the frames.
@@ -438,7 +486,19 @@ TEST_F(Replay, MovingCameraInBaseFrame)
                  fused_labels.publishers() > 0 && fused_cloud.publishers() > 0;
         },
         60.0));
-    ros::WallDuration(1.0).sleep();
+    // The lazy chain subscribes stage by stage, from its outputs back to the transformer in front: once
+    // the transformer reports its input subscribed, every stage is; the manager's connection to the
+    // bag's publisher (the accumulator's, not lazy) is shared by every subscription in the process.
+    Diagnostics diagnostics;
+    diagnostics.start(nh_);
+    ASSERT_TRUE(waitFor(
+        [&]
+        {
+          return diagnostics.number({"tabletop/transformer: input"}, "subscribed") == 1 &&
+                 inboundConnected("/tabletop/manager", "/camera/depth_registered/points");
+        },
+        60.0))
+        << "the chain did not subscribe to the bag's clouds";
     ASSERT_TRUE(ros::service::waitForService("/player/pause_playback", ros::Duration(30.0)));
     std_srvs::SetBool play;
     play.request.data = false;
@@ -898,8 +958,20 @@ TEST_F(Replay, ViewpointOverTheWire)
       },
       60.0))
       << "the pipelines' outputs did not connect";
-  ASSERT_TRUE(waitFor([] { return subscriberCount("/camera/depth_registered/points") >= 1; }, 30.0));
-  ros::WallDuration(1.0).sleep();  // the lazy chains subscribe stage by stage
+  // Every pipeline subscribed (the chain's transformer, in front of it, subscribes last of the chain;
+  // the composites themselves), the manager connected to the other process's clouds and that
+  // process to the bag's.
+  ASSERT_TRUE(waitFor(
+      [&]
+      {
+        for (const char* input : {"vp_chain/transformer: input", "vp_composite/segmentation: input",
+                                  "no_vp/segmentation: input", "vp_missing/segmentation: input"})
+          if (diagnostics.number({input}, "subscribed") != 1) return false;
+        return inboundConnected("/vp_manager", "/wire_transformer/output") &&
+               inboundConnected("/wire_transformer", "/camera/depth_registered/points");
+      },
+      60.0))
+      << "the pipelines did not subscribe to the clouds";
   ASSERT_TRUE(ros::service::waitForService("/player/pause_playback", ros::Duration(30.0)));
   std_srvs::SetBool play;
   play.request.data = false;
@@ -1024,17 +1096,34 @@ TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
   tables.start(nh, ns + "/table");
   Diagnostics diagnostics;
   diagnostics.start(nh);
-  auto setClock = [&](double t)
+  const std::vector<std::string> status{ns.substr(1) + ": sync"};
+  // Nothing here is ordered by sleeping: the stage's "sync" diagnostics (published every wall second,
+  // stamped with the stage's ros::Time::now()) say which clock the stage has seen and how many
+  // messages reached its synchronizer; each step waits for them.
+  long received = 0;  // messages the test sent to the stage
+  auto stageSaw = [&](double t)
+  {
+    return waitFor(
+        [&] {
+          return diagnostics.stamp(status) == ros::Time(t) &&
+                 diagnostics.number(status, "messages received") >= received;
+        },
+        20.0);
+  };
+  double clock_now = 0.0;
+  auto setClock = [&](double t)  // true once the stage saw it (before the frame comes)
   {
     rosgraph_msgs::Clock c;
     c.clock = ros::Time(t);
     clock.publish(c);
-    ros::WallDuration(0.2).sleep();  // the stage sees the new clock before the frame
+    clock_now = t;
+    return stageSaw(t);
   };
-  setClock(90.0);
   ASSERT_TRUE(waitFor([&] { return cloud_pub.getNumSubscribers() > 0 && plane_pub.getNumSubscribers() > 0; }, 30.0))
       << "the stage did not subscribe";
-  ros::WallDuration(0.5).sleep();
+  ASSERT_TRUE(waitFor([&] { return tables.publishers() > 0 && clock.getNumSubscribers() > 0; }, 30.0))
+      << "the stage's ~table did not connect";
+  ASSERT_TRUE(setClock(90.0)) << "the stage did not see the clock";
   auto height = [](double t) { return 0.5 + 0.01 * std::fmod(t, 50.0); };  // 10 -> 0.6, 100 -> 0.5, 103 -> 0.53
   auto plane = [&](double t)
   {
@@ -1047,6 +1136,7 @@ TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
     m.axis_source = "fixed";
     m.inlier_count = 400;
     plane_pub.publish(m);
+    ++received;
   };
   auto cloud = [&](double t)
   {
@@ -1068,6 +1158,7 @@ TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
     m.header.stamp = ros::Time(t);
     m.header.frame_id = "base_link";
     cloud_pub.publish(m);
+    ++received;
   };
   auto answered = [&](double t)
   {
@@ -1078,26 +1169,26 @@ TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
   // Before the jump: whole frames are answered.
   for (double t : {95.0, 96.0})
   {
-    setClock(t);
+    ASSERT_TRUE(setClock(t)) << "the stage did not see the clock at " << t;
     cloud(t);
-    ros::WallDuration(0.1).sleep();
+    ASSERT_TRUE(stageSaw(t)) << "cloud " << t << " did not reach the synchronizer";
     plane(t);
     ASSERT_TRUE(waitFor([&] { return bool(answered(t)); }, 10.0)) << "frame " << t << " before the jump";
   }
   // Halves of frames: only the plane (5 = the queue size: all stay queued).
   for (double t : {100.0, 101.0, 102.0, 103.0, 104.0})
   {
-    setClock(t);
+    ASSERT_TRUE(setClock(t)) << "the stage did not see the clock at " << t;
     plane(t);
   }
-  ros::WallDuration(0.5).sleep();
+  ASSERT_TRUE(stageSaw(clock_now)) << "the half frames did not reach the synchronizer";
   // The clock jumps back; whole frames again, the cloud first, its plane a little later.
   const std::vector<double> after{10.0, 11.0, 12.0, 13.0, 14.0};
   for (double t : after)
   {
-    setClock(t);
+    ASSERT_TRUE(setClock(t)) << "the stage did not see the clock at " << t;
     cloud(t);
-    ros::WallDuration(0.1).sleep();
+    ASSERT_TRUE(stageSaw(t)) << "cloud " << t << " did not reach the synchronizer";
     plane(t);
   }
   waitFor([&] { return std::all_of(after.begin(), after.end(), [&](double t) { return bool(answered(t)); }); }, 10.0);
@@ -1111,7 +1202,6 @@ TEST(SyncReset, FramesAfterAClockJumpAreSynchronised)
     for (const auto& v : m->convex_hull.points) EXPECT_NEAR(v.z, height(t), 1e-4) << "frame " << t;
   }
   for (const auto& m : tables.get()) EXPECT_LT(m->header.stamp.toSec(), 100.0) << "a half frame was answered";
-  const std::vector<std::string> status{ns.substr(1) + ": sync"};
   EXPECT_TRUE(
       waitFor([&] { return diagnostics.number(status, "synchronizer resets (clock jumped back)") >= 1; }, 10.0));
   EXPECT_EQ(diagnostics.number(status, "synchronizer resets (clock jumped back)"), 1);

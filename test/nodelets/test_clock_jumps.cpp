@@ -7,7 +7,10 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <future>
+#include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -16,6 +19,34 @@
 
 namespace
 {
+
+/// What the tests wait on instead of polling: a condition re-checked on every event (a subscriber
+/// connected, a set delivered), with a timeout.
+struct Events
+{
+  std::mutex mutex;
+  std::condition_variable cv;
+  void notify()
+  {
+    std::lock_guard<std::mutex> lock(mutex);  // (a waiter checks between its test and its wait)
+    cv.notify_all();
+  }
+  template <class Pred>
+  bool waitFor(Pred pred, double seconds)
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    return cv.wait_for(lock, std::chrono::duration<double>(seconds), pred);
+  }
+};
+
+/// A publisher that notifies `events` when a subscriber connects.
+template <class M>
+ros::Publisher advertiseNotifying(ros::NodeHandle& nh, const std::string& topic, Events& events)
+{
+  return nh.advertise<M>(
+      topic, 1000, [&events](const ros::SingleSubscriberPublisher&) { events.notify(); },
+      ros::SubscriberStatusCallback());
+}
 
 TEST(ClockJumps, TransformGateSeesNoJumpUnderContention)
 {
@@ -37,22 +68,26 @@ TEST(ClockJumps, SyncedInputsSeeNoJumpUnderContention)
   ros::NodeHandle nh("~");
   tabletop::SyncedInputs3<M, M, M> sync;
   std::atomic<int> sets{0};
-  // The synchronised callback runs under the inputs' lock: a slow frame keeps the other inputs'
-  // callbacks waiting on it, as a stage's processing does.
+  Events events;
+  // The synchronised callback runs under the inputs' lock: a slow frame (3 ms of work) keeps the
+  // other inputs' callbacks waiting on it, as a stage's processing does.
   sync.start(nh, "a", "b", "c", 1000, false,  // queues deep enough for the whole burst
              [&](const M::ConstPtr&, const M::ConstPtr&, const M::ConstPtr&)
              {
                std::this_thread::sleep_for(std::chrono::milliseconds(3));
                ++sets;
+               events.notify();
              });
   ros::AsyncSpinner spinner(4);
   spinner.start();
-  std::vector<ros::Publisher> pubs = {nh.advertise<M>("a", 1000), nh.advertise<M>("b", 1000),
-                                      nh.advertise<M>("c", 1000)};
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (std::any_of(pubs.begin(), pubs.end(), [](const ros::Publisher& p) { return p.getNumSubscribers() == 0; }) &&
-         std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::vector<ros::Publisher> pubs = {advertiseNotifying<M>(nh, "a", events), advertiseNotifying<M>(nh, "b", events),
+                                      advertiseNotifying<M>(nh, "c", events)};
+  ASSERT_TRUE(events.waitFor(
+      [&] {
+        return std::all_of(pubs.begin(), pubs.end(), [](const ros::Publisher& p) { return p.getNumSubscribers() > 0; });
+      },
+      10.0));
+  // The whole burst at once, faster than the callback: the messages queue up on the four threads.
   const int frames = 300;
   for (int f = 0; f < frames; ++f)
   {
@@ -60,10 +95,8 @@ TEST(ClockJumps, SyncedInputsSeeNoJumpUnderContention)
     m.header.stamp = ros::Time(1000 + f, 0);
     m.header.frame_id = "x";
     for (auto& p : pubs) p.publish(m);
-    std::this_thread::sleep_for(std::chrono::microseconds(500));  // faster than the callback: they queue up
   }
-  while (sets < frames && std::chrono::steady_clock::now() < deadline + std::chrono::seconds(20))
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  events.waitFor([&] { return sets.load() >= frames; }, 30.0);
   spinner.stop();
   EXPECT_EQ(sync.resetCount(), 0u);
   EXPECT_EQ(sets.load(), frames);
@@ -90,10 +123,9 @@ TEST(Diagnostics, SyncedInputsReportDoesNotWaitOnAFrame)
              });
   ros::AsyncSpinner spinner(2);
   spinner.start();
-  ros::Publisher a = nh.advertise<M>("a", 10), b = nh.advertise<M>("b", 10);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while ((a.getNumSubscribers() == 0 || b.getNumSubscribers() == 0) && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  Events events;
+  ros::Publisher a = advertiseNotifying<M>(nh, "a", events), b = advertiseNotifying<M>(nh, "b", events);
+  ASSERT_TRUE(events.waitFor([&] { return a.getNumSubscribers() > 0 && b.getNumSubscribers() > 0; }, 10.0));
   M m;
   m.header.stamp = ros::Time(5, 0);
   a.publish(m);

@@ -90,8 +90,15 @@ private:
 
   void onCloud(const CloudMessageConstPtr& msg)
   {
-    CloudMessageConstPtr view = gate_.apply(msg, layout_);
-    if (!view) return;  // dropped by the gate (warned, counted)
+    gate_.apply(msg, layout_,
+                [this](const CloudMessageConstPtr& view)
+                {
+                  if (view) addView(view);  // else dropped by the gate (warned, counted)
+                });
+  }
+
+  void addView(const CloudMessageConstPtr& view)
+  {
     AnyCloud cloud;
     const std::string why = resolveCloud(*view, layout_, cloud);
     if (!why.empty())

@@ -2,7 +2,8 @@
 //
 // tabletop_segmentation/CloudTransformer: ~input (PointCloud2, any supported layout) -> ~output,
 //   the same cloud in ~target_frame (tf2 at the cloud's stamp, waiting at most ~tf_timeout wall
-//   seconds; frames without a transform are dropped, warned about and counted in diagnostics).
+//   seconds without blocking, in order; frames without a transform are dropped, warned about and
+//   counted in diagnostics).
 //   Lazy (~lazy, default true). Put it in front of the composite or the chain to run the pipeline
 //   in a robot frame (then plane axis_mode fixed, axis = the frame's up).
 #include <diagnostic_updater/diagnostic_updater.h>
@@ -59,6 +60,15 @@ protected:
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
     updater_->setHardwareID("none");
     updater_->add("tf", &gate_, &TransformGate::report);
+    // Whether the (lazy) input is subscribed: what a test waits on before it starts a paused bag.
+    updater_->add("input",
+                  [this](diagnostic_updater::DiagnosticStatusWrapper& stat)
+                  {
+                    boost::mutex::scoped_lock lock(connection_mutex_);
+                    const bool on = connection_status_ == nodelet_topic_tools::SUBSCRIBED;
+                    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, on ? "subscribed" : "not subscribed (lazy)");
+                    stat.add("subscribed", on ? 1 : 0);
+                  });
     diagnostics_timer_ =
         pnh_->createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->force_update(); });
     onInitPostProcess();
@@ -73,8 +83,11 @@ protected:
 private:
   void onCloud(const CloudMessageConstPtr& msg)
   {
-    CloudMessageConstPtr out = gate_.apply(msg, layout_);
-    if (out) pub_.publish(out);
+    gate_.apply(msg, layout_,
+                [this](const CloudMessageConstPtr& out)
+                {
+                  if (out) pub_.publish(out);
+                });
   }
 
   TransformGate gate_;

@@ -38,7 +38,8 @@ protected:
       frames_.init(*nh_, *pnh_, getName());  // throws std::invalid_argument for a bad ~tf_timeout
       use_frames_ = true;
     }
-    viewpoint_.init(*nh_, *pnh_, getName());              // ~viewpoint_frame (unused when empty)
+    // ~viewpoint_frame (unused when empty): the same tf listener as ~target_frame's.
+    viewpoint_.init(*nh_, *pnh_, getName(), frames_.listener());
     steps_ = loadStepListParam(*pnh_);                    // throws InvalidParameter naming the step
     PlanningParams planning = readPlanningParams(*pnh_);  // throws InvalidParameter
     appendDeprecatedSteps(planning);
@@ -148,13 +149,27 @@ private:
 
   void onCloud(const CloudMessageConstPtr& in_msg)
   {
-    // ~target_frame: the cloud is moved into it with tf2 at its stamp (bounded wait), or the
-    // frame is dropped and counted (warning throttled) when there is no transform.
-    const CloudMessageConstPtr moved = use_frames_ ? frames_.apply(in_msg, layout_request_) : in_msg;
-    if (!moved) return;
     // ~viewpoint_frame: normals face that frame's origin (tf2 at the stamp), or the frame is dropped.
-    const CloudMessageConstPtr msg = viewpoint_.apply(moved, layout_request_);
-    if (!msg) return;
+    auto withViewpoint = [this](const CloudMessageConstPtr& moved)
+    {
+      if (moved)
+        viewpoint_.apply(moved, layout_request_,
+                         [this](const CloudMessageConstPtr& msg)
+                         {
+                           if (msg) process(msg);
+                         });
+    };
+    // ~target_frame: the cloud is moved into it with tf2 at its stamp (waiting at most ~tf_timeout,
+    // not blocking, frames kept in order), or the frame is dropped and counted (warning throttled)
+    // when there is no transform.
+    if (use_frames_)
+      frames_.apply(in_msg, layout_request_, withViewpoint);
+    else
+      withViewpoint(in_msg);
+  }
+
+  void process(const CloudMessageConstPtr& msg)
+  {
     FrameTimer timer(stats_);
     publishAddress(*msg, true);
     AnyCloud in;

@@ -37,8 +37,15 @@ private:
   void onCloud(const CloudMessageConstPtr& in_msg)
   {
     // ~viewpoint_frame: the viewpoint from tf2, or the frame is dropped (warned, counted).
-    const CloudMessageConstPtr msg = viewpoint_.apply(in_msg, layout_request_);
-    if (!msg) return;
+    viewpoint_.apply(in_msg, layout_request_,
+                     [this, in_msg](const CloudMessageConstPtr& msg)
+                     {
+                       if (msg) process(in_msg, msg);
+                     });
+  }
+
+  void process(const CloudMessageConstPtr& in_msg, const CloudMessageConstPtr& msg)
+  {
     FrameTimer timer(stats_);
     traceMark("normals", msg->header);
     publishAddress(*msg, true);

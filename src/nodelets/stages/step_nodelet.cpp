@@ -65,6 +65,7 @@ public:
   {
     // The queue's thread ends (after the frame in hand) before the publishers and the service it
     // uses go; then the service's requests, before the members they use.
+    viewpoint_.stop();  // a frame waiting for its viewpoint transform gets no answer: the thread ends
     queue_.stop();
     segment_.stop();
     out_.on_result = nullptr;
@@ -270,8 +271,9 @@ private:
     {
       // ~viewpoint_frame: normals face that frame's origin (tf2 at the stamp), or the frame is
       // dropped (warned, counted in the "viewpoint" diagnostics).
+      // The queue's thread takes its frames one at a time: it waits for the answer here.
       const CloudMessageConstPtr moved =
-          viewpoint_.apply(makeCloudMessage<PointT>(header, toBoost(frame.points)), layout_request_);
+          viewpoint_.applyAndWait(makeCloudMessage<PointT>(header, toBoost(frame.points)), layout_request_);
       if (!moved) return;
       const auto* typed = std::get_if<CloudConstPtr<PointT>>(&moved->cloud);
       if (typed && *typed) frame.points = toStd(*typed);
