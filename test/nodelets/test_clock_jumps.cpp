@@ -4,6 +4,7 @@
 #include <geometry_msgs/PointStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
+#include <tf2_msgs/TFMessage.h>
 
 #include <atomic>
 #include <chrono>
@@ -142,6 +143,92 @@ TEST(Diagnostics, SyncedInputsReportDoesNotWaitOnAFrame)
   release.set_value();
   EXPECT_TRUE(answered) << "the diagnostics task waited on the frame";
   EXPECT_GE(report.get(), 4u);
+  spinner.stop();
+}
+
+// The gate's wait: frames are answered in the order they came whatever order their transforms come
+// in, each one exactly once, with the cloud in the target frame or null (dropped and counted) when no
+// transform came within ~tf_timeout.
+TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
+{
+  ros::NodeHandle nh("~gate");
+  ros::AsyncSpinner spinner(2);  // the gate's timers and answers run on this node handle's queue
+  spinner.start();
+  Events events;
+  ros::Publisher tf_pub = advertiseNotifying<tf2_msgs::TFMessage>(nh, "/tf", events);
+  tabletop::TransformGate gate;
+  gate.init(nh, "test_gate", "base", 0.5);
+  ASSERT_TRUE(events.waitFor([&] { return tf_pub.getNumSubscribers() > 0; }, 10.0)) << "the gate's listener";
+
+  const ros::Time t0 = ros::Time::now();
+  auto stamp = [&](int i) { return t0 + ros::Duration(0.1 * i); };
+  auto publishTf = [&](int i)
+  {
+    tf2_msgs::TFMessage m;
+    geometry_msgs::TransformStamped t;
+    t.header.stamp = stamp(i);
+    t.header.frame_id = "base";
+    t.child_frame_id = "cam";
+    t.transform.translation.x = 1.0 + i;  // a different transform per frame: which one was used shows
+    t.transform.rotation.w = 1.0;
+    m.transforms.push_back(t);
+    tf_pub.publish(m);
+  };
+  std::mutex mutex;
+  std::vector<std::pair<ros::Time, tabletop::CloudMessageConstPtr>> answers;
+  auto give = [&](int i, const std::string& frame)
+  {
+    auto cloud = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    cloud->push_back(pcl::PointXYZ(0.f, 0.f, 0.f));
+    std_msgs::Header header;
+    header.stamp = stamp(i);
+    header.frame_id = frame;
+    gate.apply(tabletop::makeCloudMessage<pcl::PointXYZ>(header, tabletop::CloudConstPtr<pcl::PointXYZ>(cloud)),
+               tabletop::LayoutRequest(),
+               [&, s = stamp(i)](const tabletop::CloudMessageConstPtr& out)
+               {
+                 {
+                   std::lock_guard<std::mutex> lock(mutex);
+                   answers.emplace_back(s, out);
+                 }
+                 events.notify();
+               });
+  };
+  // Frames 0..2 wait; 2's transform comes before 0's; 1 is in a frame tf never hears of; 3's
+  // transform comes before the frame; 4's never comes.
+  give(0, "cam");
+  give(1, "nowhere");
+  give(2, "cam");
+  publishTf(2);
+  publishTf(0);
+  publishTf(3);
+  give(3, "cam");
+  give(4, "cam");
+  const bool all = events.waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        return answers.size() >= 5;
+      },
+      20.0);
+  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_TRUE(all) << answers.size() << " answers";
+  ASSERT_EQ(answers.size(), 5u);
+  const std::vector<bool> transformed{true, false, true, true, false};
+  for (int i = 0; i < 5; ++i)
+  {
+    SCOPED_TRACE("frame " + std::to_string(i));
+    EXPECT_EQ(answers[std::size_t(i)].first, stamp(i)) << "answered out of order";
+    const auto& out = answers[std::size_t(i)].second;
+    ASSERT_EQ(bool(out), transformed[std::size_t(i)]);
+    if (!out) continue;
+    EXPECT_EQ(out->header.frame_id, "base");
+    const auto* cloud = std::get_if<tabletop::CloudConstPtr<pcl::PointXYZ>>(&out->cloud);
+    ASSERT_TRUE(cloud && *cloud && (*cloud)->size() == 1u);
+    EXPECT_FLOAT_EQ((**cloud)[0].x, float(1.0 + i)) << "another frame's transform";
+  }
+  EXPECT_EQ(gate.transformedCount(), 3u);
+  EXPECT_EQ(gate.droppedCount(), 2u);
   spinner.stop();
 }
 
