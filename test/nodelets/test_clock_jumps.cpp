@@ -4,10 +4,14 @@
 #include <geometry_msgs/PointStamped.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
+#include <tf2_msgs/TFMessage.h>
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <future>
+#include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -16,6 +20,34 @@
 
 namespace
 {
+
+/// What the tests wait on instead of polling: a condition re-checked on every event (a subscriber
+/// connected, a set delivered), with a timeout.
+struct Events
+{
+  std::mutex mutex;
+  std::condition_variable cv;
+  void notify()
+  {
+    std::lock_guard<std::mutex> lock(mutex);  // (a waiter checks between its test and its wait)
+    cv.notify_all();
+  }
+  template <class Pred>
+  bool waitFor(Pred pred, double seconds)
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    return cv.wait_for(lock, std::chrono::duration<double>(seconds), pred);
+  }
+};
+
+/// A publisher that notifies `events` when a subscriber connects.
+template <class M>
+ros::Publisher advertiseNotifying(ros::NodeHandle& nh, const std::string& topic, Events& events)
+{
+  return nh.advertise<M>(
+      topic, 1000, [&events](const ros::SingleSubscriberPublisher&) { events.notify(); },
+      ros::SubscriberStatusCallback());
+}
 
 TEST(ClockJumps, TransformGateSeesNoJumpUnderContention)
 {
@@ -37,22 +69,26 @@ TEST(ClockJumps, SyncedInputsSeeNoJumpUnderContention)
   ros::NodeHandle nh("~");
   tabletop::SyncedInputs3<M, M, M> sync;
   std::atomic<int> sets{0};
-  // The synchronised callback runs under the inputs' lock: a slow frame keeps the other inputs'
-  // callbacks waiting on it, as a stage's processing does.
+  Events events;
+  // The synchronised callback runs under the inputs' lock: a slow frame (3 ms of work) keeps the
+  // other inputs' callbacks waiting on it, as a stage's processing does.
   sync.start(nh, "a", "b", "c", 1000, false,  // queues deep enough for the whole burst
              [&](const M::ConstPtr&, const M::ConstPtr&, const M::ConstPtr&)
              {
                std::this_thread::sleep_for(std::chrono::milliseconds(3));
                ++sets;
+               events.notify();
              });
   ros::AsyncSpinner spinner(4);
   spinner.start();
-  std::vector<ros::Publisher> pubs = {nh.advertise<M>("a", 1000), nh.advertise<M>("b", 1000),
-                                      nh.advertise<M>("c", 1000)};
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (std::any_of(pubs.begin(), pubs.end(), [](const ros::Publisher& p) { return p.getNumSubscribers() == 0; }) &&
-         std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  std::vector<ros::Publisher> pubs = {advertiseNotifying<M>(nh, "a", events), advertiseNotifying<M>(nh, "b", events),
+                                      advertiseNotifying<M>(nh, "c", events)};
+  ASSERT_TRUE(events.waitFor(
+      [&] {
+        return std::all_of(pubs.begin(), pubs.end(), [](const ros::Publisher& p) { return p.getNumSubscribers() > 0; });
+      },
+      10.0));
+  // The whole burst at once, faster than the callback: the messages queue up on the four threads.
   const int frames = 300;
   for (int f = 0; f < frames; ++f)
   {
@@ -60,10 +96,8 @@ TEST(ClockJumps, SyncedInputsSeeNoJumpUnderContention)
     m.header.stamp = ros::Time(1000 + f, 0);
     m.header.frame_id = "x";
     for (auto& p : pubs) p.publish(m);
-    std::this_thread::sleep_for(std::chrono::microseconds(500));  // faster than the callback: they queue up
   }
-  while (sets < frames && std::chrono::steady_clock::now() < deadline + std::chrono::seconds(20))
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  events.waitFor([&] { return sets.load() >= frames; }, 30.0);
   spinner.stop();
   EXPECT_EQ(sync.resetCount(), 0u);
   EXPECT_EQ(sets.load(), frames);
@@ -90,10 +124,9 @@ TEST(Diagnostics, SyncedInputsReportDoesNotWaitOnAFrame)
              });
   ros::AsyncSpinner spinner(2);
   spinner.start();
-  ros::Publisher a = nh.advertise<M>("a", 10), b = nh.advertise<M>("b", 10);
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while ((a.getNumSubscribers() == 0 || b.getNumSubscribers() == 0) && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  Events events;
+  ros::Publisher a = advertiseNotifying<M>(nh, "a", events), b = advertiseNotifying<M>(nh, "b", events);
+  ASSERT_TRUE(events.waitFor([&] { return a.getNumSubscribers() > 0 && b.getNumSubscribers() > 0; }, 10.0));
   M m;
   m.header.stamp = ros::Time(5, 0);
   a.publish(m);
@@ -110,6 +143,92 @@ TEST(Diagnostics, SyncedInputsReportDoesNotWaitOnAFrame)
   release.set_value();
   EXPECT_TRUE(answered) << "the diagnostics task waited on the frame";
   EXPECT_GE(report.get(), 4u);
+  spinner.stop();
+}
+
+// The gate's wait: frames are answered in the order they came whatever order their transforms come
+// in, each one exactly once, with the cloud in the target frame or null (dropped and counted) when no
+// transform came within ~tf_timeout.
+TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
+{
+  ros::NodeHandle nh("~gate");
+  ros::AsyncSpinner spinner(2);  // the gate's timers and answers run on this node handle's queue
+  spinner.start();
+  Events events;
+  ros::Publisher tf_pub = advertiseNotifying<tf2_msgs::TFMessage>(nh, "/tf", events);
+  tabletop::TransformGate gate;
+  gate.init(nh, "test_gate", "base", 0.5);
+  ASSERT_TRUE(events.waitFor([&] { return tf_pub.getNumSubscribers() > 0; }, 10.0)) << "the gate's listener";
+
+  const ros::Time t0 = ros::Time::now();
+  auto stamp = [&](int i) { return t0 + ros::Duration(0.1 * i); };
+  auto publishTf = [&](int i)
+  {
+    tf2_msgs::TFMessage m;
+    geometry_msgs::TransformStamped t;
+    t.header.stamp = stamp(i);
+    t.header.frame_id = "base";
+    t.child_frame_id = "cam";
+    t.transform.translation.x = 1.0 + i;  // a different transform per frame: which one was used shows
+    t.transform.rotation.w = 1.0;
+    m.transforms.push_back(t);
+    tf_pub.publish(m);
+  };
+  std::mutex mutex;
+  std::vector<std::pair<ros::Time, tabletop::CloudMessageConstPtr>> answers;
+  auto give = [&](int i, const std::string& frame)
+  {
+    auto cloud = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    cloud->push_back(pcl::PointXYZ(0.f, 0.f, 0.f));
+    std_msgs::Header header;
+    header.stamp = stamp(i);
+    header.frame_id = frame;
+    gate.apply(tabletop::makeCloudMessage<pcl::PointXYZ>(header, tabletop::CloudConstPtr<pcl::PointXYZ>(cloud)),
+               tabletop::LayoutRequest(),
+               [&, s = stamp(i)](const tabletop::CloudMessageConstPtr& out)
+               {
+                 {
+                   std::lock_guard<std::mutex> lock(mutex);
+                   answers.emplace_back(s, out);
+                 }
+                 events.notify();
+               });
+  };
+  // Frames 0..2 wait; 2's transform comes before 0's; 1 is in a frame tf never hears of; 3's
+  // transform comes before the frame; 4's never comes.
+  give(0, "cam");
+  give(1, "nowhere");
+  give(2, "cam");
+  publishTf(2);
+  publishTf(0);
+  publishTf(3);
+  give(3, "cam");
+  give(4, "cam");
+  const bool all = events.waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        return answers.size() >= 5;
+      },
+      20.0);
+  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_TRUE(all) << answers.size() << " answers";
+  ASSERT_EQ(answers.size(), 5u);
+  const std::vector<bool> transformed{true, false, true, true, false};
+  for (int i = 0; i < 5; ++i)
+  {
+    SCOPED_TRACE("frame " + std::to_string(i));
+    EXPECT_EQ(answers[std::size_t(i)].first, stamp(i)) << "answered out of order";
+    const auto& out = answers[std::size_t(i)].second;
+    ASSERT_EQ(bool(out), transformed[std::size_t(i)]);
+    if (!out) continue;
+    EXPECT_EQ(out->header.frame_id, "base");
+    const auto* cloud = std::get_if<tabletop::CloudConstPtr<pcl::PointXYZ>>(&out->cloud);
+    ASSERT_TRUE(cloud && *cloud && (*cloud)->size() == 1u);
+    EXPECT_FLOAT_EQ((**cloud)[0].x, float(1.0 + i)) << "another frame's transform";
+  }
+  EXPECT_EQ(gate.transformedCount(), 3u);
+  EXPECT_EQ(gate.droppedCount(), 2u);
   spinner.stop();
 }
 
