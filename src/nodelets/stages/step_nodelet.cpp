@@ -22,40 +22,16 @@
 #include "nodelets/frame_queue.h"
 #include "nodelets/segment_service.h"
 #include "nodelets/stage_nodelet.h"
+#include "nodelets/stages/step_extra_outputs.h"
 #include "nodelets/step_params_ros.h"
 #include "nodelets/transform_gate.h"
 
 namespace tabletop
 {
 
-namespace
-{
-
-/// A std::shared_ptr as the boost::shared_ptr a CloudMessage holds, sharing ownership (no copy).
-template <typename T>
-boost::shared_ptr<const T> toBoost(const std::shared_ptr<const T>& p)
-{
-  return p ? boost::shared_ptr<const T>(p.get(), [p](const T*) {}) : boost::shared_ptr<const T>();
-}
-
-template <typename T>
-std::shared_ptr<const T> toStd(const boost::shared_ptr<const T>& p)
-{
-  return p ? std::shared_ptr<const T>(p.get(), [p](const T*) {}) : std::shared_ptr<const T>();
-}
-
-template <typename PointT>
-constexpr PointLayout layoutOf()
-{
-  if constexpr (std::is_same_v<PointT, pcl::PointXYZRGB>)
-    return PointLayout::XYZRGB;
-  else if constexpr (std::is_same_v<PointT, pcl::PointXYZI>)
-    return PointLayout::XYZI;
-  else
-    return PointLayout::XYZ;
-}
-
-}  // namespace
+using step_detail::layoutOf;
+using step_detail::toBoost;
+using step_detail::toStd;
 
 /// \brief One step of a list as a nodelet: the stage base around tabletop::runStep().
 class StepNodelet : public StageNodelet
@@ -101,16 +77,16 @@ protected:
     output_pub_ = advertiseOutput<CloudMessage>("output");
     if (type_ == StepType::Plane)
     {
-      inliers_pub_ = advertiseOutput<pcl_msgs::PointIndices>("inliers");
-      model_pub_ = advertiseOutput<pcl_msgs::ModelCoefficients>("model");
-      table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
+      extras_.inliers_pub = advertiseOutput<pcl_msgs::PointIndices>("inliers");
+      extras_.model_pub = advertiseOutput<pcl_msgs::ModelCoefficients>("model");
+      extras_.table_pub = advertiseOutput<tabletop_segmentation::Table>("table");
     }
     if (type_ == StepType::Hull)
     {
-      polygon_pub_ = advertiseOutput<geometry_msgs::PolygonStamped>("polygon");
-      table_pub_ = advertiseOutput<tabletop_segmentation::Table>("table");
+      extras_.polygon_pub = advertiseOutput<geometry_msgs::PolygonStamped>("polygon");
+      extras_.table_pub = advertiseOutput<tabletop_segmentation::Table>("table");
     }
-    if (type_ == StepType::Prism) indices_pub_ = advertiseOutput<pcl_msgs::PointIndices>("indices");
+    if (type_ == StepType::Prism) extras_.indices_pub = advertiseOutput<pcl_msgs::PointIndices>("indices");
     if (final_)
     {
       out_ = advertiseFinalOutputs();                       // with a publisher queue (stage_nodelet.h)
@@ -271,7 +247,7 @@ private:
     const bool was_stopped = frame.stopped;
     runStep(step, frame);
     if (frame.stopped && !was_stopped) warnFrame(name_ + ": " + frame.status);
-    publishExtras(frame, header);
+    extras_.publish(type_, frame, header);
     if (final_)
     {
       finishFrame(frame);
@@ -343,41 +319,6 @@ private:
       pick(f.points);
   }
 
-  template <typename PointT>
-  void publishExtras(const Frame<PointT>& f, const std_msgs::Header& header)
-  {
-    if (type_ == StepType::Plane)
-    {
-      const TablePlane plane = f.plane ? *f.plane : TablePlane();
-      if (inliers_pub_.getNumSubscribers() > 0)
-      {
-        auto indices = boost::make_shared<pcl_msgs::PointIndices>();
-        indices->header = header;
-        indices->indices.assign(plane.inliers.begin(), plane.inliers.end());
-        inliers_pub_.publish(indices);
-      }
-      auto model = boost::make_shared<pcl_msgs::ModelCoefficients>();
-      model->header = header;
-      if (plane.found) model->values.assign(plane.coefficients.data(), plane.coefficients.data() + 4);
-      model_pub_.publish(model);
-      table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, plane, TableHull())));
-    }
-    else if (type_ == StepType::Hull)
-    {
-      const TablePlane plane = f.plane ? *f.plane : TablePlane();
-      const TableHull hull = f.hull ? *f.hull : TableHull();
-      polygon_pub_.publish(toPolygonMessage(header, hull));
-      table_pub_.publish(boost::make_shared<tabletop_segmentation::Table>(toTableMessage(header, plane, hull)));
-    }
-    else if (type_ == StepType::Prism)
-    {
-      auto indices = boost::make_shared<pcl_msgs::PointIndices>();
-      indices->header = header;
-      if (f.selection) indices->indices.assign(f.selection->begin(), f.selection->end());
-      indices_pub_.publish(indices);
-    }
-  }
-
   /// A frame that could not start (unusable input): every later step passes it on, the last one
   /// answers it with an empty result saying why.
   void publishStopped(const std_msgs::Header& header, const std::string& status)
@@ -385,7 +326,7 @@ private:
     Frame<pcl::PointXYZ> frame = Frame<pcl::PointXYZ>::begin(std::make_shared<const pcl::PointCloud<pcl::PointXYZ>>());
     frame.stopped = true;
     frame.status = status;
-    publishExtras(frame, header);
+    extras_.publish(type_, frame, header);
     if (final_) out_.publishEmpty(header, status);
     auto out = boost::make_shared<CloudMessage>();
     out->header = header;
@@ -444,7 +385,8 @@ private:
   FrameQueue<CloudMessageConstPtr> queue_;
   std::mutex warn_mutex_;
   ros::WallTime last_drop_warning_;
-  ros::Publisher frame_pub_, output_pub_, inliers_pub_, model_pub_, table_pub_, polygon_pub_, indices_pub_;
+  ros::Publisher frame_pub_, output_pub_;
+  StepExtraOutputs extras_;
   FinalOutputs out_;
 };
 
