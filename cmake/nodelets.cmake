@@ -155,20 +155,29 @@ endif()
 # and random / extreme reconfigures of every server while frames flow (fuzz_params.test).
 if(TARGET tabletop_scene)
   add_library(tabletop_message_fuzzer STATIC test/fuzz/cloud_mutator.cpp test/fuzz/message_fuzzer.cpp test/fuzz/param_fuzzer.cpp)
-  target_include_directories(tabletop_message_fuzzer PUBLIC include ${catkin_INCLUDE_DIRS})
+  # ROS's include paths are the users' own (each adds them PRIVATE), not this library's interface.
+  target_include_directories(tabletop_message_fuzzer PUBLIC include PRIVATE ${catkin_INCLUDE_DIRS})
   target_link_libraries(tabletop_message_fuzzer PUBLIC tabletop_scene ${catkin_LIBRARIES} ${PCL_LIBRARIES})
   add_dependencies(tabletop_message_fuzzer ${PROJECT_NAME}_generate_messages_cpp)
+  # The long message fuzz run, installed with its launch files (as tabletop_fuzz_files is) so that
+  # a lab can fuzz the package it deployed: roslaunch tabletop_segmentation fuzz_messages.launch.
   add_executable(tabletop_fuzz_messages test/fuzz/fuzz_messages_main.cpp)
+  target_include_directories(tabletop_fuzz_messages PRIVATE ${catkin_INCLUDE_DIRS})
   target_link_libraries(tabletop_fuzz_messages tabletop_message_fuzzer)
   set_target_properties(tabletop_fuzz_messages PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  install(TARGETS tabletop_fuzz_messages RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  install(FILES test/fuzz/fuzz_messages.launch test/fuzz/pipelines.launch
+    DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}/test/fuzz)
   if(CATKIN_ENABLE_TESTING)
     # The mutator alone (no master): stamps at ros::Time's edges, a seeded stream without an exception.
     catkin_add_gtest(test_cloud_mutator test/fuzz/test_cloud_mutator.cpp)
     if(TARGET test_cloud_mutator)
+      target_include_directories(test_cloud_mutator PRIVATE ${catkin_INCLUDE_DIRS})
       target_link_libraries(test_cloud_mutator tabletop_message_fuzzer gtest_main)
     endif()
     add_rostest_gtest(test_fuzz_messages test/fuzz/fuzz_messages.test test/fuzz/test_fuzz_messages.cpp)
     if(TARGET test_fuzz_messages)
+      target_include_directories(test_fuzz_messages PRIVATE ${catkin_INCLUDE_DIRS})
       target_link_libraries(test_fuzz_messages tabletop_message_fuzzer)
       add_dependencies(test_fuzz_messages tabletop_nodelets tabletop_nodes)
       set_target_properties(test_fuzz_messages PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})

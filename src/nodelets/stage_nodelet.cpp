@@ -131,15 +131,7 @@ void StageNodelet::onInit()
   updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
   updater_->setHardwareID("none");
   updater_->add("frames", &stats_, &FrameStats::report);
-  // Whether the (lazy) input is subscribed: what a test waits on before it starts a paused bag.
-  updater_->add("input",
-                [this](diagnostic_updater::DiagnosticStatusWrapper& stat)
-                {
-                  boost::mutex::scoped_lock lock(connection_mutex_);
-                  const bool on = connection_status_ == nodelet_topic_tools::SUBSCRIBED;
-                  stat.summary(diagnostic_msgs::DiagnosticStatus::OK, on ? "subscribed" : "not subscribed (lazy)");
-                  stat.add("subscribed", on ? 1 : 0);
-                });
+  addInputDiagnostics(*updater_);
   addDiagnostics(*updater_);
   // Wall time: under use_sim_time the counts must still be reported when a bag pauses or ends.
   diagnostics_timer_ = pnh_->createWallTimer(ros::WallDuration(1.0), &StageNodelet::updateDiagnostics, this);

@@ -36,6 +36,7 @@
 
 #include "nodelets/cloud_subscriber.h"
 #include "nodelets/final_outputs.h"
+#include "nodelets/lazy_input.h"
 #include "nodelets/params_ros.h"
 #include "nodelets/pointcloud2_decoder.h"
 #include "nodelets/synced_inputs.h"
@@ -65,7 +66,7 @@ private:
 };
 
 /// \brief Base class of every tabletop nodelet (see the file comment).
-class StageNodelet : public nodelet_topic_tools::NodeletLazy
+class StageNodelet : public LazyInputNodelet
 {
 public:
   ~StageNodelet() override;

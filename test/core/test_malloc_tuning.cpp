@@ -1,11 +1,13 @@
 // giveBackRetainedMemory() (src/common/malloc_tuning.h): with the large buffers kept mapped,
 // what a frame far larger than the stream's freed stays resident until it is given back; the
 // give-back returns it, does nothing when little is retained, and nothing unless
-// keepLargeBuffersMapped() is in effect.
+// keepLargeBuffersMapped() is in effect; and it returns what a manager's worker threads freed as
+// well as what the main thread freed.
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cstring>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -79,4 +81,39 @@ TEST(MallocTuning, GivesBackWhatALargeFrameLeftResident)
   // Nothing more to give back.
   nextCheck();
   EXPECT_FALSE(tabletop::giveBackRetainedMemory());
+}
+
+// A manager's frames are freed by its worker threads, in the thread arenas they allocate from: what
+// they freed is given back as well, the free tops of those arenas included.
+TEST(MallocTuning, GivesBackWhatWorkerThreadsLeftResident)
+{
+  tabletop::keepLargeBuffersMapped();
+  // The previous test gave back: the next give-back comes an interval later.
+  std::this_thread::sleep_for(std::chrono::duration<double>(tabletop::kGiveBackIntervalS + 0.3));
+  static constexpr int kThreads = 4, kMb = 30, kLastMb = 30;
+  const long start_kb = tabletop::detail::residentKb();
+  ASSERT_GT(start_kb, 0);
+  std::vector<std::unique_ptr<LargeFrame>> frames(kThreads);
+  std::vector<std::thread> workers;
+  for (int i = 0; i < kThreads; ++i)
+    workers.emplace_back(
+        [&frames, i]
+        {
+          frames[i] = std::make_unique<LargeFrame>(kMb);
+          // The frame's last buffer has nothing after it: freed, it becomes the free top of the
+          // heap it came from.
+          char* last = static_cast<char*>(std::malloc(kLastMb << 20));
+          std::memset(last, 1, kLastMb << 20);
+          std::free(last);
+          frames[i]->freeBuffers();  // the small blocks stay, as a frame's results do
+        });
+  for (std::thread& w : workers) w.join();
+  const long before_kb = tabletop::detail::residentKb();
+  ASSERT_GT(before_kb, start_kb + kMb * 1024) << "the freed buffers are resident";
+  nextCheck();
+  EXPECT_TRUE(tabletop::giveBackRetainedMemory());
+  const long after_kb = tabletop::detail::residentKb();
+  // All but a few MB (pages shared with the small blocks, the threads' caches).
+  EXPECT_LT(after_kb, start_kb + 16 * 1024)
+      << start_kb << " kB at the start, " << before_kb << " kB before the give-back, " << after_kb << " kB after";
 }

@@ -23,6 +23,7 @@
 #include <string>
 
 #include "nodelets/cloud_subscriber.h"
+#include "nodelets/lazy_input.h"
 #include "nodelets/pointcloud2_decoder.h"
 #include "nodelets/transform_gate.h"
 
@@ -30,7 +31,7 @@ namespace tabletop
 {
 
 /// \brief ~input -> ~output in ~target_frame (see the file comment).
-class CloudTransformerNodelet : public nodelet_topic_tools::NodeletLazy
+class CloudTransformerNodelet : public LazyInputNodelet
 {
 public:
   ~CloudTransformerNodelet() override
@@ -60,15 +61,7 @@ protected:
     updater_ = std::make_unique<diagnostic_updater::Updater>(*nh_, *pnh_, getName());
     updater_->setHardwareID("none");
     updater_->add("tf", &gate_, &TransformGate::report);
-    // Whether the (lazy) input is subscribed: what a test waits on before it starts a paused bag.
-    updater_->add("input",
-                  [this](diagnostic_updater::DiagnosticStatusWrapper& stat)
-                  {
-                    boost::mutex::scoped_lock lock(connection_mutex_);
-                    const bool on = connection_status_ == nodelet_topic_tools::SUBSCRIBED;
-                    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, on ? "subscribed" : "not subscribed (lazy)");
-                    stat.add("subscribed", on ? 1 : 0);
-                  });
+    addInputDiagnostics(*updater_);
     diagnostics_timer_ =
         pnh_->createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { updater_->force_update(); });
     onInitPostProcess();
