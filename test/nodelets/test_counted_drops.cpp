@@ -115,7 +115,17 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
   normal.header.frame_id = slow.header.frame_id = "camera_rgb_optical_frame";
 
   Observer obs(nh, prefix);
-  ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>("/drops/points", 200);
+  // Waits on the publisher's connection events, not by polling.
+  std::mutex connect_mutex;
+  std::condition_variable connected;
+  ros::Publisher pub = nh.advertise<sensor_msgs::PointCloud2>(
+      "/drops/points", 200,
+      [&](const ros::SingleSubscriberPublisher&)
+      {
+        std::lock_guard<std::mutex> lock(connect_mutex);
+        connected.notify_all();
+      },
+      ros::SubscriberStatusCallback());
   ros::Publisher clock = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
   const ros::Time origin(1700000000, 0);
   auto tick = [&](const ros::Time& t)
@@ -126,7 +136,10 @@ TEST(CountedDrops, EveryFrameAnsweredOrCounted)
     clock.publish(c);
   };
   tick(origin);
-  for (int i = 0; i < 600 && pub.getNumSubscribers() == 0; ++i) ros::WallDuration(0.05).sleep();
+  {
+    std::unique_lock<std::mutex> lock(connect_mutex);
+    connected.wait_for(lock, std::chrono::seconds(30), [&] { return pub.getNumSubscribers() > 0; });
+  }
   ASSERT_GT(pub.getNumSubscribers(), 0u);
 
   // The busy threads: one per core (at least two), spinning until the steps are idle again.
