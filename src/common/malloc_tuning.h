@@ -35,8 +35,9 @@ struct RetainedMemory
   std::atomic<int64_t> last_check_ns{0};  ///< steady clock (ns since boot)
   std::mutex mutex;
   long outside_heap_kb = -1;  ///< resident set not in the heaps (code, stacks): the least measured
-  double interval_s = 0.0;    ///< between give-backs: longer while they give back little
+  long stuck_kb = 0;          ///< free but resident after the last give-back (pages shared with blocks in use)
   std::chrono::steady_clock::time_point last_trim{};
+  std::atomic<uint64_t> give_backs{0};  ///< malloc_trim calls made by giveBackRetainedMemory()
 };
 
 inline RetainedMemory& retainedMemory()
@@ -76,24 +77,30 @@ inline void keepLargeBuffersMapped()
 /// far below what one 1280x960 frame leaves behind.
 constexpr long kRetainedBudgetKb = 96 * 1024;
 /// At most one give-back per this many seconds, so a stream whose every frame is that large pays
-/// the trim and the page faults after it once per interval, not once per frame; doubled (up to
-/// kGiveBackMaxIntervalS) after a give-back that returned less than half the budget (what is left
-/// is then resident for another reason: arena tops, stacks), so a trim that cannot help is rare.
+/// the trim and the page faults after it once per interval, not once per frame.
 constexpr double kGiveBackIntervalS = 5.0;
-constexpr double kGiveBackMaxIntervalS = 80.0;
 
 /**
  * \brief Where a frame starts: once keepLargeBuffersMapped() is in effect, gives the free pages
  * of the heaps back to the kernel (malloc_trim) when more than kRetainedBudgetKb of the resident
- * set is neither in use by malloc's callers nor outside the heaps. Returns whether it trimmed.
+ * set is neither in use by malloc's callers, nor outside the heaps, nor free memory that the last
+ * give-back could not return. Returns whether it trimmed.
  *
  * With the trim threshold raised, nothing freed is ever returned: a rare frame far larger than
  * the stream's (a 1280x960 cloud in a 640x480 stream) leaves its buffers' pages resident, and
  * the heaps' fragments left by mixed frame sizes add up, so the resident set of a manager that
  * sees such frames grows in steps towards the thresholds (hundreds of MB) while the memory in use
  * stays small. Giving back the free pages after such a frame keeps the resident set bounded; the
- * next frame faults its own buffers in again once. Cheap when nothing is to be done (a clock read,
- * at most ten /proc reads a second); callers on several threads: one checks, the others go on.
+ * next frame faults its own buffers in again once.
+ *
+ * Not all free memory can be given back: a page that also holds a block in use stays resident
+ * (small blocks left between a large frame's buffers). What a give-back left resident is measured
+ * after it and not counted against the budget until the next give-back measures again, so such
+ * pages neither cause a trim every interval nor delay the give-back of a later large frame's
+ * buffers (backing off after trims that returned little would keep those resident for as long
+ * as the back-off, and over a long mixed stream the resident set would creep up). Cheap when
+ * nothing is to be done (a clock read, at most ten /proc reads a second); callers on several
+ * threads: one checks, the others go on.
  */
 inline bool giveBackRetainedMemory()
 {
@@ -117,18 +124,39 @@ inline bool giveBackRetainedMemory()
   if (kb < 0) return false;
   const long used_kb = in_use_kb();
   if (r.outside_heap_kb < 0) r.outside_heap_kb = kb - used_kb;
-  if (kb - used_kb - r.outside_heap_kb <= kRetainedBudgetKb) return false;
+  if (kb - used_kb - r.outside_heap_kb - r.stuck_kb <= kRetainedBudgetKb) return false;
   if (r.last_trim != std::chrono::steady_clock::time_point{} &&
-      std::chrono::duration<double>(now - r.last_trim).count() < r.interval_s)
+      std::chrono::duration<double>(now - r.last_trim).count() < kGiveBackIntervalS)
     return false;
   malloc_trim(0);
+  ++r.give_backs;
   r.last_trim = std::chrono::steady_clock::now();
   const long after_kb = detail::residentKb();
-  r.outside_heap_kb = std::min(r.outside_heap_kb, after_kb - in_use_kb());
-  r.interval_s = kb - after_kb < kRetainedBudgetKb / 2
-                     ? std::min(2.0 * std::max(r.interval_s, kGiveBackIntervalS), kGiveBackMaxIntervalS)
-                     : kGiveBackIntervalS;
+  const long after_used_kb = in_use_kb();
+  r.outside_heap_kb = std::min(r.outside_heap_kb, after_kb - after_used_kb);
+  r.stuck_kb = std::max(0L, after_kb - after_used_kb - r.outside_heap_kb);
   return true;
+}
+
+/// What the process's memory is made of, for its diagnostics: a manager's resident set should
+/// stay flat over a long stream while the heap's use follows the frames in flight.
+struct HeapUsage
+{
+  long resident_kb = -1;    ///< the whole process (code and libraries included)
+  long in_use_kb = -1;      ///< allocated by malloc's callers
+  long free_kb = -1;        ///< free in the heaps, resident or not
+  uint64_t give_backs = 0;  ///< by giveBackRetainedMemory()
+};
+
+inline HeapUsage heapUsage()
+{
+  HeapUsage u;
+  u.resident_kb = detail::residentKb();
+  const struct mallinfo2 m = mallinfo2();
+  u.in_use_kb = long((m.uordblks + m.hblkhd) / 1024);
+  u.free_kb = long(m.fordblks / 1024);
+  u.give_backs = detail::retainedMemory().give_backs.load(std::memory_order_relaxed);
+  return u;
 }
 
 }  // namespace tabletop

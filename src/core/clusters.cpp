@@ -85,7 +85,7 @@ std::vector<std::vector<int>> clusterObjects(const pcl::PointCloud<PointNT>& clo
   if (members.empty()) return out;
 
   struct BucketsTag;
-  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
+  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>(members.size());
   buckets.build(members.size(), params.tolerance,
                 [&](std::size_t m)
                 {

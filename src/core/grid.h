@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <stdexcept>
@@ -20,15 +21,38 @@ namespace tabletop
 namespace detail
 {
 
+/// A thread's scratch sized for more elements than this (a 640x480 frame has 307,200 points) is
+/// dropped before a frame that needs fewer than half of them (see threadScratch).
+constexpr std::size_t kScratchKeepElements = 400000;
+
 /// \brief Per-thread scratch reused across frames (no allocation once warmed up), one per (T, Tag);
-/// declare Tag as a local struct at the call site. Returned through a call the optimiser cannot see
-/// into: with `thread_local` in the hot function itself, GCC re-derives the variable's address in
-/// -fPIC code at every use, i.e. a __tls_get_addr call per point.
+/// declare Tag as a local struct at the call site; `elements` is the number of points (or cells)
+/// the caller is about to put in it. Returned through a call the optimiser cannot see into: with
+/// `thread_local` in the hot function itself, GCC re-derives the variable's address in -fPIC code
+/// at every use, i.e. a __tls_get_addr call per point.
+///
+/// Scratch only grows, so one rare frame far larger than the stream's (a 1280x960 cloud in a
+/// 640x480 stream, or a cloud whose points each fall in a cell of their own) would leave it at that
+/// size for good, in every thread such a frame met: a manager's heap in use then grows in steps
+/// over a long mixed stream. A scratch sized for more than kScratchKeepElements is dropped, and
+/// starts again empty, before a frame that needs fewer than half as many; a steady stream of
+/// 640x480 frames never drops its scratch.
 template <class T, class Tag>
-__attribute__((noinline)) T& threadScratch()
+__attribute__((noinline)) T& threadScratch(std::size_t elements)
 {
-  static thread_local T scratch;
-  return scratch;
+  struct Slot
+  {
+    T scratch;
+    std::size_t sized_for = 0;  ///< the most elements asked for since the scratch was last new
+  };
+  static thread_local Slot slot;
+  if (slot.sized_for > kScratchKeepElements && elements < slot.sized_for / 2)
+  {
+    slot.scratch = T();
+    slot.sized_for = 0;
+  }
+  if (elements > slot.sized_for) slot.sized_for = elements;
+  return slot.scratch;
 }
 
 /// \brief Integer coordinates of one grid cell.

@@ -125,8 +125,9 @@ void normalsOfCells(const pcl::PointCloud<PointT>& input, const detail::CellBuck
     std::vector<float> cx, cy, cz;
   };
   struct ArraysTag;
-  Arrays& arrays = detail::threadScratch<Arrays, ArraysTag>();
-  std::vector<float>&cx = arrays.cx, &cy = arrays.cy, &cz = arrays.cz;  // scratch, grown, never shrunk
+  Arrays& arrays = detail::threadScratch<Arrays, ArraysTag>(soa.x.size());
+  std::vector<float>&cx = arrays.cx, &cy = arrays.cy,
+  &cz = arrays.cz;  // scratch: grown, dropped only after a far larger frame
   int32_t run_begin[27], run_end[27];
   constexpr std::size_t lanes = 4;
   for (std::size_t k = k0; k < k1; ++k)
@@ -193,11 +194,11 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
                  const NormalParams& params, pcl::PointCloud<PointNT>& out)
 {
   struct BucketsTag;
-  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>();
+  detail::CellBuckets& buckets = detail::threadScratch<detail::CellBuckets, BucketsTag>(surface.size());
   buckets.build(surface.size(), params.radius,
                 [&](std::size_t i) { return Eigen::Vector3f(surface[i].x, surface[i].y, surface[i].z); });
   struct SoaTag;
-  SurfaceSoa& soa = detail::threadScratch<SurfaceSoa, SoaTag>();
+  SurfaceSoa& soa = detail::threadScratch<SurfaceSoa, SoaTag>(surface.size());
   const std::size_t bucketed = buckets.numCells() ? static_cast<std::size_t>(buckets.start(buckets.numCells())) : 0;
   soa.x.resize(bucketed), soa.y.resize(bucketed), soa.z.resize(bucketed);
   for (std::size_t m = 0; m < bucketed; ++m)
@@ -212,7 +213,7 @@ void gridNormals(const pcl::PointCloud<PointT>& input, const pcl::PointCloud<Poi
   // contiguous array, then every query of that cell scans it.
   const bool same = &input == &surface;
   struct QueryBucketsTag;
-  detail::CellBuckets& query_buckets = detail::threadScratch<detail::CellBuckets, QueryBucketsTag>();
+  detail::CellBuckets& query_buckets = detail::threadScratch<detail::CellBuckets, QueryBucketsTag>(input.size());
   const detail::CellBuckets* qb = &buckets;
   if (!same)
   {

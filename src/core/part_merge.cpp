@@ -133,7 +133,7 @@ std::vector<std::vector<int>> mergeNoiseParts(const pcl::PointCloud<PointNT>& cl
   const float tol = static_cast<float>(params.tolerance), tol2 = tol * tol;
   const float cos_concave = static_cast<float>(std::cos(params.concave_angle_deg * M_PI / 180.0));
   struct MergeTag;
-  CellBuckets& grid = threadScratch<CellBuckets, MergeTag>();
+  CellBuckets& grid = threadScratch<CellBuckets, MergeTag>(n);
   grid.build(n, tol, [&](std::size_t m) { return P[m]; });
   grid.linkNeighbours();
   std::map<std::pair<int, int>, Boundary> boundaries;
@@ -272,7 +272,7 @@ std::vector<std::vector<int>> splitByColour(const pcl::PointCloud<PointNT>& clou
         std::min(static_cast<float>(params.tolerance), 0.75f * static_cast<float>(params.boundary_radius));
     const float adj2 = adj * adj;
     struct ColourTag;
-    CellBuckets& grid = threadScratch<CellBuckets, ColourTag>();
+    CellBuckets& grid = threadScratch<CellBuckets, ColourTag>(n);
     grid.build(n, adj, [&](std::size_t m) { return P[m]; });
     grid.linkNeighbours();
     if (budget) budget->charge(2 * grid.pairWork(), "colour regions");  // growing, then the rest's join

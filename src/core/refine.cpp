@@ -144,7 +144,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   // 1. crease points
   const float R = static_cast<float>(params.boundary_radius);
   struct NearTag;
-  CellBuckets& near = detail::threadScratch<CellBuckets, NearTag>();
+  CellBuckets& near = detail::threadScratch<CellBuckets, NearTag>(n);
   near.build(n, R, [&](std::size_t m) { return P[m]; });
   const float cos_concave = static_cast<float>(std::cos(params.concave_angle_deg * M_PI / 180.0));
   const float cos_fold = static_cast<float>(std::cos(params.fold_angle_deg * M_PI / 180.0));
@@ -155,7 +155,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   // the cell is tested against all of them. The test of one pair is the scalar one, operation for
   // operation (same roundings), so the crease points are the same whatever the order or width.
   struct CreaseTag;
-  CreaseScratch& cs = detail::threadScratch<CreaseScratch, CreaseTag>();
+  CreaseScratch& cs = detail::threadScratch<CreaseScratch, CreaseTag>(n);
   for (std::size_t k = 0; k < near.numCells(); ++k)
   {
     cs.cand.clear();
@@ -173,7 +173,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   // 2. pieces of non-crease points
   const float adj = std::min(static_cast<float>(params.tolerance), 0.75f * R);
   struct AdjacentTag;
-  CellBuckets& adjacent = detail::threadScratch<CellBuckets, AdjacentTag>();
+  CellBuckets& adjacent = detail::threadScratch<CellBuckets, AdjacentTag>(n);
   adjacent.build(n, adj, [&](std::size_t m) { return P[m]; });
   adjacent.linkNeighbours();
   if (budget) budget->charge(adjacent.pairWork(), "adjacent pairs");
@@ -206,7 +206,7 @@ std::vector<std::vector<int>> splitCluster(const pcl::PointCloud<PointNT>& cloud
   // 3. crease points join the nearest piece (breadth-first over the cluster's own adjacency)
   const float tol2 = static_cast<float>(params.tolerance * params.tolerance);
   struct LinkedTag;
-  CellBuckets& linked = detail::threadScratch<CellBuckets, LinkedTag>();
+  CellBuckets& linked = detail::threadScratch<CellBuckets, LinkedTag>(n);
   linked.build(n, params.tolerance, [&](std::size_t m) { return P[m]; });
   linked.linkNeighbours();
   if (budget) budget->charge(2 * linked.pairWork(), "pairs between pieces");  // steps 3 and 4

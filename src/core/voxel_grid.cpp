@@ -198,7 +198,7 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
           ? std::min<std::size_t>({static_cast<std::size_t>(threads), n / kMinPointsPerBand, rows})
           : 1;
   struct BandsTag;
-  std::vector<Band>& band = detail::threadScratch<std::vector<Band>, BandsTag>();
+  std::vector<Band>& band = detail::threadScratch<std::vector<Band>, BandsTag>(n);
   if (band.size() < bands) band.resize(bands);
   const std::size_t row_points = width ? width : 1;
   for (std::size_t b = 0; b < bands; ++b)
@@ -236,7 +236,7 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
 
   // Compact: keep voxels with enough points.
   struct RemapTag;
-  std::vector<int32_t>& remap = detail::threadScratch<std::vector<int32_t>, RemapTag>();
+  std::vector<int32_t>& remap = detail::threadScratch<std::vector<int32_t>, RemapTag>(acc.size());
   remap.assign(acc.size(), -1);
   out.cloud.reserve(acc.size());
   for (std::size_t v = 0; v < acc.size(); ++v)

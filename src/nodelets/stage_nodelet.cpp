@@ -132,6 +132,20 @@ void StageNodelet::onInit()
   updater_->setHardwareID("none");
   updater_->add("frames", &stats_, &FrameStats::report);
   addInputDiagnostics(*updater_);
+  // The manager's memory (the process's, the same in each of its stages): what a long run or a
+  // soak watches for growth.
+  updater_->add("memory",
+                [](diagnostic_updater::DiagnosticStatusWrapper& stat)
+                {
+                  const HeapUsage u = heapUsage();
+                  stat.summaryf(diagnostic_msgs::DiagnosticStatus::OK,
+                                "manager: %.1f MB resident, %.1f MB of heap in use", u.resident_kb / 1024.0,
+                                u.in_use_kb / 1024.0);
+                  stat.add("resident kB", u.resident_kb);
+                  stat.add("heap in use kB", u.in_use_kb);
+                  stat.add("heap free kB", u.free_kb);
+                  stat.add("memory given back", u.give_backs);
+                });
   addDiagnostics(*updater_);
   // Wall time: under use_sim_time the counts must still be reported when a bag pauses or ends.
   diagnostics_timer_ = pnh_->createWallTimer(ros::WallDuration(1.0), &StageNodelet::updateDiagnostics, this);

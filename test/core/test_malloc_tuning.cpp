@@ -117,3 +117,49 @@ TEST(MallocTuning, GivesBackWhatWorkerThreadsLeftResident)
   EXPECT_LT(after_kb, start_kb + 16 * 1024)
       << start_kb << " kB at the start, " << before_kb << " kB before the give-back, " << after_kb << " kB after";
 }
+
+// Free memory that shares its pages with small blocks in use cannot be given back. It must not
+// hold up the give-back of a large frame that comes after it (as a back-off after give-backs that
+// returned little would), nor cause a trim every interval.
+TEST(MallocTuning, MemoryThatCannotBeGivenBackDoesNotHoldUpTheNext)
+{
+  tabletop::keepLargeBuffersMapped();
+  std::this_thread::sleep_for(std::chrono::duration<double>(tabletop::kGiveBackIntervalS + 0.3));
+  // 160 MB of 1 KB blocks, three of every four freed: each page keeps one block in use.
+  constexpr int kBlocks = 160 * 1024;
+  std::vector<char*> blocks(kBlocks);
+  for (char*& b : blocks)
+  {
+    b = static_cast<char*>(std::malloc(1024));
+    std::memset(b, 1, 1024);
+  }
+  // Whatever lies above the blocks stays in use: the freed frames below are not the heap's top.
+  char* above = static_cast<char*>(std::malloc(64));
+  for (int i = 0; i < kBlocks; ++i)
+    if (i % 4 != 0)
+    {
+      std::free(blocks[i]);
+      blocks[i] = nullptr;
+    }
+  const long pinned_kb = tabletop::detail::residentKb();
+  nextCheck();
+  EXPECT_TRUE(tabletop::giveBackRetainedMemory());  // over the budget: tried
+  const long stuck_kb = tabletop::detail::residentKb();
+  EXPECT_GT(stuck_kb, pinned_kb - 40 * 1024) << "the pinned pages stayed resident";
+  // A large frame right after: given back one interval later.
+  {
+    LargeFrame f(150);
+    f.freeBuffers();
+  }
+  const long before_kb = tabletop::detail::residentKb();
+  ASSERT_GT(before_kb, stuck_kb + 100 * 1024);
+  std::this_thread::sleep_for(std::chrono::duration<double>(tabletop::kGiveBackIntervalS + 0.3));
+  EXPECT_TRUE(tabletop::giveBackRetainedMemory());
+  const long after_kb = tabletop::detail::residentKb();
+  EXPECT_LT(after_kb, before_kb - 120 * 1024) << before_kb << " kB before, " << after_kb << " kB after";
+  // Nothing new: the pinned pages alone do not cause another trim.
+  std::this_thread::sleep_for(std::chrono::duration<double>(tabletop::kGiveBackIntervalS + 0.3));
+  EXPECT_FALSE(tabletop::giveBackRetainedMemory());
+  for (char* b : blocks) std::free(b);
+  std::free(above);
+}

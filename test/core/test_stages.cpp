@@ -744,3 +744,26 @@ TEST(Objects, EachObjectGetsExactlyItsFinitePointsInOrder)
     }
   }
 }
+
+// A thread's scratch is kept across frames while the stream's frames are of one size, and dropped
+// before a frame that needs far less than a rare large frame left it sized for (else the heap in
+// use of a manager grows with every such frame that meets a new thread).
+TEST(ThreadScratch, KeptForASteadyStreamDroppedAfterARareLargeFrame)
+{
+  struct Tag;
+  auto scratch = [](std::size_t n) -> std::vector<int>&
+  {
+    std::vector<int>& s = tabletop::detail::threadScratch<std::vector<int>, Tag>(n);
+    if (s.size() < n) s.resize(n);
+    return s;
+  };
+  const std::size_t vga = 640 * 480;
+  const int* kept = scratch(vga).data();
+  for (int frame = 0; frame < 5; ++frame) EXPECT_EQ(scratch(vga / 3 + frame).data(), kept) << "frame " << frame;
+  // A 1280x960 frame, then a 640x480 one: the large scratch goes, the next starts empty.
+  EXPECT_GE(scratch(4 * vga).capacity(), 4 * vga);
+  auto capacity = [](std::size_t n) { return tabletop::detail::threadScratch<std::vector<int>, Tag>(n).capacity(); };
+  EXPECT_EQ(capacity(vga), 0u);
+  // Another thread has its own.
+  std::thread([&] { EXPECT_EQ(capacity(vga), 0u); }).join();
+}

@@ -1,5 +1,6 @@
 #include "message_fuzzer.h"
 
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <ros/master.h>
 #include <ros/network.h>
 #include <signal.h>
@@ -97,12 +98,33 @@ struct Inbox
   }
 };
 
+/// The median of each tenth of the samples (ten values; fewer samples than ten: each its own).
+std::vector<long> tenthMedians(const std::vector<long>& samples)
+{
+  std::vector<long> out;
+  const std::size_t n = samples.size(), parts = std::min<std::size_t>(10, n);
+  for (std::size_t i = 0; i < parts; ++i)
+  {
+    std::vector<long> part(samples.begin() + long(i * n / parts), samples.begin() + long((i + 1) * n / parts));
+    std::nth_element(part.begin(), part.begin() + long(part.size() / 2), part.end());
+    out.push_back(part[part.size() / 2]);
+  }
+  return out;
+}
+
+std::string inMb(const std::vector<long>& kb)
+{
+  std::ostringstream s;
+  for (std::size_t i = 0; i < kb.size(); ++i) s << (i ? " " : "") << (kb[i] < 0 ? -1 : (kb[i] + 512) / 1024);
+  return s.str();
+}
+
 }  // namespace
 
 bool MessageFuzzReport::passed() const
 {
   for (const auto& p : pipelines)
-    if (p.crashed || p.hung || p.missing > 0 || p.broken_promise > 0) return false;
+    if (p.crashed || p.hung || p.missing > 0 || p.broken_promise > 0 || !p.rss_flat) return false;
   return !pipelines.empty() && fuzzer_errors == 0 && sent == requested;  // a run that stopped early did not pass
 }
 
@@ -116,7 +138,11 @@ std::string MessageFuzzReport::summary() const
       << ", answered " << p.answered << " (ok " << p.ok << ", empty " << p.empty << "), frames without a result "
       << p.missing << ", late or foreign results " << p.wrong_header << ", broken promises " << p.broken_promise << "; "
       << p.manager << " RSS start " << p.rss_start_kb << " kB, end " << p.rss_end_kb << " kB, max " << p.rss_max_kb
-      << " kB, max of the second half " << p.rss_second_half_max_kb << " kB\n";
+      << " kB, max of the second half " << p.rss_second_half_max_kb << " kB\n"
+      << "    RSS median per tenth of the run (MB): " << inMb(p.rss_tenths_kb)
+      << (p.rss_samples_kb.size() < kFlatRssMinSamples ? " (too few samples to judge)"
+                                                       : (p.rss_flat ? " (flat)" : " (NOT flat)"))
+      << "; heap in use (MB): " << inMb(p.heap_tenths_kb) << "\n";
   for (const auto& f : failures) s << "  " << f << "\n";
   s << (passed() ? "PASSED" : "FAILED");
   return s.str();
@@ -143,6 +169,37 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
     box->sub =
         nh.subscribe<ObjectArray>(prefix + "/objects", 1000, [box](const ObjectArray::ConstPtr& m) { box->push(m); });
   }
+  // The managers' heap in use, from their stages' "memory" diagnostics (status names are
+  // "<prefix>/<stage>: memory"). Shared with the callback, which may outlive this function's frame.
+  struct HeapReports
+  {
+    std::mutex mutex;
+    std::vector<long> kb;
+  };
+  auto heap = std::make_shared<HeapReports>();
+  heap->kb.assign(opts.prefixes.size(), -1);
+  std::vector<std::string> heap_names;
+  for (const auto& prefix : opts.prefixes)
+    heap_names.push_back((prefix.rfind('/', 0) == 0 ? prefix.substr(1) : prefix) + "/");
+  ros::Subscriber diagnostics = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 100,
+      [heap, heap_names](const diagnostic_msgs::DiagnosticArray::ConstPtr& a)
+      {
+        static const std::string task = ": memory";
+        for (const auto& st : a->status)
+        {
+          const std::string name = st.name.rfind('/', 0) == 0 ? st.name.substr(1) : st.name;
+          if (name.size() < task.size() || name.compare(name.size() - task.size(), task.size(), task) != 0) continue;
+          for (std::size_t k = 0; k < heap_names.size(); ++k)
+            if (name.compare(0, heap_names[k].size(), heap_names[k]) == 0)
+              for (const auto& kv : st.values)
+                if (kv.key == "heap in use kB")
+                {
+                  std::lock_guard<std::mutex> lock(heap->mutex);
+                  heap->kb[k] = std::atol(kv.value.c_str());
+                }
+        }
+      });
   auto fail = [&](const std::string& line)
   {
     if (rep.failures.size() < 50) rep.failures.push_back(line);
@@ -191,7 +248,13 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
       const long kb = rssKb(pids[k]);
       t.rss_samples_kb.push_back(kb);
       t.rss_max_kb = std::max(t.rss_max_kb, kb);
-      if (csv.is_open()) csv << "," << kb;
+      long heap_kb;
+      {
+        std::lock_guard<std::mutex> lock(heap->mutex);
+        heap_kb = heap->kb[k];
+      }
+      t.heap_samples_kb.push_back(heap_kb);
+      if (csv.is_open()) csv << "," << kb << "," << heap_kb;
     }
     if (csv.is_open()) csv << std::endl;
   };
@@ -209,7 +272,7 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
   {
     csv.open(opts.rss_csv, std::ios::app);
     csv << "sent,seconds";
-    for (const auto& p : rep.pipelines) csv << "," << p.manager << " RSS kB";
+    for (const auto& p : rep.pipelines) csv << "," << p.manager << " RSS kB," << p.manager << " heap in use kB";
     csv << std::endl;
   }
   sample();
@@ -327,6 +390,10 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
     for (std::size_t j = 0; j < rep.rss_sent.size(); ++j)
       if (2 * rep.rss_sent[j] >= rep.sent)
         t.rss_second_half_max_kb = std::max(t.rss_second_half_max_kb, t.rss_samples_kb[j]);
+    t.rss_tenths_kb = tenthMedians(t.rss_samples_kb);
+    t.heap_tenths_kb = tenthMedians(t.heap_samples_kb);
+    t.rss_flat = t.rss_samples_kb.size() < kFlatRssMinSamples ||
+                 double(t.rss_tenths_kb.back()) <= kFlatRssGrowth * double(t.rss_tenths_kb[1]);
   }
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;

@@ -48,7 +48,21 @@ struct PipelineTotals
   long rss_start_kb = -1, rss_end_kb = -1, rss_max_kb = -1;
   long rss_second_half_max_kb = -1;  ///< the largest sample taken after half of the messages were sent
   std::vector<long> rss_samples_kb;  ///< at MessageFuzzReport::rss_sent: the start, every rss_every, the end
+  /// At the same times: the manager's heap in use, as its stages last reported it (diagnostics
+  /// task "memory"), or -1 before the first report.
+  std::vector<long> heap_samples_kb;
+  /// RSS: the median of the samples in each tenth of the run, and whether it is flat (the last
+  /// tenth's median within kFlatRssGrowth of the second tenth's, the first being the warm-up).
+  std::vector<long> rss_tenths_kb, heap_tenths_kb;
+  bool rss_flat = true;
 };
+
+/// How much more the last tenth's median RSS of a run may be than the second tenth's for the RSS
+/// to count as flat: a manager's resident set moves by up to the memory it keeps mapped between
+/// frames (malloc_tuning.h's budget) with what the frames in flight were at each sample.
+constexpr double kFlatRssGrowth = 1.15;
+/// Runs of fewer RSS samples than this are too short to tell (the verdict is then flat).
+constexpr std::size_t kFlatRssMinSamples = 20;
 
 struct MessageFuzzReport
 {

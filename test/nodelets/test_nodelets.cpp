@@ -851,25 +851,45 @@ TEST(SimTime, DiagnosticsWithoutClock)
   ASSERT_FALSE(expected.empty());
   std::mutex mutex;
   std::condition_variable cv;
-  std::set<std::string> seen;
-  ros::Subscriber sub =
-      nh.subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 50,
-                                                     [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg)
-                                                     {
-                                                       std::lock_guard<std::mutex> lock(mutex);
-                                                       for (const auto& status : msg->status)
-                                                         for (const auto& name : expected)
-                                                           if (status.name.find(name) != std::string::npos)
-                                                             seen.insert(name);
-                                                       cv.notify_all();
-                                                     });
+  std::set<std::string> seen, memory;
+  // The "memory" task: the manager's resident set (more than the libraries' few MB) and its heap in use.
+  auto memory_reported = [](const diagnostic_msgs::DiagnosticStatus& status)
+  {
+    long resident = -1, in_use = -1;
+    for (const auto& kv : status.values)
+    {
+      if (kv.key == "resident kB") resident = std::atol(kv.value.c_str());
+      if (kv.key == "heap in use kB") in_use = std::atol(kv.value.c_str());
+    }
+    return resident > 10 * 1024 && in_use > 0;
+  };
+  ros::Subscriber sub = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 50,
+      [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& msg)
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        for (const auto& status : msg->status)
+          for (const auto& name : expected)
+            if (status.name.find(name) != std::string::npos)
+            {
+              seen.insert(name);
+              if (status.name.find(name + " memory") != std::string::npos && memory_reported(status))
+                memory.insert(name);
+            }
+        cv.notify_all();
+      });
   std::unique_lock<std::mutex> lock(mutex);
-  const bool all = cv.wait_for(lock, std::chrono::seconds(20), [&] { return seen.size() == expected.size(); });
+  const bool all = cv.wait_for(lock, std::chrono::seconds(20),
+                               [&] { return seen.size() == expected.size() && memory.size() == expected.size(); });
   EXPECT_EQ(ros::Time::now(), ros::Time(0)) << "nothing may publish /clock in this test";
-  std::string missing;
+  std::string missing, no_memory;
   for (const auto& name : expected)
+  {
     if (!seen.count(name)) missing += " " + name;
-  EXPECT_TRUE(all) << "no diagnostics within 20 s of wall time from:" << missing;
+    if (!memory.count(name)) no_memory += " " + name;
+  }
+  EXPECT_TRUE(all) << "no diagnostics within 20 s of wall time from:" << missing
+                   << "; no memory task with the resident set and the heap in use from:" << no_memory;
 }
 
 int main(int argc, char** argv)
