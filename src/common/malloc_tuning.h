@@ -124,7 +124,11 @@ inline bool giveBackRetainedMemory()
   if (kb < 0) return false;
   const long used_kb = in_use_kb();
   if (r.outside_heap_kb < 0) r.outside_heap_kb = kb - used_kb;
-  if (kb - used_kb - r.outside_heap_kb - r.stuck_kb <= kRetainedBudgetKb) return false;
+  const long free_kb = kb - used_kb - r.outside_heap_kb;
+  // Pages that stayed resident after the last give-back and are in use again since are no longer
+  // free: what is stuck is at most what is free now.
+  r.stuck_kb = std::max(0L, std::min(r.stuck_kb, free_kb));
+  if (free_kb - r.stuck_kb <= kRetainedBudgetKb) return false;
   if (r.last_trim != std::chrono::steady_clock::time_point{} &&
       std::chrono::duration<double>(now - r.last_trim).count() < kGiveBackIntervalS)
     return false;

@@ -270,6 +270,10 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
                         for (std::size_t i = bb.begin; i < bb.end; ++i)
                           if (v[i] >= 0) v[i] = remap[b == 0 ? v[i] : bb.to_merged[v[i]]];
                       });
+  // The bands' tables are sized by voxels, which threadScratch's count of points does not see: a
+  // cloud whose points mostly fall in voxels of their own (scattered or far-flung points) would
+  // leave them sized for a voxel per point in this thread for good. Such a frame's tables go.
+  if (acc.size() > detail::kScratchKeepElements / 2) std::vector<Band>().swap(band);
   out.cloud.width = static_cast<uint32_t>(out.cloud.size());
   out.cloud.height = 1;
   out.cloud.is_dense = true;

@@ -14,6 +14,7 @@
 #include "core/plane_distance.h"
 #include "synthetic.h"
 #if defined(__linux__)
+#include <malloc.h>
 #include <pthread.h>
 #include <sched.h>
 #include <unistd.h>
@@ -766,4 +767,34 @@ TEST(ThreadScratch, KeptForASteadyStreamDroppedAfterARareLargeFrame)
   EXPECT_EQ(capacity(vga), 0u);
   // Another thread has its own.
   std::thread([&] { EXPECT_EQ(capacity(vga), 0u); }).join();
+}
+
+// A frame whose points each fall in a voxel of their own leaves no tables sized for it behind
+// (they are kept only for ordinary frames): the heap in use returns to what it was.
+TEST(VoxelGrid, ScatteredFrameLeavesNoTablesBehind)
+{
+  pcl::PointCloud<pcl::PointXYZRGB> scattered;
+  for (int i = 0; i < 300000; ++i)
+  {
+    pcl::PointXYZRGB p;
+    p.x = 0.02f * float(i % 1000);
+    p.y = 0.02f * float(i / 1000);
+    p.z = 1.0f;
+    scattered.push_back(p);
+  }
+  tabletop::VoxelGridParams params;
+  params.num_threads = 2;
+  auto in_use_kb = [] { return long(mallinfo2().uordblks / 1024); };
+  {
+    tabletop::VoxelGridResult<pcl::PointXYZRGB> warm;  // the thread's other scratch, kept as for any frame
+    tabletop::voxelGrid(scattered, params, warm);
+    ASSERT_EQ(warm.cloud.size(), scattered.size());
+  }
+  const long before_kb = in_use_kb();
+  {
+    tabletop::VoxelGridResult<pcl::PointXYZRGB> r;
+    tabletop::voxelGrid(scattered, params, r);
+  }
+  EXPECT_LT(in_use_kb() - before_kb, 4 * 1024) << "kB still in use after the frame";
+  EXPECT_LT(in_use_kb(), 16 * 1024) << "kB in use after two scattered frames";
 }
