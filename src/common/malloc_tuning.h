@@ -94,7 +94,9 @@ constexpr double kGiveBackIntervalS = 5.0;
  * next frame faults its own buffers in again once.
  *
  * Not all free memory can be given back: a page that also holds a block in use stays resident
- * (small blocks left between a large frame's buffers). What a give-back left resident is measured
+ * (small blocks left between a large frame's buffers), nor the free top of a thread arena's last
+ * heap (malloc_trim trims only the main arena's top; a thread arena's heap is at most 64 MB, and
+ * there is one thread arena). What a give-back left resident is measured
  * after it and not counted against the budget until the next give-back measures again, so such
  * pages neither cause a trim every interval nor delay the give-back of a later large frame's
  * buffers (backing off after trims that returned little would keep those resident for as long

@@ -6,8 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -84,7 +86,9 @@ TEST(MallocTuning, GivesBackWhatALargeFrameLeftResident)
 }
 
 // A manager's frames are freed by its worker threads, in the thread arenas they allocate from: what
-// they freed is given back as well, the free tops of those arenas included.
+// they freed between blocks still in use is given back as well. The free top of a thread arena's
+// last heap is not: glibc's malloc_trim trims only the main arena's top, and a thread arena's heap
+// is at most 64 MB (HEAP_MAX_SIZE on 64-bit), so that much at most stays.
 TEST(MallocTuning, GivesBackWhatWorkerThreadsLeftResident)
 {
   tabletop::keepLargeBuffersMapped();
@@ -95,15 +99,27 @@ TEST(MallocTuning, GivesBackWhatWorkerThreadsLeftResident)
   ASSERT_GT(start_kb, 0);
   std::vector<std::unique_ptr<LargeFrame>> frames(kThreads);
   std::vector<std::thread> workers;
+  // Every thread holds its frame until all have theirs, as a manager's frames in flight overlap:
+  // a thread that started after another had freed would reuse that thread's freed buffers, and how
+  // much is left free would depend on how the threads were scheduled.
+  std::mutex mutex;
+  std::condition_variable all_allocated;
+  int allocated = 0;
   for (int i = 0; i < kThreads; ++i)
     workers.emplace_back(
-        [&frames, i]
+        [&, i]
         {
           frames[i] = std::make_unique<LargeFrame>(kMb);
           // The frame's last buffer has nothing after it: freed, it becomes the free top of the
           // heap it came from.
           char* last = static_cast<char*>(std::malloc(kLastMb << 20));
           std::memset(last, 1, kLastMb << 20);
+          {
+            std::unique_lock<std::mutex> lock(mutex);
+            ++allocated;
+            all_allocated.notify_all();
+            all_allocated.wait(lock, [&] { return allocated == kThreads; });
+          }
           std::free(last);
           frames[i]->freeBuffers();  // the small blocks stay, as a frame's results do
         });
@@ -113,8 +129,13 @@ TEST(MallocTuning, GivesBackWhatWorkerThreadsLeftResident)
   nextCheck();
   EXPECT_TRUE(tabletop::giveBackRetainedMemory());
   const long after_kb = tabletop::detail::residentKb();
-  // All but a few MB (pages shared with the small blocks, the threads' caches).
-  EXPECT_LT(after_kb, start_kb + 16 * 1024)
+  // Every frame's buffers, freed between the small blocks that stay.
+  EXPECT_GT(before_kb - after_kb, kThreads * kMb * 1024)
+      << start_kb << " kB at the start, " << before_kb << " kB before the give-back, " << after_kb << " kB after";
+  // All but a few MB (pages shared with the small blocks, the threads' caches) and the free top of
+  // the thread arena's last heap.
+  constexpr long kThreadHeapKb = 64 * 1024;
+  EXPECT_LT(after_kb, start_kb + 16 * 1024 + kThreadHeapKb)
       << start_kb << " kB at the start, " << before_kb << " kB before the give-back, " << after_kb << " kB after";
 }
 
