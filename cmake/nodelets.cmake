@@ -7,6 +7,7 @@ add_library(tabletop_nodelets
   src/nodelets/pointcloud2_check.cpp
   src/nodelets/pointcloud2_decoder.cpp
   src/nodelets/cloud_subscriber.cpp
+  src/nodelets/tf_listener.cpp
   src/nodelets/transform_gate.cpp
   src/nodelets/viewpoint_source.cpp
   src/nodelets/stage_nodelet.cpp
@@ -132,6 +133,13 @@ if(CATKIN_ENABLE_TESTING)
   if(TARGET test_clock_jumps)
     target_link_libraries(test_clock_jumps tabletop_nodelets ${catkin_LIBRARIES})
     set_target_properties(test_clock_jumps PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  endif()
+
+  # The frame on its way at a clock jump back keeps its transform (sim time driven by the test).
+  add_rostest_gtest(test_tf_clock_jump test/nodelets/tf_clock_jump.test test/nodelets/test_tf_clock_jump.cpp)
+  if(TARGET test_tf_clock_jump)
+    target_link_libraries(test_tf_clock_jump tabletop_nodelets ${catkin_LIBRARIES})
+    set_target_properties(test_tf_clock_jump PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
   endif()
 
   # YAML defaults == .cfg defaults/ranges == the core's parameterTable() (no ROS master needed).

@@ -101,9 +101,11 @@ bool TransformGate::checkClock()
     ++resets_;
     callbacks = reset_callbacks_;
   }
-  ROS_WARN_STREAM(name_ << ": clock jumped back from " << from << " to " << now << " (" << std::fixed
-                        << std::setprecision(3) << (from - now).toSec()
-                        << " s): the tf listener clears its buffer at the next tf message (static transforms kept)");
+  ROS_WARN_STREAM(
+      name_ << ": clock jumped back from " << from << " to " << now << " (" << std::fixed << std::setprecision(3)
+            << (from - now).toSec()
+            << " s): the tf listener clears its buffer at the next tf message (static transforms kept; the old time "
+               "line's for 2 s, for the frames still on their way)");
   for (auto& cb : callbacks) cb();
   return true;
 }
@@ -233,6 +235,7 @@ void TransformGate::report(diagnostic_updater::DiagnosticStatusWrapper& stat)
   stat.add("frames passed through", passed_);
   stat.add("frames dropped (no transform)", dropped_);
   stat.add("tf resets (clock jumped back)", resets_);
+  if (tf_) stat.add("old time line lookups (frames of a loop's end after a jump)", tf_->oldTimeLineLookups());
   stat.add("last drop", last_drop_);
 }
 

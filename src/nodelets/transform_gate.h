@@ -2,10 +2,10 @@
  * \file transform_gate.h
  * \brief TransformGate: brings incoming clouds into a target frame with tf2, for any nodelet.
  *
- * A nodelet listens to tf with one TfListener: a tf2_ros::Buffer and the tf2_ros::TransformListener
- * that fills it (tf2_ros's own subscriptions to /tf and /tf_static, on tf2_ros's own thread). A gate
- * makes one, or shares the one of another gate of the same nodelet (the composite's ~target_frame
- * and ~viewpoint_frame).
+ * A nodelet listens to tf with one TfListener (tf_listener.h): a tf2_ros::Buffer filled from /tf and
+ * /tf_static on the listener's own thread, as tf2_ros::TransformListener would, that also keeps the
+ * old time line's transforms for a while after a jump back. A gate makes one, or shares the one of
+ * another gate of the same nodelet (the composite's ~target_frame and ~viewpoint_frame).
  *
  * Parameters (read by init() from the nodelet's private namespace):
  *  - `~target_frame` (string, default: the given default, usually "" = leave clouds in their own frame)
@@ -20,9 +20,11 @@
  * Every frame in gets one answer: the cloud in the target frame, or null (dropped: counted, one
  * warning at most every 5 s naming the gate, the frames, the stamp and tf's reason).
  *
- * Clock jumps: tf2_ros::TransformListener clears the buffer itself when ros::Time::now() at a tf
- * message is earlier than at the previous one (a looping bag with use_sim_time); static transforms
- * survive the clear (tf2's StaticCache ignores it). The gate counts the jumps it sees (on every
+ * Clock jumps: the listener clears the buffer when ros::Time::now() at a tf message is earlier than
+ * at the previous one (a looping bag with use_sim_time); static transforms survive the clear (tf2's
+ * StaticCache ignores it). A frame of the old time line (the last of a loop, still on its way at the
+ * jump) is looked up in the old time line's transforms the listener kept (TfListener::
+ * lookupOldTimeLine), so it is not lost with the clear. The gate counts the jumps it sees (on every
  * frame), warns once per jump and runs the callbacks given to onReset() (e.g. to clear accumulated
  * views). Frames waiting at a jump are answered as any other: transformed if their transform comes
  * within the wait, else dropped and counted.
@@ -37,8 +39,6 @@
 #include <diagnostic_updater/DiagnosticStatusWrapper.h>
 #include <ros/ros.h>
 #include <tabletop_segmentation/cloud_message.h>
-#include <tf2_ros/buffer.h>
-#include <tf2_ros/transform_listener.h>
 
 #include <Eigen/Geometry>
 #include <cstdint>
@@ -49,6 +49,7 @@
 #include <vector>
 
 #include "nodelets/pointcloud2_decoder.h"
+#include "nodelets/tf_listener.h"
 #include "nodelets/time_jumps.h"
 
 namespace tabletop
@@ -57,16 +58,6 @@ namespace tabletop
 /// \brief Transforms a typed cloud rigidly (points, and normals for the normal types). Organized
 /// structure, NaN points and every other field are kept. Returns monostate for monostate.
 AnyCloud transformAnyCloud(const AnyCloud& cloud, const Eigen::Isometry3d& transform);
-
-/// \brief One tf2_ros::Buffer and the tf2_ros::TransformListener that fills it (one per nodelet).
-struct TfListener
-{
-  TfListener(const ros::NodeHandle& nh, double cache_time_s) : buffer(ros::Duration(cache_time_s)), listener(buffer, nh)
-  {
-  }
-  tf2_ros::Buffer buffer;
-  tf2_ros::TransformListener listener;
-};
 
 /// \brief What a wait for a transform gave: the transform taking points from the source frame to the
 /// target frame, or why there is none.

@@ -101,9 +101,14 @@ public:
     // tf2 answers at once (0) when it can transform already (or target == source), and with
     // detail::kNeverTransformable when the stamp is older than the buffer can hold; else it calls back when the
     // transform arrives or can no longer arrive.
+    // A frame of the old time line after a jump back: its transforms are no longer in the buffer.
+    TfLookup old_line;
+    if (target != source) old_line = lookupOldTimeLine(*entry);
     const tf2::TransformableRequestHandle request =
-        target == source ? 0 : tf_->buffer.addTransformableRequest(callback_, target, source, stamp);
-    if (request == 0)
+        target == source || old_line.ok ? 0 : tf_->buffer.addTransformableRequest(callback_, target, source, stamp);
+    if (old_line.ok)
+      resolve(*entry, std::move(old_line));
+    else if (request == 0)
       resolve(*entry, lookup(*entry));
     else if (request == detail::kNeverTransformable)
       resolve(*entry, failure(*entry, "the stamp is older than the tf buffer holds (~tf_cache_time)"));
@@ -173,6 +178,21 @@ private:
     catch (const tf2::TransformException& ex)
     {
       r.why = ex.what();
+      // Its transform may have come late, after the jump back that cleared the buffer.
+      TfLookup old_line = lookupOldTimeLine(e);
+      if (old_line.ok) return old_line;
+    }
+    return r;
+  }
+
+  TfLookup lookupOldTimeLine(const Entry& e)
+  {
+    TfLookup r;
+    geometry_msgs::TransformStamped t;
+    if (tf_->lookupOldTimeLine(e.target, e.source, e.stamp, t))
+    {
+      r.transform = tf2::transformToEigen(t);
+      r.ok = true;
     }
     return r;
   }
