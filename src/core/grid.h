@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <initializer_list>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -21,37 +22,61 @@ namespace tabletop
 namespace detail
 {
 
-/// A thread's scratch sized for more elements than this (a 640x480 frame has 307,200 points) is
-/// dropped before a frame that needs fewer than half of them (see threadScratch).
-constexpr std::size_t kScratchKeepElements = 400000;
+/// A thread's scratch is dropped once none of its last kScratchWindow frames needed half of it...
+constexpr std::size_t kScratchWindow = 16;
+/// ... unless it is sized for this many elements or fewer (a few MB at most: never dropped).
+constexpr std::size_t kScratchFloor = 65536;
+
+/// \brief What a thread's scratch is sized for and what its last frames needed: outgrown() says
+/// when a rare frame far larger than the stream's (a 1280x960 cloud in a 640x480 stream, a cloud
+/// whose points each fall in a cell of their own) left the scratch more than twice as large as any
+/// of the last kScratchWindow frames needed. Scratch only grows, so without this such frames would
+/// leave it at that size for good, in every thread they met, and a manager's heap in use would
+/// grow in steps over a long mixed stream. A steady stream never drops its scratch. Not
+/// thread-safe: one per thread (threadScratch<ScratchNeed, Tag>(0) gives one).
+class ScratchNeed
+{
+public:
+  /// \brief `floor`: a scratch sized for this many elements or fewer is never dropped.
+  explicit ScratchNeed(std::size_t floor = kScratchFloor) : floor_(floor) {}
+
+  /// \brief Records one frame's need; true when the scratch should start again empty (it is then
+  /// sized for this frame).
+  bool outgrown(std::size_t elements)
+  {
+    recent_[next_] = elements;
+    next_ = (next_ + 1) % kScratchWindow;
+    std::size_t window = 0;
+    for (std::size_t r : recent_) window = r > window ? r : window;
+    const bool drop = sized_for_ > floor_ && sized_for_ > 2 * window;
+    if (drop) sized_for_ = 0;
+    if (elements > sized_for_) sized_for_ = elements;
+    return drop;
+  }
+
+private:
+  std::size_t floor_;
+  std::size_t recent_[kScratchWindow] = {};
+  std::size_t next_ = 0;
+  std::size_t sized_for_ = 0;  ///< the most elements asked for since the scratch was last new
+};
 
 /// \brief Per-thread scratch reused across frames (no allocation once warmed up), one per (T, Tag);
 /// declare Tag as a local struct at the call site; `elements` is the number of points (or cells)
 /// the caller is about to put in it. Returned through a call the optimiser cannot see into: with
 /// `thread_local` in the hot function itself, GCC re-derives the variable's address in -fPIC code
-/// at every use, i.e. a __tls_get_addr call per point.
-///
-/// Scratch only grows, so one rare frame far larger than the stream's (a 1280x960 cloud in a
-/// 640x480 stream, or a cloud whose points each fall in a cell of their own) would leave it at that
-/// size for good, in every thread such a frame met: a manager's heap in use then grows in steps
-/// over a long mixed stream. A scratch sized for more than kScratchKeepElements is dropped, and
-/// starts again empty, before a frame that needs fewer than half as many; a steady stream of
-/// 640x480 frames never drops its scratch.
+/// at every use, i.e. a __tls_get_addr call per point. A scratch that outgrew the stream's frames
+/// (ScratchNeed) starts again empty before the frame.
 template <class T, class Tag>
 __attribute__((noinline)) T& threadScratch(std::size_t elements)
 {
   struct Slot
   {
     T scratch;
-    std::size_t sized_for = 0;  ///< the most elements asked for since the scratch was last new
+    ScratchNeed need;
   };
   static thread_local Slot slot;
-  if (slot.sized_for > kScratchKeepElements && elements < slot.sized_for / 2)
-  {
-    slot.scratch = T();
-    slot.sized_for = 0;
-  }
-  if (elements > slot.sized_for) slot.sized_for = elements;
+  if (slot.need.outgrown(elements)) slot.scratch = T();
   return slot.scratch;
 }
 
@@ -99,6 +124,8 @@ public:
   }
 
   std::size_t size() const { return size_; }
+  /// Bytes of the table as sized by the last reset() or growth.
+  std::size_t tableBytes() const { return slots_.size() * sizeof(Slot); }
 
   /// Value stored for c, or -1.
   int32_t find(const Cell& c) const
@@ -181,6 +208,10 @@ public:
   template <class PositionFn>
   void build(std::size_t n, double edge, PositionFn&& position)
   {
+    // The buckets are a thread's scratch: they grow with cells, which the count of points a
+    // caller's threadScratch() sees does not tell (scattered points: a cell each). Sized by a
+    // rare frame far larger than the stream's, they start again empty (see ScratchNeed).
+    if (need_.outgrown(usedBytes())) release();
     inv_ = Eigen::Vector3d::Constant(1.0 / edge);
     linked_ = false;
     map_.reset(n / 4 + 16);
@@ -315,6 +346,23 @@ private:
         }
   }
 
+  /// Bytes the last build (and linkNeighbours) filled.
+  std::size_t usedBytes() const
+  {
+    return map_.tableBytes() + cells_.size() * sizeof(Cell) +
+           sizeof(int32_t) * (cell_of_point_.size() + counts_.size() + start_.size() + order_.size() +
+                              neighbour_start_.size() + neighbours_.size());
+  }
+
+  void release()
+  {
+    map_ = CellMap();
+    std::vector<Cell>().swap(cells_);
+    for (std::vector<int32_t>* v : {&cell_of_point_, &counts_, &start_, &order_, &neighbour_start_, &neighbours_})
+      std::vector<int32_t>().swap(*v);
+  }
+
+  ScratchNeed need_{std::size_t(1) << 20};  // in bytes
   Eigen::Vector3d inv_ = Eigen::Vector3d::Ones();
   CellMap map_;
   std::vector<Cell> cells_;

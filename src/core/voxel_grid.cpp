@@ -272,8 +272,10 @@ void voxelGrid(const pcl::PointCloud<PointT>& input, const VoxelGridParams& para
                       });
   // The bands' tables are sized by voxels, which threadScratch's count of points does not see: a
   // cloud whose points mostly fall in voxels of their own (scattered or far-flung points) would
-  // leave them sized for a voxel per point in this thread for good. Such a frame's tables go.
-  if (acc.size() > detail::kScratchKeepElements / 2) std::vector<Band>().swap(band);
+  // leave them sized for a voxel per point in this thread for good. They go once the stream's
+  // frames no longer need them (the same rule, on the count of voxels).
+  struct VoxelsTag;
+  if (detail::threadScratch<detail::ScratchNeed, VoxelsTag>(0).outgrown(acc.size())) std::vector<Band>().swap(band);
   out.cloud.width = static_cast<uint32_t>(out.cloud.size());
   out.cloud.height = 1;
   out.cloud.is_dense = true;

@@ -574,6 +574,42 @@ TEST(CellBuckets, LinkedNeighboursEqualTheHashQuery)
   }
 }
 
+// Buckets kept as a thread's scratch grow with cells, not points: after one build of scattered
+// points (a cell each) they are kept while that build is one of the last kScratchWindow, then
+// start again empty, and the heap in use returns to what it was; the queries stay right.
+TEST(CellBuckets, ScatteredBuildLeavesNoTablesBehind)
+{
+  std::vector<Eigen::Vector3f> ordinary, scattered;
+  for (int i = 0; i < 100000; ++i)
+  {
+    ordinary.emplace_back(0.001f * float(i % 1000), 0.001f * float(i / 1000), 1.f);  // 100 points a cell
+    scattered.emplace_back(0.05f * float(i % 1000), 0.05f * float(i / 1000), 1.f);   // a cell each
+  }
+  auto in_use_kb = []
+  {
+    const struct mallinfo2 m = mallinfo2();
+    return long((m.uordblks + m.hblkhd) / 1024);  // heap and mmapped blocks
+  };
+  tabletop::detail::CellBuckets b;
+  auto build = [&](const std::vector<Eigen::Vector3f>& pts)
+  {
+    b.build(pts.size(), 0.01, [&](std::size_t i) { return pts[i]; });
+    b.linkNeighbours();
+    return b.numCells();
+  };
+  for (std::size_t k = 0; k < tabletop::detail::kScratchWindow; ++k) ASSERT_EQ(build(ordinary), 1000u);
+  const long before_kb = in_use_kb();
+  ASSERT_EQ(build(scattered), scattered.size());
+  const long after_scattered_kb = in_use_kb();
+  EXPECT_GT(after_scattered_kb - before_kb, 2 * 1024) << "kB kept for the next builds (the test's premise)";
+  for (std::size_t k = 0; k <= tabletop::detail::kScratchWindow; ++k) ASSERT_EQ(build(ordinary), 1000u);
+  EXPECT_LT(in_use_kb() - before_kb, 512)
+      << "kB still in use, " << after_scattered_kb - before_kb << " kB just after the scattered build";
+  std::size_t neighbours = 0;
+  b.forNeighboursOf(0, [&](int) { ++neighbours; });
+  EXPECT_EQ(neighbours, 400u) << "the first point's cell and its 3 neighbours, 100 points each";
+}
+
 TEST(TablePlane, UpsideDownCameraIsHandledByTheAutoAxis)
 {
   // The same scene stored with y up (camera rotated 180 degrees about its optical x axis, as some
@@ -746,11 +782,13 @@ TEST(Objects, EachObjectGetsExactlyItsFinitePointsInOrder)
   }
 }
 
-// A thread's scratch is kept across frames while the stream's frames are of one size, and dropped
-// before a frame that needs far less than a rare large frame left it sized for (else the heap in
-// use of a manager grows with every such frame that meets a new thread).
+// A thread's scratch is kept across frames while the stream's frames are of one size (within a
+// factor of two), and dropped once none of the last kScratchWindow frames needed half of what a rare
+// large frame left it sized for (else the heap in use of a manager grows with every such frame that
+// meets a new thread); a small scratch is never dropped.
 TEST(ThreadScratch, KeptForASteadyStreamDroppedAfterARareLargeFrame)
 {
+  using tabletop::detail::kScratchWindow;
   struct Tag;
   auto scratch = [](std::size_t n) -> std::vector<int>&
   {
@@ -758,43 +796,73 @@ TEST(ThreadScratch, KeptForASteadyStreamDroppedAfterARareLargeFrame)
     if (s.size() < n) s.resize(n);
     return s;
   };
+  auto capacity = [](std::size_t n) { return tabletop::detail::threadScratch<std::vector<int>, Tag>(n).capacity(); };
   const std::size_t vga = 640 * 480;
   const int* kept = scratch(vga).data();
-  for (int frame = 0; frame < 5; ++frame) EXPECT_EQ(scratch(vga / 3 + frame).data(), kept) << "frame " << frame;
-  // A 1280x960 frame, then a 640x480 one: the large scratch goes, the next starts empty.
+  for (std::size_t frame = 0; frame < 3 * kScratchWindow; ++frame)
+    ASSERT_EQ(scratch(vga / 2 + frame).data(), kept) << "frame " << frame;
+  // A 1280x960 frame, then 640x480 ones: the large scratch stays while the large frame is one of
+  // the last kScratchWindow, and goes before the next.
   EXPECT_GE(scratch(4 * vga).capacity(), 4 * vga);
-  auto capacity = [](std::size_t n) { return tabletop::detail::threadScratch<std::vector<int>, Tag>(n).capacity(); };
+  for (std::size_t frame = 1; frame < kScratchWindow; ++frame)
+    ASSERT_GE(capacity(vga), 4 * vga) << "frame " << frame << " after the large one";
   EXPECT_EQ(capacity(vga), 0u);
+  kept = scratch(vga).data();
+  for (std::size_t frame = 0; frame < 3 * kScratchWindow; ++frame)
+    ASSERT_EQ(scratch(vga).data(), kept) << "frame " << frame << " after the drop";
   // Another thread has its own.
   std::thread([&] { EXPECT_EQ(capacity(vga), 0u); }).join();
+  // Sized for kScratchFloor elements or fewer: kept whatever comes after.
+  struct SmallTag;
+  auto small = [](std::size_t n) -> std::vector<int>&
+  {
+    std::vector<int>& s = tabletop::detail::threadScratch<std::vector<int>, SmallTag>(n);
+    if (s.size() < n) s.resize(n);
+    return s;
+  };
+  const int* small_kept = small(tabletop::detail::kScratchFloor).data();
+  for (std::size_t frame = 0; frame < 3 * kScratchWindow; ++frame) ASSERT_EQ(small(10).data(), small_kept);
 }
 
-// A frame whose points each fall in a voxel of their own leaves no tables sized for it behind
-// (they are kept only for ordinary frames): the heap in use returns to what it was.
+// A frame whose points mostly fall in voxels of their own leaves no tables sized for it behind once
+// the stream's frames no longer need them: the heap in use returns to what it was. 150,000 voxels,
+// as the 640x480 clouds with random coordinates of the long fuzz run gave.
 TEST(VoxelGrid, ScatteredFrameLeavesNoTablesBehind)
 {
-  pcl::PointCloud<pcl::PointXYZRGB> scattered;
-  for (int i = 0; i < 300000; ++i)
+  auto grid = [](int points, float spacing_x, float spacing_y)
   {
-    pcl::PointXYZRGB p;
-    p.x = 0.02f * float(i % 1000);
-    p.y = 0.02f * float(i / 1000);
-    p.z = 1.0f;
-    scattered.push_back(p);
-  }
+    pcl::PointCloud<pcl::PointXYZRGB> c;
+    for (int i = 0; i < points; ++i)
+    {
+      pcl::PointXYZRGB p;
+      p.x = spacing_x * (float(i % 1000) + 0.5f);  // (+ 0.5: clear of the voxels' edges)
+      p.y = spacing_y * (float(i / 1000) + 0.5f);
+      p.z = 1.0f;
+      c.push_back(p);
+    }
+    return c;
+  };
+  const auto ordinary = grid(300000, 0.001f, 0.01f);  // 10 points a voxel (along x): 30,000 voxels
+  const auto scattered = grid(150000, 0.02f, 0.02f);  // a voxel per point
   tabletop::VoxelGridParams params;
   params.num_threads = 2;
-  auto in_use_kb = [] { return long(mallinfo2().uordblks / 1024); };
+  auto in_use_kb = []
   {
-    tabletop::VoxelGridResult<pcl::PointXYZRGB> warm;  // the thread's other scratch, kept as for any frame
-    tabletop::voxelGrid(scattered, params, warm);
-    ASSERT_EQ(warm.cloud.size(), scattered.size());
-  }
-  const long before_kb = in_use_kb();
+    const struct mallinfo2 m = mallinfo2();
+    return long((m.uordblks + m.hblkhd) / 1024);  // heap and mmapped blocks
+  };
+  auto run = [&](const pcl::PointCloud<pcl::PointXYZRGB>& c)
   {
     tabletop::VoxelGridResult<pcl::PointXYZRGB> r;
-    tabletop::voxelGrid(scattered, params, r);
-  }
-  EXPECT_LT(in_use_kb() - before_kb, 4 * 1024) << "kB still in use after the frame";
-  EXPECT_LT(in_use_kb(), 16 * 1024) << "kB in use after two scattered frames";
+    tabletop::voxelGrid(c, params, r);
+    return r.cloud.size();
+  };
+  for (std::size_t k = 0; k < tabletop::detail::kScratchWindow; ++k) ASSERT_EQ(run(ordinary), 30000u);
+  const long before_kb = in_use_kb();
+  ASSERT_EQ(run(scattered), scattered.size());
+  const long after_scattered_kb = in_use_kb();
+  EXPECT_GT(after_scattered_kb - before_kb, 4 * 1024) << "kB kept for the next frames (the test's premise)";
+  for (std::size_t k = 0; k < tabletop::detail::kScratchWindow; ++k) ASSERT_EQ(run(ordinary), 30000u);
+  EXPECT_LT(in_use_kb() - before_kb, 2 * 1024)
+      << "kB still in use, " << after_scattered_kb - before_kb << " kB just after the scattered frame";
 }
