@@ -23,7 +23,7 @@ set(TABLETOP_CATKIN_DEPS
   pcl_conversions pcl_msgs sensor_msgs geometry_msgs shape_msgs visualization_msgs std_msgs std_srvs
   actionlib actionlib_msgs
   message_generation message_runtime message_filters
-  tf2 tf2_ros tf2_eigen diagnostic_updater rosbag)
+  tf2 tf2_msgs tf2_ros tf2_eigen diagnostic_updater rosbag)
 # message_runtime is run-only (package.xml exec_depend): catkin refuses it find_package()-ed.
 set(TABLETOP_BUILD_DEPS ${TABLETOP_CATKIN_DEPS})
 list(REMOVE_ITEM TABLETOP_BUILD_DEPS message_runtime)

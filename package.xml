@@ -30,6 +30,7 @@
   <depend>std_srvs</depend>
   <depend>message_filters</depend>
   <depend>tf2</depend>
+  <depend>tf2_msgs</depend>
   <depend>tf2_ros</depend>
   <depend>tf2_eigen</depend>
   <depend>diagnostic_updater</depend>
