@@ -135,11 +135,13 @@ public:
     }
     if (entry->resolved && waiting_.empty() && !posted_ && delivering_ == 0)
     {
-      // Nothing earlier is waiting: answer in the caller, without a trip through the queue.
+      // Nothing earlier is waiting: answer in the caller, without a trip through the queue; then
+      // the frames that were resolved meanwhile (a delivery pass that started meanwhile left them).
       ++delivering_;
       lock.unlock();
       entry->done(entry->result);
       lock.lock();
+      drainLocked(lock);
       --delivering_;
       return;
     }
@@ -254,11 +256,24 @@ private:
                         ownerId());
   }
 
+  // One delivery at a time: the queue may run passes on several threads (a manager's worker
+  // threads), and two passes that each popped a frame would race to answer first. A pass that
+  // finds another delivering leaves the frames to it: that one checks the front again, under the
+  // lock, after every answer, and stops counting itself in the same hold as its last check.
   void deliver()
   {
     std::unique_lock<std::mutex> lock(mutex_);
     posted_ = false;
+    if (delivering_ > 0) return;
     ++delivering_;
+    drainLocked(lock);
+    --delivering_;
+  }
+
+  // Answers the resolved frames at the front, in order (lock held; the caller counts itself in
+  // delivering_).
+  void drainLocked(std::unique_lock<std::mutex>& lock)
+  {
     while (!waiting_.empty() && waiting_.front()->resolved)
     {
       const std::shared_ptr<Entry> entry = waiting_.front();
@@ -267,7 +282,6 @@ private:
       entry->done(entry->result);
       lock.lock();
     }
-    --delivering_;
   }
 
   std::shared_ptr<TfListener> tf_;
@@ -280,7 +294,7 @@ private:
   std::deque<std::shared_ptr<Entry>> waiting_;
   std::map<tf2::TransformableRequestHandle, std::shared_ptr<Entry>> by_request_;
   bool posted_ = false;  // a delivery pass is on the queue
-  int delivering_ = 0;   // delivery passes running
+  int delivering_ = 0;   // deliveries running (at most one hands out answers)
 };
 
 }  // namespace tabletop

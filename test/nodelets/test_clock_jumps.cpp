@@ -6,11 +6,13 @@
 #include <ros/ros.h>
 #include <tf2_msgs/TFMessage.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <future>
 #include <mutex>
+#include <random>
 #include <string>
 #include <thread>
 #include <vector>
@@ -230,6 +232,80 @@ TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
   EXPECT_EQ(gate.transformedCount(), 3u);
   EXPECT_EQ(gate.droppedCount(), 2u);
   spinner.stop();
+}
+
+// The gate's answers go out on a queue that several threads serve (a manager's worker threads):
+// still in the order the frames came, each once, while the transforms come in shuffled order and
+// every answer takes a while (before, two delivery passes on two threads could each pop a frame and
+// the second answer out first).
+TEST(TransformGate, AnswersInOrderOnSeveralQueueThreads)
+{
+  ros::NodeHandle nh("~gate_threads");
+  ros::AsyncSpinner spinner(4);
+  spinner.start();
+  Events events;
+  ros::Publisher tf_pub = advertiseNotifying<tf2_msgs::TFMessage>(nh, "/tf", events);
+  tabletop::TransformGate gate;
+  gate.init(nh, "test_gate_threads", "base2", 5.0);
+  ASSERT_TRUE(events.waitFor([&] { return tf_pub.getNumSubscribers() > 0; }, 10.0)) << "the gate's listener";
+  const ros::Time t0 = ros::Time::now();
+  constexpr int kFrames = 400;
+  auto stamp = [&](int i) { return t0 + ros::Duration(0.001 * i); };
+  std::mutex mutex;
+  std::vector<ros::Time> answers;
+  for (int i = 0; i < kFrames; ++i)
+  {
+    auto cloud = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+    cloud->push_back(pcl::PointXYZ(0.f, 0.f, 0.f));
+    std_msgs::Header header;
+    header.stamp = stamp(i);
+    header.frame_id = "cam2_" + std::to_string(i);  // a frame each: only its own transform resolves it
+    gate.apply(tabletop::makeCloudMessage<pcl::PointXYZ>(header, tabletop::CloudConstPtr<pcl::PointXYZ>(cloud)),
+               tabletop::LayoutRequest(),
+               [&, s = stamp(i), slow = i % 2 == 0](const tabletop::CloudMessageConstPtr& out)
+               {
+                 // Every other answer is slow: one answered after it on another thread would overtake it.
+                 if (slow) std::this_thread::sleep_for(std::chrono::microseconds(1000));
+                 {
+                   std::lock_guard<std::mutex> lock(mutex);
+                   answers.push_back(out ? s : ros::Time());
+                 }
+                 events.notify();
+               });
+  }
+  // Every frame's transform, in shuffled batches: answers become ready out of order, on tf2's
+  // thread, while the queue's threads deliver the ones before.
+  std::vector<int> order(kFrames);
+  for (int i = 0; i < kFrames; ++i) order[std::size_t(i)] = i;
+  std::mt19937 rng(3);
+  std::shuffle(order.begin(), order.end(), rng);
+  for (int k = 0; k < kFrames; k += 8)
+  {
+    tf2_msgs::TFMessage m;
+    for (int j = k; j < k + 8 && j < kFrames; ++j)
+    {
+      geometry_msgs::TransformStamped t;
+      t.header.stamp = stamp(order[std::size_t(j)]);
+      t.header.frame_id = "base2";
+      t.child_frame_id = "cam2_" + std::to_string(order[std::size_t(j)]);
+      t.transform.rotation.w = 1.0;
+      m.transforms.push_back(t);
+    }
+    tf_pub.publish(m);
+    std::this_thread::sleep_for(std::chrono::microseconds(2000));  // while the answers before go out
+  }
+  const bool all = events.waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        return answers.size() >= std::size_t(kFrames);
+      },
+      60.0);
+  spinner.stop();
+  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_TRUE(all) << answers.size() << " answers";
+  ASSERT_EQ(answers.size(), std::size_t(kFrames));
+  for (int i = 0; i < kFrames; ++i) ASSERT_EQ(answers[std::size_t(i)], stamp(i)) << "answer " << i;
 }
 
 }  // namespace
