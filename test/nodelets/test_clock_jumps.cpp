@@ -51,6 +51,17 @@ ros::Publisher advertiseNotifying(ros::NodeHandle& nh, const std::string& topic,
       ros::SubscriberStatusCallback());
 }
 
+/// A cloud of one point at the origin of `frame`, for the gate.
+tabletop::CloudMessageConstPtr onePoint(const ros::Time& stamp, const std::string& frame)
+{
+  auto cloud = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
+  cloud->push_back(pcl::PointXYZ(0.f, 0.f, 0.f));
+  std_msgs::Header header;
+  header.stamp = stamp;
+  header.frame_id = frame;
+  return tabletop::makeCloudMessage<pcl::PointXYZ>(header, tabletop::CloudConstPtr<pcl::PointXYZ>(cloud));
+}
+
 TEST(ClockJumps, TransformGateSeesNoJumpUnderContention)
 {
   tabletop::TransformGate gate;  // no init(): checkClock() alone, as apply() and the tf callbacks call it
@@ -180,13 +191,7 @@ TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
   std::vector<std::pair<ros::Time, tabletop::CloudMessageConstPtr>> answers;
   auto give = [&](int i, const std::string& frame)
   {
-    auto cloud = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    cloud->push_back(pcl::PointXYZ(0.f, 0.f, 0.f));
-    std_msgs::Header header;
-    header.stamp = stamp(i);
-    header.frame_id = frame;
-    gate.apply(tabletop::makeCloudMessage<pcl::PointXYZ>(header, tabletop::CloudConstPtr<pcl::PointXYZ>(cloud)),
-               tabletop::LayoutRequest(),
+    gate.apply(onePoint(stamp(i), frame), tabletop::LayoutRequest(),
                [&, s = stamp(i)](const tabletop::CloudMessageConstPtr& out)
                {
                  {
@@ -255,13 +260,8 @@ TEST(TransformGate, AnswersInOrderOnSeveralQueueThreads)
   std::vector<ros::Time> answers;
   for (int i = 0; i < kFrames; ++i)
   {
-    auto cloud = boost::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
-    cloud->push_back(pcl::PointXYZ(0.f, 0.f, 0.f));
-    std_msgs::Header header;
-    header.stamp = stamp(i);
-    header.frame_id = "cam2_" + std::to_string(i);  // a frame each: only its own transform resolves it
-    gate.apply(tabletop::makeCloudMessage<pcl::PointXYZ>(header, tabletop::CloudConstPtr<pcl::PointXYZ>(cloud)),
-               tabletop::LayoutRequest(),
+    // A frame each: only its own transform resolves it.
+    gate.apply(onePoint(stamp(i), "cam2_" + std::to_string(i)), tabletop::LayoutRequest(),
                [&, s = stamp(i), slow = i % 2 == 0](const tabletop::CloudMessageConstPtr& out)
                {
                  // Every other answer is slow: one answered after it on another thread would overtake it.
