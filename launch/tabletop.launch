@@ -61,7 +61,7 @@
       <env name="MALLOC_MMAP_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TRIM_THRESHOLD_" value="536870912"/>
       <env name="MALLOC_TOP_PAD_" value="67108864"/>
-      <env name="MALLOC_ARENA_MAX" value="2"/>  <!-- bounded heaps: RSS stays flat -->
+      <env name="MALLOC_ARENA_MAX" value="1"/>  <!-- one heap: what a give-back frees is all returned -->
     </node>
 
     <group unless="$(arg composite)">

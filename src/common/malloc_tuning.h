@@ -64,18 +64,21 @@ inline void keepLargeBuffersMapped()
   mallopt(M_MMAP_THRESHOLD, 512 << 20);
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
   mallopt(M_TOP_PAD, 64 << 20);
-  // At most two heaps: each of a manager's worker threads would otherwise get its own arena that
-  // keeps its own copy of the frame buffers, and RSS grows in steps as the frames wander between
-  // threads; two keep it flat. Only takes effect for
-  // threads that have not allocated yet; MALLOC_ARENA_MAX=2 in the environment covers them all.
-  mallopt(M_ARENA_MAX, 2);
+  // One heap for every thread. Each of a manager's worker threads would otherwise get an arena of
+  // its own that keeps its own copy of the frame buffers, so RSS grows in steps as the frames
+  // wander between threads; and the free top of a thread arena's heap (up to 64 MB) is never
+  // returned, since malloc_trim trims only the main arena's top. With one arena, a give-back
+  // returns every free page that no block in use shares. Only takes effect for threads that have
+  // not allocated yet; MALLOC_ARENA_MAX=1 in the environment covers them all.
+  mallopt(M_ARENA_MAX, 1);
   detail::retainedMemory().armed = true;
 }
 
 /// Free heap memory a process that keeps large buffers mapped may hold resident before
-/// giveBackRetainedMemory() trims: above what a steady 640x480 stream keeps mapped between frames,
-/// far below what one 1280x960 frame leaves behind.
-constexpr long kRetainedBudgetKb = 96 * 1024;
+/// giveBackRetainedMemory() trims: above what a steady 640x480 stream keeps mapped between frames
+/// (a few frames' 10 MB buffers), below what one 1280x960 frame leaves behind. It bounds how far the
+/// resident set can swing over a stream of mixed frames, so it is kept near the steady need.
+constexpr long kRetainedBudgetKb = 48 * 1024;
 /// At most one give-back per this many seconds, so a stream whose every frame is that large pays
 /// the trim and the page faults after it once per interval, not once per frame.
 constexpr double kGiveBackIntervalS = 5.0;
@@ -94,9 +97,9 @@ constexpr double kGiveBackIntervalS = 5.0;
  * next frame faults its own buffers in again once.
  *
  * Not all free memory can be given back: a page that also holds a block in use stays resident
- * (small blocks left between a large frame's buffers), nor the free top of a thread arena's last
- * heap (malloc_trim trims only the main arena's top; a thread arena's heap is at most 64 MB, and
- * there is one thread arena). What a give-back left resident is measured
+ * (small blocks left between a large frame's buffers), nor, were there thread arenas, the free
+ * top of one's last heap (malloc_trim trims only the main arena's top: why keepLargeBuffersMapped()
+ * allows one arena). What a give-back left resident is measured
  * after it and not counted against the budget until the next give-back measures again, so such
  * pages neither cause a trim every interval nor delay the give-back of a later large frame's
  * buffers (backing off after trims that returned little would keep those resident for as long

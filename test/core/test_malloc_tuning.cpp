@@ -85,10 +85,9 @@ TEST(MallocTuning, GivesBackWhatALargeFrameLeftResident)
   EXPECT_FALSE(tabletop::giveBackRetainedMemory());
 }
 
-// A manager's frames are freed by its worker threads, in the thread arenas they allocate from: what
-// they freed between blocks still in use is given back as well. The free top of a thread arena's
-// last heap is not: glibc's malloc_trim trims only the main arena's top, and a thread arena's heap
-// is at most 64 MB (HEAP_MAX_SIZE on 64-bit), so that much at most stays.
+// A manager's frames are freed by its worker threads. With one arena for all threads
+// (keepLargeBuffersMapped()), what they freed is given back whole, the free top of the heap
+// included: a thread arena's top is one thing glibc's malloc_trim never returns.
 TEST(MallocTuning, GivesBackWhatWorkerThreadsLeftResident)
 {
   tabletop::keepLargeBuffersMapped();
@@ -132,10 +131,9 @@ TEST(MallocTuning, GivesBackWhatWorkerThreadsLeftResident)
   // Every frame's buffers, freed between the small blocks that stay.
   EXPECT_GT(before_kb - after_kb, kThreads * kMb * 1024)
       << start_kb << " kB at the start, " << before_kb << " kB before the give-back, " << after_kb << " kB after";
-  // All but a few MB (pages shared with the small blocks, the threads' caches) and the free top of
-  // the thread arena's last heap.
-  constexpr long kThreadHeapKb = 64 * 1024;
-  EXPECT_LT(after_kb, start_kb + 16 * 1024 + kThreadHeapKb)
+  // All but a few MB (pages shared with the small blocks, the threads' caches), the last buffer
+  // at the heap's top included.
+  EXPECT_LT(after_kb, start_kb + 16 * 1024)
       << start_kb << " kB at the start, " << before_kb << " kB before the give-back, " << after_kb << " kB after";
 }
 
