@@ -61,6 +61,15 @@ bool alive(int pid)
   return pid > 0 && ::kill(pid, 0) == 0 && rssKb(pid) >= 0;
 }
 
+/// The warm-up's frames are stamped from here on, one second apart, far from the stream's stamps.
+constexpr uint32_t kWarmUpSec = 1600000000;
+constexpr int kWarmUpFrames = 60;
+
+bool warmUpStamp(const ros::Time& t)
+{
+  return t.sec >= kWarmUpSec && t.sec < kWarmUpSec + kWarmUpFrames && t.nsec == 0;
+}
+
 /// The results of one pipeline, in arrival order.
 struct Inbox
 {
@@ -79,7 +88,8 @@ struct Inbox
   }
 
   /// The result with this header, waiting until `deadline`; results before it are counted as
-  /// `skipped` (answers that came after their own time limit).
+  /// `skipped` (answers that came after their own time limit), except late answers to the
+  /// warm-up's frames, which are not the stream's.
   ObjectArray::ConstPtr take(const std_msgs::Header& h, std::chrono::steady_clock::time_point deadline,
                              std::size_t& skipped)
   {
@@ -91,7 +101,7 @@ struct Inbox
         ObjectArray::ConstPtr m = results.front();
         results.pop_front();
         if (m->header.stamp == h.stamp && m->header.frame_id == h.frame_id) return m;
-        ++skipped;
+        if (!warmUpStamp(m->header.stamp) || warmUpStamp(h.stamp)) ++skipped;
       }
       if (cv.wait_until(lock, deadline) == std::cv_status::timeout && results.empty()) return nullptr;
     }
@@ -210,11 +220,11 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
   while (pub.getNumSubscribers() < opts.prefixes.size() && std::chrono::steady_clock::now() < wait_until && ros::ok())
     ros::WallDuration(0.05).sleep();
   std::vector<bool> warm(opts.prefixes.size(), false);
-  for (int attempt = 0; attempt < 60 && ros::ok(); ++attempt)
+  for (int attempt = 0; attempt < kWarmUpFrames && ros::ok(); ++attempt)
   {
     sensor_msgs::PointCloud2 c = seeds.clouds[0];
     c.header.frame_id = "camera_rgb_optical_frame";
-    c.header.stamp = ros::Time(1600000000 + attempt, 0);
+    c.header.stamp = ros::Time(kWarmUpSec + uint32_t(attempt), 0);
     pub.publish(c);
     bool all = true;
     for (std::size_t k = 0; k < inboxes.size(); ++k)
@@ -227,13 +237,7 @@ MessageFuzzReport runMessageFuzz(ros::NodeHandle& nh, const MessageFuzzOptions& 
     }
     if (all) break;
   }
-  // Late answers to the warm-up's earlier frames are not the stream's.
-  ros::WallDuration(2.0).sleep();
-  for (auto& box : inboxes)
-  {
-    std::lock_guard<std::mutex> lock(box->mutex);
-    box->results.clear();
-  }
+  // Late answers to the warm-up's earlier frames may still come: take() passes over them.
   // RSS over the run, so growth that plateaus can be told from a leak (the CSV is written as the
   // samples come, so a run that is killed still has them).
   std::ofstream csv;
