@@ -5,7 +5,7 @@
   <arg name="seed" default="1"/>
   <arg name="first" default="0"/>
   <arg name="rss_csv" default=""/>  <!-- "": none; else each manager's RSS every rss_every messages -->
-  <arg name="rss_every" default="1000"/>
+  <arg name="rss_every" default="100"/>  <!-- 100 samples per tenth of a 100k run: a tenth's median does not hinge on what was in flight at a few samples -->
   <include file="$(find tabletop_segmentation)/test/fuzz/pipelines.launch"/>
   <node pkg="tabletop_segmentation" type="tabletop_fuzz_messages" name="fuzz_messages" output="screen" required="true">
     <param name="messages" value="$(arg messages)"/>

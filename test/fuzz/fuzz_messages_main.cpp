@@ -2,7 +2,7 @@
 // already running (test/fuzz/fuzz_messages.launch, scripts/fuzz_messages). Private parameters:
 // ~messages (default 100000), ~seed (1), ~input (/fuzz/points), ~prefixes ([/chain, /composite]),
 // ~timeout (s per message, 60), ~first (0: the messages of the stream before it are generated,
-// not sent, to resume a run), ~rss_csv ("": none; else each manager's RSS every 1000 messages is
+// not sent, to resume a run), ~rss_csv ("": none; else each manager's RSS every ~rss_every messages is
 // appended there), ~rss_every (1000: messages between samples). Prints progress every 1000 messages (with each
 // manager's RSS) and the report; exit 0 when the contract held.
 #include <cstdio>
