@@ -164,12 +164,16 @@ TEST_F(TfClockJump, FrameInFlightAtAJumpBackKeepsItsTransform)
   ASSERT_TRUE(waitUntil([&] { return canTransform(96.5); }, 10.0)) << "the new time line's transforms";
   EXPECT_EQ(give(96.5), std::optional<float>(-3.0f));
   EXPECT_EQ(gate_.listener()->oldTimeLineLookups(), old_lookups) << "a new frame looked up in the old time line";
+  // A new-line frame past the new line's latest transform waits for its own (none comes: dropped
+  // at ~tf_timeout). Had the late old-line transform gone into the buffer, as tf2_ros's listener
+  // does after its clear, tf2 would answer it at once, interpolating towards 100.2 s (x = -2.26).
+  EXPECT_EQ(give(96.7), std::nullopt);
 
   // Once the old time line's 2 s (wall) are over, its frames are dropped.
   std::this_thread::sleep_for(std::chrono::milliseconds(2300));
   EXPECT_EQ(give(100.0), std::nullopt);
   EXPECT_EQ(gate_.transformedCount(), 5u);
-  EXPECT_EQ(gate_.droppedCount(), 2u);
+  EXPECT_EQ(gate_.droppedCount(), 3u);
   EXPECT_EQ(gate_.resetCount(), 1u);
 }
 
