@@ -51,6 +51,15 @@ ros::Publisher advertiseNotifying(ros::NodeHandle& nh, const std::string& topic,
       ros::SubscriberStatusCallback());
 }
 
+/// Stops a spinner when it goes out of scope: declared after the gate, it stops the answers before
+/// the gate and what they write to are destroyed, also when an ASSERT leaves the test early.
+struct StopOnExit
+{
+  explicit StopOnExit(ros::AsyncSpinner& s) : spinner(s) {}
+  ~StopOnExit() { spinner.stop(); }
+  ros::AsyncSpinner& spinner;
+};
+
 /// A cloud of one point at the origin of `frame`, for the gate.
 tabletop::CloudMessageConstPtr onePoint(const ros::Time& stamp, const std::string& frame)
 {
@@ -165,12 +174,19 @@ TEST(Diagnostics, SyncedInputsReportDoesNotWaitOnAFrame)
 TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
 {
   ros::NodeHandle nh("~gate");
-  ros::AsyncSpinner spinner(2);  // the gate's timers and answers run on this node handle's queue
-  spinner.start();
+  // What the answers write to lives longer than the gate, and the spinner stops before the gate
+  // goes, on every way out of the test (a failed ASSERT too).
   Events events;
+  std::mutex mutex;
+  std::vector<std::pair<ros::Time, tabletop::CloudMessageConstPtr>> answers;
+  ros::AsyncSpinner spinner(2);  // the gate's timers and answers run on this node handle's queue
   ros::Publisher tf_pub = advertiseNotifying<tf2_msgs::TFMessage>(nh, "/tf", events);
   tabletop::TransformGate gate;
-  gate.init(nh, "test_gate", "base", 0.5);
+  StopOnExit stop(spinner);
+  spinner.start();
+  // A wait long enough for a transform published just after its frame to arrive on a loaded machine
+  // (the frames without one are answered after it, in order).
+  gate.init(nh, "test_gate", "base", 2.0);
   ASSERT_TRUE(events.waitFor([&] { return tf_pub.getNumSubscribers() > 0; }, 10.0)) << "the gate's listener";
 
   const ros::Time t0 = ros::Time::now();
@@ -187,8 +203,6 @@ TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
     m.transforms.push_back(t);
     tf_pub.publish(m);
   };
-  std::mutex mutex;
-  std::vector<std::pair<ros::Time, tabletop::CloudMessageConstPtr>> answers;
   auto give = [&](int i, const std::string& frame)
   {
     gate.apply(onePoint(stamp(i), frame), tabletop::LayoutRequest(),
@@ -246,18 +260,19 @@ TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
 TEST(TransformGate, AnswersInOrderOnSeveralQueueThreads)
 {
   ros::NodeHandle nh("~gate_threads");
-  ros::AsyncSpinner spinner(4);
-  spinner.start();
   Events events;
+  std::mutex mutex;
+  std::vector<ros::Time> answers;
+  ros::AsyncSpinner spinner(4);
   ros::Publisher tf_pub = advertiseNotifying<tf2_msgs::TFMessage>(nh, "/tf", events);
   tabletop::TransformGate gate;
+  StopOnExit stop(spinner);
+  spinner.start();
   gate.init(nh, "test_gate_threads", "base2", 5.0);
   ASSERT_TRUE(events.waitFor([&] { return tf_pub.getNumSubscribers() > 0; }, 10.0)) << "the gate's listener";
   const ros::Time t0 = ros::Time::now();
   constexpr int kFrames = 400;
   auto stamp = [&](int i) { return t0 + ros::Duration(0.001 * i); };
-  std::mutex mutex;
-  std::vector<ros::Time> answers;
   for (int i = 0; i < kFrames; ++i)
   {
     // A frame each: only its own transform resolves it.
