@@ -658,10 +658,18 @@ public:
   }
   ~Launch()
   {
+    // A test that failed before its own interrupt(): roslaunch starts each node in a session of its
+    // own (setsid), so a kill of roslaunch's group would leave the manager running. SIGINT first
+    // lets roslaunch stop its nodes (it escalates to SIGTERM and SIGKILL itself); SIGKILL only when
+    // roslaunch does not exit.
     if (!waitExit(0.0))
     {
-      kill(-pid_, SIGKILL);
-      waitExit(10.0);
+      interrupt();
+      if (!waitExit(40.0))
+      {
+        kill(-pid_, SIGKILL);
+        waitExit(10.0);
+      }
     }
     if (waiter_.joinable()) waiter_.join();
   }
