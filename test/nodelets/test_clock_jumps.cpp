@@ -250,7 +250,8 @@ TEST(TransformGate, AnswersEveryFrameOnceAndInOrder)
   }
   EXPECT_EQ(gate.transformedCount(), 3u);
   EXPECT_EQ(gate.droppedCount(), 2u);
-  spinner.stop();
+  // `stop` ends the spinner after `lock` is released (a stop() here would join its threads while
+  // this test holds the lock their answers take).
 }
 
 // The gate's answers go out on a queue that several threads serve (a manager's worker threads):
